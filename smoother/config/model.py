@@ -1,0 +1,219 @@
+"""Typed, validated configuration records (the TOML schema is in docs/config.md).
+
+All values are SI inside these records: metres, kilograms, seconds, radians,
+tesla, pascal. Noise is stored the way each estimator uses it: IMU noise as
+continuous-time densities, the other sensors as per-measurement sigmas.
+
+Frames: ``R_b_s`` is the orientation of sensor frame ``s`` in the body frame
+(it rotates sensor vectors into the body), ``t_b_s`` the sensor's position in
+the body frame (lever arm from the body origin). The body origin is the
+vehicle's reference point; the CG and CB are given relative to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Thruster:
+    """One thruster: where it is, where it pushes, and its force curve.
+
+    Force (N) along ``direction_b`` for an input ``u`` (in ``input_unit``):
+    ``F(u) = sum_k c_k sign(u) |u|^k`` for ``k = 1..len(c)``, evaluated at
+    ``clip(u, -saturation_input, saturation_input)``. The paper's eq. 20 is
+    ``c = (0.32, -0.16, 2.98e-4)``; see data/vehicles/falcon.toml for why the
+    Falcon config uses ``c_2 = -0.0147``.
+    """
+
+    name: str
+    position_b: FloatArray
+    direction_b: FloatArray
+    force_coefficients: tuple[float, ...]
+    input_min: float
+    input_max: float
+    saturation_input: float
+    time_constant: float = 0.0
+    input_unit: str = "percent"
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Rigid-body, hydrostatic and hydrodynamic parameters (paper section IV).
+
+    ``inertia_cg``: 3x3 inertia about the CG, kg m^2. ``added_mass``: the 6x6
+    ``M_A`` (``-diag(X_u_dot, ...)`` when diagonal, eq. 10), SI. Damping
+    entries are the positive magnitudes ``-X_u, ...`` (N s/m, N m s) and
+    ``-X_u|u|, ...`` (N s^2/m^2, N m s^2) of eqs. 16-17, in order
+    ``u v w p q r``.
+    """
+
+    name: str
+    mass: float
+    inertia_cg: FloatArray
+    r_b_cg: FloatArray
+    r_b_cb: FloatArray
+    displaced_volume: float
+    water_density: float
+    gravity: float
+    added_mass: FloatArray
+    linear_damping: FloatArray
+    quadratic_damping: FloatArray
+    thrusters: tuple[Thruster, ...]
+
+    @property
+    def weight(self) -> float:
+        """W = m g, N."""
+        return self.mass * self.gravity
+
+    @property
+    def buoyancy(self) -> float:
+        """B = rho g V, N."""
+        return self.water_density * self.gravity * self.displaced_volume
+
+
+@dataclass(frozen=True)
+class Mounting:
+    """Sensor frame ``s`` in the body frame: rotation ``R_b_s`` and lever arm ``t_b_s`` (m)."""
+
+    R_b_s: FloatArray = field(default_factory=lambda: np.eye(3))
+    t_b_s: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def R_s_b(self) -> FloatArray:
+        """Rotation from body into sensor frame (the paper's R_IMUb, R_DVLb)."""
+        return self.R_b_s.T
+
+
+@dataclass(frozen=True)
+class ImuSpec:
+    """IMU rate, mounting and noise.
+
+    Densities are continuous-time: gyro white noise rad/s/sqrt(Hz), gyro bias
+    random walk rad/s^2/sqrt(Hz), accelerometer white noise m/s^2/sqrt(Hz),
+    accelerometer bias random walk m/s^3/sqrt(Hz). The per-sample sigma at
+    rate ``f`` is ``density * sqrt(f)``. Turn-on bias sigmas: rad/s and m/s^2.
+    """
+
+    rate_hz: float
+    mounting: Mounting
+    gyro_noise_density: float
+    gyro_bias_random_walk: float
+    gyro_bias_sigma: float
+    accel_noise_density: float
+    accel_bias_random_walk: float
+    accel_bias_sigma: float
+
+    @property
+    def gyro_sigma(self) -> float:
+        """Per-sample gyro sigma, rad/s."""
+        return self.gyro_noise_density * float(np.sqrt(self.rate_hz))
+
+    @property
+    def accel_sigma(self) -> float:
+        """Per-sample accelerometer sigma, m/s^2."""
+        return self.accel_noise_density * float(np.sqrt(self.rate_hz))
+
+
+@dataclass(frozen=True)
+class MagSpec:
+    """Magnetometer: rate, mounting, per-axis sigma (T), local field in NED (T).
+
+    The measurement is ``m = A R_mag_b R_bn m_n + b_hard`` with soft-iron
+    ``A`` and hard-iron ``b_hard`` (T) as calibrated; identity and zero mean
+    an ideal sensor (paper eq. 34 uses the normalised field).
+    """
+
+    rate_hz: float
+    mounting: Mounting
+    noise_sigma: float
+    field_n: FloatArray
+    hard_iron: FloatArray = field(default_factory=lambda: np.zeros(3))
+    soft_iron: FloatArray = field(default_factory=lambda: np.eye(3))
+
+
+@dataclass(frozen=True)
+class DvlSpec:
+    """DVL: nominal rate, mounting, per-axis velocity sigma (m/s), beam geometry."""
+
+    rate_hz: float
+    mounting: Mounting
+    noise_sigma: float
+    beam_tilt: float = float(np.deg2rad(22.5))
+    beam_count: int = 4
+
+
+@dataclass(frozen=True)
+class DepthSpec:
+    """Pressure sensor: rate, lever arm, sigma (Pa), water density (kg/m^3), p_atm (Pa)."""
+
+    rate_hz: float
+    mounting: Mounting
+    noise_sigma: float
+    water_density: float
+    atmospheric_pressure: float
+
+    @property
+    def depth_sigma(self) -> float:
+        """Depth sigma, m, for gravity 9.81 m/s^2: sigma_p / (rho g)."""
+        return self.noise_sigma / (self.water_density * 9.81)
+
+
+@dataclass(frozen=True)
+class ThrusterInputSpec:
+    """Thruster input stream: nominal rate (Hz)."""
+
+    rate_hz: float
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """The sensor suite; the magnetometer, DVL and depth sensor may be absent."""
+
+    imu: ImuSpec
+    mag: MagSpec | None
+    dvl: DvlSpec | None
+    depth: DepthSpec | None
+    thrusters: ThrusterInputSpec | None
+
+
+class Convention(Enum):
+    """Axis convention of a topic's data."""
+
+    ENU_FLU = "enu-flu"  # REP-103: world ENU, body/sensor FLU (the ROS default)
+    NED_FRD = "ned-frd"  # marine drivers: world NED, body/sensor FRD
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One role's topic: name, expected type (optional), convention, units, offset.
+
+    ``time_offset_ns`` is added to the header stamp to give measurement time.
+    ``options`` holds adapter-specific settings (e.g. the PWM map of RCOut).
+    """
+
+    role: str
+    topic: str
+    msgtype: str | None = None
+    convention: Convention = Convention.ENU_FLU
+    unit: str | None = None
+    time_offset_ns: int = 0
+    options: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole hydronav configuration, as loaded from one TOML file."""
+
+    vehicle: Vehicle
+    sensors: Sensors
+    topics: dict[str, TopicSpec]
+    source: Path | None = None
+    raw: dict[str, object] = field(default_factory=dict, repr=False, compare=False)

@@ -1,0 +1,62 @@
+"""Atomic outputs: a failed run leaves nothing that looks like a finished result.
+
+Results are written into a hidden sibling folder (``.NAME.partial-XXXX``) and
+renamed into place only when everything inside was written. Single files go
+through a temporary sibling and :func:`os.replace`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from smoother.errors import OutputError
+
+
+@contextmanager
+def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a staging folder that becomes ``path`` when the block succeeds.
+
+    Raises :class:`OutputError` if ``path`` exists and ``overwrite`` is false.
+    On any exception the staging folder is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise OutputError(
+            f"output folder {path} exists already: choose another -o, or remove it first"
+        )
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=parent))
+    except OSError as err:
+        raise OutputError(f"cannot create output folder {path}: {err.strerror}") from err
+    try:
+        yield staging
+        if path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=parent))
+            os.replace(path, old / path.name)
+            os.replace(staging, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(staging, path)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary sibling and an atomic rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or Path("."))
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
