@@ -149,7 +149,9 @@ def so3_exp(phi: FloatArray) -> FloatArray:
     K = skew(phi)
     if angle < 1e-8:
         return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + np.sin(angle) / angle * K + (1.0 - np.cos(angle)) / angle**2 * K @ K
+    a = float(np.sin(angle) / angle)
+    b = float((1.0 - np.cos(angle)) / angle**2)
+    return np.eye(3) + a * K + b * (K @ K)
 
 
 def so3_log(R: FloatArray) -> FloatArray:
@@ -158,8 +160,9 @@ def so3_log(R: FloatArray) -> FloatArray:
     s = float(np.linalg.norm(q[1:]))
     if s < 1e-12:
         return 2.0 * q[1:]
-    angle = 2.0 * np.arctan2(s, q[0])
-    return angle * q[1:] / s
+    angle = 2.0 * float(np.arctan2(s, q[0]))
+    result: FloatArray = (angle / s) * q[1:]
+    return result
 
 
 def wrap_angle(angle: FloatArray | float) -> FloatArray | float:

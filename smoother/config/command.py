@@ -1,0 +1,60 @@
+"""``hydronav check-config``: validate a configuration and show what it says."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+from rich.console import Console
+from rich.table import Table as RichTable
+
+from smoother.config.loader import load_config
+
+
+@click.command("check-config")
+@click.argument("config_path", type=click.Path(path_type=Path))
+def check_config(config_path: Path) -> None:
+    """Validate CONFIG_PATH and print the vehicle, sensors and topics it defines."""
+    config = load_config(config_path)
+    console = Console()
+    v = config.vehicle
+    console.print(
+        f"[bold]{v.name}[/]: mass {v.mass:g} kg, W {v.weight:.1f} N, B {v.buoyancy:.1f} N, "
+        f"{len(v.thrusters)} thrusters"
+    )
+    table = RichTable("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
+    s = config.sensors
+    table.add_row(
+        "imu",
+        f"{s.imu.rate_hz:g}",
+        np.array2string(s.imu.mounting.t_b_s, precision=3),
+        f"gyro {s.imu.gyro_sigma:.2e} rad/s, accel {s.imu.accel_sigma:.2e} m/s^2 per sample",
+    )
+    if s.mag is not None:
+        table.add_row(
+            "magnetometer",
+            f"{s.mag.rate_hz:g}",
+            np.array2string(s.mag.mounting.t_b_s, precision=3),
+            f"{s.mag.noise_sigma * 1e9:.0f} nT",
+        )
+    if s.dvl is not None:
+        table.add_row(
+            "dvl",
+            f"{s.dvl.rate_hz:g}",
+            np.array2string(s.dvl.mounting.t_b_s, precision=3),
+            f"{s.dvl.noise_sigma:.3f} m/s",
+        )
+    if s.depth is not None:
+        table.add_row(
+            "depth",
+            f"{s.depth.rate_hz:g}",
+            np.array2string(s.depth.mounting.t_b_s, precision=3),
+            f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma * 1e3:.1f} mm)",
+        )
+    console.print(table)
+    for role, spec in config.topics.items():
+        console.print(
+            f"topic {role}: {spec.topic} ({spec.msgtype or 'any type'}, {spec.convention.value})"
+        )
+    console.print(f"[green]{config_path}: valid[/]")
