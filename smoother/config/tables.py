@@ -54,6 +54,9 @@ class Table:
         if name in self._data:
             return self._data[name]
         if default is _MISSING:
+            close = difflib.get_close_matches(name, list(self._data), n=1)
+            if close:
+                raise self.error(name, f'missing; found "{close[0]}": did you mean "{name}"?')
             raise self.error(name, "missing: add this key (see docs/config.md)")
         return default
 

@@ -1,0 +1,262 @@
+"""The ``[topics]`` section: which bag topic feeds each sensor role, and how to read it.
+
+Each role (``imu``, ``magnetometer``, ``dvl``, ``depth``, ``thrusters``) is a
+table; only ``imu`` is required. Keys (docs/ingestion.md has the full schema):
+
+- ``topic``: the topic name (``thrusters`` may give ``topics = [...]`` instead:
+  one ``FloatStamped`` topic per thruster, in the vehicle's thruster order).
+- ``type``: the expected message type (``pkg/msg/Name`` or ``pkg/Name``),
+  checked against the bag when given; otherwise the bag's type picks the adapter.
+- ``convention``: ``"enu-flu"`` (REP-103, the default) or ``"ned-frd"``: the axes
+  the topic's vectors are given in; FLU vectors are turned into FRD at ingestion.
+- ``unit``: magnetometer ``T``/``mT``/``uT``/``nT``/``G``/``mG`` (default ``T``);
+  depth: a pressure unit (``Pa``, ``hPa``, ``kPa``, ``mbar``, ``bar``) for
+  pressure messages, a length unit (``m``, ``cm``, ``mm``) for depth messages.
+- ``time_offset_s``: added to every stamp of the topic (measurement time =
+  stamp + offset), seconds.
+- ``stamp``: ``"header"`` (default for stamped messages) or ``"log"`` (the bag's
+  receive time; the only choice for header-less messages).
+- depth only: ``field``: the float64 field holding the depth in a message that
+  is neither FluidPressure nor Float64 (e.g. ``field = "depth"``).
+- thrusters only: ``channels`` (indices into the message's array, one per
+  thruster), ``input_scale`` (multiplies the values, e.g. 100 for [-1, 1] inputs
+  and a vehicle in percent), and for ``mavros_msgs/RCOut`` ``pwm_neutral_us``
+  (default 1500) and ``pwm_per_unit_input`` (microseconds per input unit):
+  ``u = (pwm - pwm_neutral_us) / pwm_per_unit_input``.
+
+Adapter settings are kept in :attr:`TopicSpec.options` under their TOML key, so
+:func:`topics_to_toml` writes back exactly what :func:`parse_topics` read.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from enum import StrEnum
+from typing import Any
+
+from smoother.config.model import Convention, TopicSpec
+from smoother.config.tables import Table
+from smoother.config.units import Quantity, accepted_units, unit_factor
+from smoother.errors import ConfigError
+
+
+class Role(StrEnum):
+    """What a topic is used for; the value is its key in ``[topics]``."""
+
+    IMU = "imu"
+    MAGNETOMETER = "magnetometer"
+    DVL = "dvl"
+    DEPTH = "depth"
+    THRUSTERS = "thrusters"
+
+
+class Stamp(StrEnum):
+    """Which clock gives a topic's measurement time (before ``time_offset_s``)."""
+
+    HEADER = "header"
+    LOG = "log"
+
+
+_COMMON_KEYS = ("topic", "type", "convention", "time_offset_s", "stamp")
+_ROLE_KEYS: dict[Role, tuple[str, ...]] = {
+    Role.IMU: (),
+    Role.MAGNETOMETER: ("unit",),
+    Role.DVL: (),
+    Role.DEPTH: ("unit", "field"),
+    Role.THRUSTERS: ("topics", "channels", "input_scale", "pwm_neutral_us", "pwm_per_unit_input"),
+}
+_TYPE_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/(msg/)?[A-Za-z][A-Za-z0-9_]*$")
+_FIELD_RE = re.compile(r"^[a-z][a-z0-9_]*(\.[a-z][a-z0-9_]*)*$")
+
+
+def normalise_msgtype(msgtype: str) -> str:
+    """``pkg/Name`` -> ``pkg/msg/Name`` (the spelling rosbags uses for ROS 1 and ROS 2)."""
+    package, *rest = msgtype.split("/")
+    return f"{package}/msg/{rest[-1]}"
+
+
+def parse_topics(table: dict[str, Any], source: str) -> dict[str, TopicSpec]:
+    """Validate the ``[topics]`` section of ``source`` into one :class:`TopicSpec` per role.
+
+    Raises :class:`ConfigError` (one line: ``FILE: topics.ROLE.KEY: PROBLEM``) for
+    an unknown role or key, a wrong value, or a missing ``[topics.imu]``.
+    """
+    root = Table(table, "topics", source)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: topics: must be a table of roles ([topics.imu], ...)")
+    roles = ", ".join(r.value for r in Role)
+    for name in table:
+        if name not in Role.__members__.values():
+            raise root.error(name, f"is not a role: use one of {roles}")
+    if Role.IMU.value not in table:
+        raise root.error("imu", "missing: every mission needs [topics.imu] (topic = ...)")
+    return {
+        role.value: _parse_role(role, table[role.value], root)
+        for role in Role
+        if role.value in table
+    }
+
+
+def _parse_role(role: Role, data: Any, root: Table) -> TopicSpec:
+    t = root.subtable_of(role.value, data)
+    allowed = _COMMON_KEYS + _ROLE_KEYS[role]
+    for key in data:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            hint = f'did you mean "{close[0]}"?' if close else f"use {', '.join(allowed)}"
+            raise t.error(key, f"is not a key of [topics.{role.value}]: {hint}")
+    options: dict[str, object] = {}
+    topic = _topic(role, t, options)
+    msgtype = _msgtype(role, t)
+    convention = Convention(
+        t.choice("convention", tuple(c.value for c in Convention), default="enu-flu")
+    )
+    unit = _unit(role, t)
+    offset_s = t.number("time_offset_s", unit="s", default=0.0) if t.has("time_offset_s") else 0.0
+    if t.has("stamp"):
+        options["stamp"] = t.choice("stamp", tuple(s.value for s in Stamp))
+    if role is Role.DEPTH and t.has("field"):
+        field_name = t.string("field")
+        if not _FIELD_RE.match(field_name):
+            raise t.error("field", f"must be a field name like depth or data, got {field_name!r}")
+        options["field"] = field_name
+    if role is Role.THRUSTERS:
+        _thruster_options(t, msgtype, options)
+    t.finish()
+    return TopicSpec(
+        role=role.value,
+        topic=topic,
+        msgtype=msgtype,
+        convention=convention,
+        unit=unit,
+        time_offset_ns=round(offset_s * 1e9),
+        options=options,
+    )
+
+
+def _topic(role: Role, t: Table, options: dict[str, object]) -> str:
+    if role is Role.THRUSTERS and t.has("topics"):
+        if t.has("topic"):
+            raise t.error("topics", 'give either topic = "..." or topics = [...], not both')
+        value = t.raw("topics")
+        if (
+            not isinstance(value, list)
+            or not value
+            or not all(isinstance(v, str) and v.strip() for v in value)
+        ):
+            raise t.error("topics", f"must be a non-empty list of topic names, got {value!r}")
+        if len(set(value)) != len(value):
+            raise t.error("topics", f"lists a topic twice: {value!r}")
+        options["topics"] = list(value)
+        return str(value[0])
+    if not t.has("topic"):
+        hint = " (or topics = [...], one per thruster)" if role is Role.THRUSTERS else ""
+        raise t.error("topic", f'missing: add topic = "/name"{hint}')
+    return t.string("topic")
+
+
+def _msgtype(role: Role, t: Table) -> str | None:
+    if not t.has("type"):
+        return None
+    value = t.string("type")
+    if not _TYPE_RE.match(value):
+        raise t.error("type", f"must look like package/msg/Name, got {value!r}")
+    msgtype = normalise_msgtype(value)
+    from smoother.bag.adapters import types_for_role
+
+    known = types_for_role(role)
+    if msgtype not in known and not (role is Role.DEPTH and t.has("field")):
+        listing = ", ".join(known)
+        hint = ' (or give field = "NAME" for a message with a float64 depth field)'
+        raise t.error(
+            "type",
+            f"{msgtype} cannot feed {role.value}: use one of {listing}"
+            + (hint if role is Role.DEPTH else ""),
+        )
+    return msgtype
+
+
+def _unit(role: Role, t: Table) -> str | None:
+    if role not in (Role.MAGNETOMETER, Role.DEPTH) or not t.has("unit"):
+        return None
+    unit = t.string("unit").strip()
+    if role is Role.MAGNETOMETER:
+        if unit_factor(Quantity.MAGNETIC_FIELD, unit) is None:
+            raise t.error(
+                "unit",
+                f"{unit!r} is not a magnetic field unit: use {accepted_units(Quantity.MAGNETIC_FIELD)}",
+            )
+        return unit
+    if unit_factor(Quantity.PRESSURE, unit) is None and unit_factor(Quantity.LENGTH, unit) is None:
+        raise t.error(
+            "unit",
+            f"{unit!r} is neither a pressure unit ({accepted_units(Quantity.PRESSURE)}) nor a "
+            f"depth unit ({accepted_units(Quantity.LENGTH)})",
+        )
+    return unit
+
+
+def _thruster_options(t: Table, msgtype: str | None, options: dict[str, object]) -> None:
+    if t.has("channels"):
+        value = t.raw("channels")
+        if (
+            not isinstance(value, list)
+            or not value
+            or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in value)
+        ):
+            raise t.error(
+                "channels", f"must be a non-empty list of indices >= 0 (0 = first), got {value!r}"
+            )
+        if len(set(value)) != len(value):
+            raise t.error("channels", f"uses a channel twice: {value!r}")
+        options["channels"] = list(value)
+    if t.has("input_scale"):
+        scale = t.number("input_scale", unit="input units per message unit")
+        if scale == 0.0:
+            raise t.error("input_scale", "must not be zero")
+        options["input_scale"] = scale
+    if t.has("pwm_neutral_us"):
+        options["pwm_neutral_us"] = t.number("pwm_neutral_us", unit="microseconds", positive=True)
+    if t.has("pwm_per_unit_input"):
+        per_unit = t.number("pwm_per_unit_input", unit="microseconds per input unit")
+        if per_unit == 0.0 or not math.isfinite(per_unit):
+            raise t.error("pwm_per_unit_input", "must be a non-zero number of microseconds")
+        options["pwm_per_unit_input"] = per_unit
+    is_rcout = msgtype == "mavros_msgs/msg/RCOut"
+    pwm_keys = [k for k in ("pwm_neutral_us", "pwm_per_unit_input") if k in options]
+    if pwm_keys and msgtype is not None and not is_rcout:
+        raise t.error(pwm_keys[0], f"only applies to mavros_msgs/msg/RCOut, not {msgtype}")
+    if is_rcout and "pwm_per_unit_input" not in options:
+        raise t.error(
+            "pwm_per_unit_input",
+            "missing: RCOut carries PWM microseconds; give the microseconds per input unit "
+            "(e.g. 400 for inputs in [-1, 1] on 1100-1900 us)",
+        )
+    if is_rcout and "channels" not in options:
+        raise t.error("channels", "missing: RCOut needs the PWM channel index of each thruster")
+    if "topics" in options and msgtype is not None and msgtype != _FLOAT_STAMPED:
+        raise t.error("topics", f"one topic per thruster needs {_FLOAT_STAMPED}, not {msgtype}")
+
+
+_FLOAT_STAMPED = "uuv_gazebo_ros_plugins_msgs/msg/FloatStamped"
+
+
+def topics_to_toml(topics: dict[str, TopicSpec]) -> dict[str, Any]:
+    """The ``[topics]`` tables that :func:`parse_topics` reads back to ``topics``."""
+    document: dict[str, Any] = {}
+    for role, spec in topics.items():
+        table: dict[str, Any] = {}
+        if "topics" not in spec.options:
+            table["topic"] = spec.topic
+        if spec.msgtype is not None:
+            table["type"] = spec.msgtype
+        table["convention"] = spec.convention.value
+        if spec.unit is not None:
+            table["unit"] = spec.unit
+        if spec.time_offset_ns:
+            table["time_offset_s"] = spec.time_offset_ns * 1e-9
+        table.update(spec.options)
+        document[role] = table
+    return document
