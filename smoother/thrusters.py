@@ -40,7 +40,8 @@ def force_curve(coefficients: tuple[float, ...], u: ArrayLike) -> FloatArray:
     polynomial = np.zeros_like(magnitude)
     for c in reversed(coefficients):  # Horner in |u|: |u| (c_1 + |u| (c_2 + ...))
         polynomial = (polynomial + c) * magnitude
-    return np.sign(u_arr) * polynomial
+    result: FloatArray = np.sign(u_arr) * polynomial
+    return result
 
 
 def force_curve_derivative(coefficients: tuple[float, ...], u: ArrayLike) -> FloatArray:
@@ -50,7 +51,7 @@ def force_curve_derivative(coefficients: tuple[float, ...], u: ArrayLike) -> Flo
     at ``u = 0`` too (where it is ``c_1``).
     """
     magnitude = np.abs(np.asarray(u, dtype=float))
-    derivative = np.zeros_like(magnitude)
+    derivative: FloatArray = np.zeros_like(magnitude)
     for k in range(len(coefficients), 0, -1):
         derivative = derivative * magnitude + k * coefficients[k - 1]
     return derivative
@@ -97,9 +98,7 @@ class ThrusterBank:
             forces[..., i] = force_curve(thruster.force_coefficients, u_clipped[..., i])
         return forces
 
-    def lag_step(
-        self, force_state: ArrayLike, force_target: ArrayLike, dt: float
-    ) -> FloatArray:
+    def lag_step(self, force_state: ArrayLike, force_target: ArrayLike, dt: float) -> FloatArray:
         """Advance the first-order lag ``T f_dot = target - f`` by ``dt`` s, exactly.
 
         ``f + (target - f) (1 - exp(-dt / T))`` per thruster, for a target held

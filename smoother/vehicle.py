@@ -1,0 +1,414 @@
+"""Six-degree-of-freedom hydrodynamic model of an underwater vehicle (paper section IV).
+
+SNAME / Fossen form, body ``b`` = FRD (x forward, y starboard, z down), world
+``n`` = local NED. The state is the pose ``eta = [p_n; q_nb_wxyz]`` and the
+body velocity ``nu = [u, v, w, p, q, r]`` (m/s, rad/s). With a constant,
+irrotational water current ``c_n`` (NED, m/s) the relative (through-water)
+velocity is
+
+    nu_r = nu - [R_bn c_n; 0]
+
+and the dynamics are (Fossen 2011, property 8.1; paper eq. 5b with the
+current taken out of the disturbance)
+
+    M nu_r_dot + C(nu_r) nu_r + D(nu_r) nu_r + g(q) = tau              (eq. 5b)
+
+which holds because a constant current does no work on the rigid body:
+``M_RB nu_dot + C_RB(nu) nu = M_RB nu_r_dot + C_RB(nu_r) nu_r``. The model
+therefore propagates ``nu_r``; the velocity over ground follows from
+``v_b = v_r + R_bn c_n``, ``p_n_dot = R_nb v_r + c_n``, and the inertial
+acceleration of the body origin is ``a_b = v_r_dot + omega_b x v_r`` (the
+current adds none). With no current ``nu_r = nu``.
+
+Terms:
+- ``M = M_RB + M_A``: ``M_RB = [[m I, -m S(r_g)], [m S(r_g), I_o]]`` with
+  ``I_o = I_cg - m S(r_g)^2`` (inertia about the body origin), ``M_A`` the
+  configured 6x6 added mass (eq. 10 when diagonal).
+- ``C(nu)``: eqs. 11-12 built from the symmetrised total ``M``; it is
+  skew-symmetric, so ``nu^T C(nu) nu = 0``.
+- ``D(nu) = diag(d_l) + diag(d_q |nu|)`` (eqs. 16-18), positive magnitudes.
+- ``g(q) = -[f_g + f_b; r_g x f_g + r_b x f_b]`` with ``f_g = R_bn [0, 0, W]``
+  at the CG ``r_g`` and ``f_b = -R_bn [0, 0, B]`` at the CB ``r_b`` (eqs. 13-15
+  generalised to a non-neutral vehicle with both centres off the origin). In
+  SNAME ``g`` sits on the left-hand side, hence the minus sign.
+
+The paper's prose puts ``v`` to port and ``w`` upwards, which contradicts the
+SNAME notation its equations use (``R_be [0, 0, m g]`` is gravity along +z, i.e.
+down); hydronav follows SNAME: FRD. Eq. 15 prints the moment row as
+``g2,B + g2,B``; it is ``g2,G + g2,B`` (``g2,G = 0`` for a CG at the origin).
+
+Quaternion functions here use the rotation polynomial of
+:func:`smoother.rotations.quat_wxyz_to_R` *without* normalising ``q``, so that
+the analytic Jacobians from :func:`smoother.rotations.quat_wxyz_to_R_d_q` are
+exact derivatives of what is evaluated; for a unit ``q`` it is the rotation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.config.model import Vehicle
+from smoother.errors import ConfigError, ScenarioError
+from smoother.rotations import quat_omega_matrix, quat_wxyz_to_R, quat_wxyz_to_R_d_q, skew
+from smoother.thrusters import ThrusterBank
+
+FloatArray = NDArray[np.float64]
+
+_SYMMETRY_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """Effects a truth vehicle has and the navigation model lacks (all off by default).
+
+    - ``added_mass_offdiag``: symmetric 6x6 with zero diagonal, added to ``M_A``
+      (SI: kg, kg m, kg m^2).
+    - ``linear_damping_coupling``: 6x6 added to ``D`` (N s/m, N s, N m s).
+    - ``quadratic_damping_speed_gain`` ``k_s`` (s/m): every quadratic damping term
+      is scaled by ``1 + k_s |v_r|`` with ``|v_r|`` the translational speed
+      through the water.
+    - ``thrust_loss_per_speed`` ``k_t`` (s/m): thruster ``i``'s force is scaled by
+      ``max(0, 1 - k_t max(0, d_i . v_r))`` (inflow along the thrust axis).
+    - ``thruster_time_constant`` (s): replaces every thruster's time constant.
+    """
+
+    added_mass_offdiag: FloatArray = field(default_factory=lambda: np.zeros((6, 6)))
+    linear_damping_coupling: FloatArray = field(default_factory=lambda: np.zeros((6, 6)))
+    quadratic_damping_speed_gain: float = 0.0
+    thrust_loss_per_speed: float = 0.0
+    thruster_time_constant: float | None = None
+
+    def __post_init__(self) -> None:
+        added = np.asarray(self.added_mass_offdiag, dtype=float)
+        coupling = np.asarray(self.linear_damping_coupling, dtype=float)
+        if added.shape != (6, 6) or coupling.shape != (6, 6):
+            raise ScenarioError(
+                "mismatch: added_mass_offdiag and linear_damping_coupling must be 6x6"
+            )
+        if not np.allclose(added, added.T, atol=_SYMMETRY_TOLERANCE) or np.any(np.diag(added)):
+            raise ScenarioError(
+                "mismatch: added_mass_offdiag must be symmetric with a zero diagonal"
+            )
+        if self.quadratic_damping_speed_gain < 0.0 or self.thrust_loss_per_speed < 0.0:
+            raise ScenarioError(
+                "mismatch: quadratic_damping_speed_gain and thrust_loss_per_speed must be >= 0"
+            )
+        if self.thruster_time_constant is not None and self.thruster_time_constant < 0.0:
+            raise ScenarioError("mismatch: thruster_time_constant must be >= 0 s")
+
+
+@dataclass(frozen=True)
+class SurgeParameters:
+    """Decoupled surge model ``m_x u_r_dot = X - d_l u_r - d_q |u_r| u_r``.
+
+    ``mass_x`` = ``M[0, 0]`` (kg, rigid body plus added mass), ``linear_drag``
+    (N s/m), ``quadratic_drag`` (N s^2/m^2).
+    """
+
+    mass_x: float
+    linear_drag: float
+    quadratic_drag: float
+
+
+class NuDotJacobians(NamedTuple):
+    """Partial derivatives of ``nu_r_dot`` (eq. 8b)."""
+
+    D_nudot_nu: FloatArray  # (6, 6), d nu_r_dot / d nu_r
+    D_nudot_q: FloatArray  # (6, 4), d nu_r_dot / d q_nb_wxyz (un-normalised)
+    D_nudot_tau: FloatArray  # (6, 6), = M_inv
+
+
+class EtaDotJacobians(NamedTuple):
+    """Partial derivatives of ``eta_dot = (R_nb v_b, 1/2 S(omega_b) q)`` (eq. 4)."""
+
+    D_pdot_q: FloatArray  # (3, 4)
+    D_pdot_nu: FloatArray  # (3, 6)
+    D_qdot_q: FloatArray  # (4, 4)
+    D_qdot_nu: FloatArray  # (4, 6)
+
+
+class HydrodynamicModel:
+    """``M nu_r_dot + C(nu_r) nu_r + D(nu_r) nu_r + g(q) = tau`` for one vehicle.
+
+    Without a :class:`Mismatch` it is the navigation model; with one, a truth
+    vehicle for simulation. ``thrusters`` carries the mismatch's time constant
+    when it sets one.
+    """
+
+    def __init__(self, vehicle: Vehicle, mismatch: Mismatch | None = None) -> None:
+        _validate_vehicle(vehicle)
+        self.vehicle: Vehicle = vehicle
+        self.mismatch: Mismatch = mismatch if mismatch is not None else Mismatch()
+        thrusters = vehicle.thrusters
+        if self.mismatch.thruster_time_constant is not None:
+            thrusters = tuple(
+                dataclasses.replace(t, time_constant=self.mismatch.thruster_time_constant)
+                for t in thrusters
+            )
+        self.thrusters: ThrusterBank = ThrusterBank(thrusters)
+
+        r_g = np.asarray(vehicle.r_b_cg, dtype=float)
+        r_b = np.asarray(vehicle.r_b_cb, dtype=float)
+        self.M_RB: FloatArray = rigid_body_mass_matrix(
+            vehicle.mass, np.asarray(vehicle.inertia_cg, dtype=float), r_g
+        )
+        self.M_A: FloatArray = np.asarray(vehicle.added_mass, dtype=float) + np.asarray(
+            self.mismatch.added_mass_offdiag, dtype=float
+        )
+        self.M: FloatArray = self.M_RB + self.M_A
+        M_sym = 0.5 * (self.M + self.M.T)
+        if np.linalg.eigvalsh(M_sym)[0] <= 0.0:
+            raise ConfigError(
+                f"vehicle {vehicle.name!r}: mass plus added mass is not positive definite; "
+                "check mass, inertia_cg and added_mass"
+            )
+        self.M_inv: FloatArray = np.linalg.inv(self.M)
+        self._M_top = M_sym[:3, :]  # [M11 M12]
+        self._M_bottom = M_sym[3:, :]  # [M21 M22]
+
+        self._linear = np.asarray(vehicle.linear_damping, dtype=float)
+        self._quadratic = np.asarray(vehicle.quadratic_damping, dtype=float)
+        self._coupling = np.asarray(self.mismatch.linear_damping_coupling, dtype=float)
+        self._speed_gain = float(self.mismatch.quadratic_damping_speed_gain)
+        linear_total = np.diag(self._linear) + self._coupling
+        if np.linalg.eigvalsh(0.5 * (linear_total + linear_total.T))[0] < -_SYMMETRY_TOLERANCE:
+            raise ScenarioError(
+                "mismatch: linear_damping_coupling makes the linear damping add energy; "
+                "reduce it until diag(linear_damping) + coupling is positive semi-definite"
+            )
+
+        # g(q) = -G z_b(q), z_b = R_bn [0, 0, 1]: G = [(W - B) I; W S(r_g) - B S(r_b)].
+        weight, buoyancy = vehicle.weight, vehicle.buoyancy
+        self._G = np.vstack(
+            [(weight - buoyancy) * np.eye(3), weight * skew(r_g) - buoyancy * skew(r_b)]
+        )
+
+    def coriolis(self, nu_r: FloatArray) -> FloatArray:
+        """``C(nu) = [[0, -S(a)], [-S(a), -S(b)]]``, ``a = M11 nu1 + M12 nu2``,
+        ``b = M21 nu1 + M22 nu2`` from the symmetrised ``M`` (eqs. 11-12), (6, 6)."""
+        a = self._M_top @ nu_r
+        b = self._M_bottom @ nu_r
+        C = np.zeros((6, 6))
+        C[:3, 3:] = -skew(a)
+        C[3:, :3] = -skew(a)
+        C[3:, 3:] = -skew(b)
+        return C
+
+    def damping(self, nu_r: FloatArray) -> FloatArray:
+        """``D(nu) = diag(d_l + d_q |nu| (1 + k_s |v_r|)) + D_coupling`` (eqs. 16-18), (6, 6)."""
+        result: FloatArray = np.diag(self._damping_diagonal(nu_r)) + self._coupling
+        return result
+
+    def restoring(self, q_nb_wxyz: FloatArray) -> FloatArray:
+        """Hydrostatic ``g(q) = -[f_g + f_b; r_g x f_g + r_b x f_b]`` (N, N m), (6,)."""
+        result: FloatArray = -self._G @ _down_b(q_nb_wxyz)
+        return result
+
+    def thrust_tau(self, forces: FloatArray, nu_r: FloatArray) -> FloatArray:
+        """Generalised thrust (6,) of thruster forces (n,) (N) at relative velocity ``nu_r``.
+
+        Applies the mismatch's thrust loss ``max(0, 1 - k_t max(0, d_i . v_r))`` per
+        thruster; without it this is :meth:`ThrusterBank.tau`.
+        """
+        k_t = self.mismatch.thrust_loss_per_speed
+        f = np.asarray(forces, dtype=float)
+        if k_t > 0.0:
+            inflow = np.maximum(0.0, self.thrusters.allocation_b[:3, :].T @ nu_r[:3])
+            f = f * np.maximum(0.0, 1.0 - k_t * inflow)
+        return self.thrusters.tau(f)
+
+    def nu_dot(self, nu_r: FloatArray, q_nb_wxyz: FloatArray, tau: FloatArray) -> FloatArray:
+        """``nu_r_dot = M^-1 (tau - C(nu_r) nu_r - D(nu_r) nu_r - g(q))`` (eq. 8b), (6,).
+
+        m/s^2 and rad/s^2, body FRD. This is the derivative of the relative
+        velocity; over ground ``v_b_dot = v_r_dot - omega_b x (R_bn c_n)``.
+        """
+        nu = np.asarray(nu_r, dtype=float)
+        rhs = (
+            np.asarray(tau, dtype=float)
+            - self._coriolis_force(nu)
+            - self._damping_diagonal(nu) * nu
+            - self._coupling @ nu
+            + self._G @ _down_b(q_nb_wxyz)
+        )
+        result: FloatArray = self.M_inv @ rhs
+        return result
+
+    def nu_dot_jacobians(
+        self, nu_r: FloatArray, q_nb_wxyz: FloatArray, tau: FloatArray
+    ) -> NuDotJacobians:
+        """Analytic ``(d nu_r_dot/d nu_r, d nu_r_dot/d q_wxyz, d nu_r_dot/d tau)``.
+
+        ``d(C(nu) nu)/d nu = [[S(nu2) A - S(a) E2], [S(nu1) A - S(a) E1 + S(nu2) B - S(b) E2]]``
+        with ``A = [M11 M12]``, ``B = [M21 M22]``, ``E1 = [I 0]``, ``E2 = [0 I]``;
+        ``d(d_q |x| x)/dx = 2 d_q |x|`` (one-sided at 0); the speed gain adds
+        ``d_q |nu| nu k_s v_r^T / |v_r|``. ``d g/d q = -G dz_b/dq`` with
+        ``z_b = R_bn e_3`` differentiated through ``quat_wxyz_to_R_d_q``. ``tau``
+        enters linearly, so the third Jacobian is ``M_inv`` for any ``tau``.
+        """
+        nu = np.asarray(nu_r, dtype=float)
+        D_cor_nu = self._coriolis_force_jacobian(nu)
+        D_damp_nu = self._damping_force_jacobian(nu)
+        D_z_q = quat_wxyz_to_R_d_q(np.asarray(q_nb_wxyz, dtype=float))[2, :, :]
+        return NuDotJacobians(
+            D_nudot_nu=-self.M_inv @ (D_cor_nu + D_damp_nu),
+            D_nudot_q=self.M_inv @ self._G @ D_z_q,
+            D_nudot_tau=self.M_inv.copy(),
+        )
+
+    def surge_parameters(self) -> SurgeParameters:
+        """The decoupled surge model used by the smoother's surge factor."""
+        return SurgeParameters(
+            mass_x=float(self.M[0, 0]),
+            linear_drag=float(self._linear[0]),
+            quadratic_drag=float(self._quadratic[0]),
+        )
+
+    def _damping_diagonal(self, nu: FloatArray) -> FloatArray:
+        scale = 1.0 + self._speed_gain * _norm3(nu)
+        result: FloatArray = self._linear + self._quadratic * np.abs(nu) * scale
+        return result
+
+    def _coriolis_force(self, nu: FloatArray) -> FloatArray:
+        """``C(nu) nu = [nu2 x a; nu1 x a + nu2 x b]`` without forming ``C``."""
+        a = self._M_top @ nu
+        b = self._M_bottom @ nu
+        v, w = nu[:3], nu[3:]
+        return np.concatenate([_cross(w, a), _cross(v, a) + _cross(w, b)])
+
+    def _coriolis_force_jacobian(self, nu: FloatArray) -> FloatArray:
+        a = self._M_top @ nu
+        b = self._M_bottom @ nu
+        S_v, S_w, S_a, S_b = skew(nu[:3]), skew(nu[3:]), skew(a), skew(b)
+        J = np.empty((6, 6))
+        J[:3, :] = S_w @ self._M_top
+        J[:3, 3:] -= S_a
+        J[3:, :] = S_v @ self._M_top + S_w @ self._M_bottom
+        J[3:, :3] -= S_a
+        J[3:, 3:] -= S_b
+        return J
+
+    def _damping_force_jacobian(self, nu: FloatArray) -> FloatArray:
+        speed = _norm3(nu)
+        scale = 1.0 + self._speed_gain * speed
+        J: FloatArray = (
+            np.diag(self._linear + 2.0 * self._quadratic * np.abs(nu) * scale) + self._coupling
+        )
+        if self._speed_gain > 0.0 and speed > 0.0:
+            D_scale_nu = np.zeros(6)
+            D_scale_nu[:3] = self._speed_gain * nu[:3] / speed
+            J += np.outer(self._quadratic * np.abs(nu) * nu, D_scale_nu)
+        return J
+
+
+def rigid_body_mass_matrix(mass: float, inertia_cg: FloatArray, r_b_cg: FloatArray) -> FloatArray:
+    """Fossen's ``M_RB = [[m I, -m S(r_g)], [m S(r_g), I_cg - m S(r_g)^2]]`` about the origin."""
+    S_g = skew(r_b_cg)
+    return np.block([[mass * np.eye(3), -mass * S_g], [mass * S_g, inertia_cg - mass * S_g @ S_g]])
+
+
+def eta_dot(
+    p_n: FloatArray, q_nb_wxyz: FloatArray, nu: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Kinematics (eqs. 4, 8a): ``(p_n_dot, q_dot) = (R_nb v_b, 1/2 S(omega_b) q)``.
+
+    ``p_n`` (m, NED) completes ``eta``; the rates do not depend on it. Pass the
+    velocity over ground as ``nu`` for ``p_n_dot`` over ground (with a current:
+    ``R_nb v_r + c_n``). ``q_dot`` is for scalar-first ``q_nb`` (eq. 28).
+    """
+    if np.shape(p_n) != (3,):
+        raise ValueError(f"p_n must be a 3-vector (m, NED), got shape {np.shape(p_n)}")
+    q = np.asarray(q_nb_wxyz, dtype=float)
+    nu_arr = np.asarray(nu, dtype=float)
+    p_dot: FloatArray = _R_nb_polynomial(q) @ nu_arr[:3]
+    q_dot: FloatArray = 0.5 * quat_omega_matrix(nu_arr[3:]) @ q
+    return p_dot, q_dot
+
+
+def eta_dot_jacobians(q_nb_wxyz: FloatArray, nu: FloatArray) -> EtaDotJacobians:
+    """Analytic partials of :func:`eta_dot` (it does not depend on ``p_n``).
+
+    ``d(R v)/dq_k = (dR/dq_k) v``, ``d(R v)/d nu = [R, 0]``, ``d q_dot/d q = 1/2 S(omega)``,
+    ``d q_dot/d omega = 1/2 Xi(q)`` with ``S(omega) q = Xi(q) omega``.
+    """
+    q = np.asarray(q_nb_wxyz, dtype=float)
+    nu_arr = np.asarray(nu, dtype=float)
+    w, x, y, z = q
+    xi = np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
+    D_pdot_nu = np.zeros((3, 6))
+    D_pdot_nu[:, :3] = _R_nb_polynomial(q)
+    D_qdot_nu = np.zeros((4, 6))
+    D_qdot_nu[:, 3:] = 0.5 * xi
+    return EtaDotJacobians(
+        D_pdot_q=np.einsum("ijk,j->ik", quat_wxyz_to_R_d_q(q), nu_arr[:3]),
+        D_pdot_nu=D_pdot_nu,
+        D_qdot_q=0.5 * quat_omega_matrix(nu_arr[3:]),
+        D_qdot_nu=D_qdot_nu,
+    )
+
+
+def body_acceleration(nu_r: FloatArray, nu_r_dot: FloatArray) -> FloatArray:
+    """Inertial acceleration of the body origin in body axes, ``a_b = v_r_dot + omega_b x v_r``.
+
+    m/s^2, the ``a_b`` of the accelerometer model (eq. 27b, 32). A constant
+    current adds no acceleration, so the relative velocity gives it exactly.
+    """
+    return np.asarray(nu_r_dot[:3], dtype=float) + _cross(nu_r[3:], nu_r[:3])
+
+
+def _R_nb_polynomial(q_wxyz: FloatArray) -> FloatArray:
+    """The rotation polynomial of ``quat_wxyz_to_R`` at ``q`` as given (not normalised).
+
+    Its diagonal is 1 plus a homogeneous quadratic and the rest homogeneous
+    quadratics, so with ``s = |q|^2``: ``R_poly(q) = s R(q / |q|) + (1 - s) I``.
+    """
+    s = float(q_wxyz @ q_wxyz)
+    result: FloatArray = s * quat_wxyz_to_R(q_wxyz) + (1.0 - s) * np.eye(3)
+    return result
+
+
+def _down_b(q_wxyz: FloatArray) -> FloatArray:
+    """``z_b = R_bn [0, 0, 1]``: the third row of the rotation polynomial at ``q``."""
+    w, x, y, z = q_wxyz
+    return np.array([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)])
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _norm3(nu: FloatArray) -> float:
+    return float(np.sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2]))
+
+
+def _validate_vehicle(vehicle: Vehicle) -> None:
+    where = f"vehicle {vehicle.name!r}"
+    shapes = {
+        "inertia_cg": (vehicle.inertia_cg, (3, 3)),
+        "r_b_cg": (vehicle.r_b_cg, (3,)),
+        "r_b_cb": (vehicle.r_b_cb, (3,)),
+        "added_mass": (vehicle.added_mass, (6, 6)),
+        "linear_damping": (vehicle.linear_damping, (6,)),
+        "quadratic_damping": (vehicle.quadratic_damping, (6,)),
+    }
+    for key, (value, shape) in shapes.items():
+        if np.shape(value) != shape:
+            raise ConfigError(f"{where}: {key} must have shape {shape}, got {np.shape(value)}")
+    if vehicle.mass <= 0.0 or vehicle.displaced_volume < 0.0:
+        raise ConfigError(f"{where}: mass must be > 0 kg and displaced_volume >= 0 m^3")
+    if vehicle.gravity <= 0.0 or vehicle.water_density <= 0.0:
+        raise ConfigError(f"{where}: gravity and water_density must be positive")
+    if np.any(np.asarray(vehicle.linear_damping) < 0.0) or np.any(
+        np.asarray(vehicle.quadratic_damping) < 0.0
+    ):
+        raise ConfigError(
+            f"{where}: linear_damping and quadratic_damping are positive magnitudes "
+            "(-X_u, -X_u|u|, ...); make every entry >= 0"
+        )
