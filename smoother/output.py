@@ -33,6 +33,7 @@ def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     try:
         parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=parent))
+        staging.chmod(0o755)  # mkdtemp makes it private; the result is an ordinary folder
     except OSError as err:
         raise OutputError(f"cannot create output folder {path}: {err.strerror}") from err
     try:

@@ -29,12 +29,23 @@ class TumTrajectory:
 
 
 def format_tum(
-    t_ns: NDArray[np.int64], p_n: NDArray[np.float64], q_nb_wxyz: NDArray[np.float64]
+    t_ns: NDArray[np.int64],
+    p_n: NDArray[np.float64],
+    q_nb_wxyz: NDArray[np.float64],
+    *,
+    header: bool = True,
 ) -> str:
-    """TUM text for stamps (ns), NED positions (N, 3) and quaternions wxyz (N, 4)."""
+    """TUM text for stamps (ns), NED positions (N, 3) and quaternions wxyz (N, 4).
+
+    ``header=False`` leaves out the comment line (for appending chunks to a file).
+    """
     q_xyzw = wxyz_to_xyzw(np.asarray(q_nb_wxyz))
     seconds = np.asarray(t_ns, dtype=np.int64)
-    lines = ["# t x y z qx qy qz qw  (t: header stamp, s; p_n: NED, m; q_nb_xyzw: body to NED)"]
+    lines = (
+        ["# t x y z qx qy qz qw  (t: header stamp, s; p_n: NED, m; q_nb_xyzw: body to NED)"]
+        if header
+        else []
+    )
     for t, p, q in zip(seconds.tolist(), np.asarray(p_n).tolist(), q_xyzw.tolist(), strict=True):
         lines.append(
             f"{t // 1_000_000_000}.{t % 1_000_000_000:09d} "

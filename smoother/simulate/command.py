@@ -1,0 +1,155 @@
+"""``hydronav simulate``: write a simulated ROV mission (ROS bag + truth) to a folder."""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import click
+
+from smoother.errors import ScenarioError
+from smoother.simulate.options import TRUTH_FILE_RATE_HZ, BagFormat, DvlMessage
+from smoother.simulate.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from smoother.simulate.recording import MissionSummary
+
+_Choice = TypeVar("_Choice", BagFormat, DvlMessage)
+
+
+@click.command("simulate")
+@click.option(
+    "--scenario",
+    "scenario",
+    required=True,
+    help=f"Scenario to fly: {', '.join(sorted(SCENARIOS))}.",
+)
+@click.option("--seed", type=int, required=True, help="Seed of every random error (>= 0).")
+@click.option(
+    "--duration",
+    "duration_s",
+    type=float,
+    default=None,
+    help="Mission length in seconds (default: the scenario's; longer repeats its legs).",
+)
+@click.option(
+    "--format",
+    "bag_format",
+    default=BagFormat.ROS2_MCAP.value,
+    show_default=True,
+    help="Bag format: ros1 (a .bag), ros2-sqlite3, ros2-mcap (zstd chunks).",
+)
+@click.option(
+    "--perfect-sensors",
+    is_flag=True,
+    help="No noise, biases, DVL faults or transport delays.",
+)
+@click.option(
+    "--no-mismatch",
+    is_flag=True,
+    help="Truth vehicle = navigation model (no added coupling, lag or thrust loss).",
+)
+@click.option(
+    "--dvl-message",
+    default=DvlMessage.TWIST.value,
+    show_default=True,
+    help="DVL message: TwistWithCovarianceStamped on /dvl/twist, or the A50 driver's on /dvl/data.",
+)
+@click.option(
+    "--truth-rate",
+    "truth_rate_hz",
+    type=float,
+    default=TRUTH_FILE_RATE_HZ,
+    show_default=True,
+    help="Rate of truth.tum and truth.csv, Hz (must divide the integration rate).",
+)
+@click.option(
+    "--config",
+    "config_path",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Vehicle and sensor configuration (default: the packaged Falcon).",
+)
+@click.option(
+    "-o",
+    "--output",
+    "output",
+    type=click.Path(path_type=Path),
+    required=True,
+    help="Output folder (must not exist).",
+)
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar or summary.")
+def simulate(
+    *,
+    scenario: str,
+    seed: int,
+    duration_s: float | None,
+    bag_format: str,
+    perfect_sensors: bool,
+    no_mismatch: bool,
+    dvl_message: str,
+    truth_rate_hz: float,
+    config_path: Path | None,
+    output: Path,
+    quiet: bool,
+) -> None:
+    """Simulate a mission and write the bag, truth.tum, truth.csv, config.toml, scenario.json."""
+    from smoother.config.loader import load_config
+
+    config = None if config_path is None else load_config(config_path)
+    start = time.perf_counter()
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        summary = _run(
+            output,
+            scenario,
+            seed=seed,
+            duration_s=duration_s,
+            bag_format=_choice(BagFormat, bag_format, "--format"),
+            perfect_sensors=perfect_sensors,
+            mismatch=not no_mismatch,
+            config=config,
+            dvl_message=_choice(DvlMessage, dvl_message, "--dvl-message"),
+            truth_rate_hz=truth_rate_hz,
+            quiet=quiet,
+        )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if not quiet:
+        counts = ", ".join(f"{topic} {n}" for topic, n in summary.message_counts.items())
+        click.echo(
+            f"wrote {summary.folder} ({summary.info['duration_s']:g} s simulated in "
+            f"{time.perf_counter() - start:.1f} s): {counts}"
+        )
+
+
+def _choice(enum: type[_Choice], value: str, option: str) -> _Choice:
+    """The member of ``enum`` called ``value``; a one-line ScenarioError otherwise."""
+    try:
+        return enum(value)
+    except ValueError:
+        known = ", ".join(m.value for m in enum)
+        raise ScenarioError(f"unknown {option} {value!r}: choose one of {known}") from None
+
+
+def _exit_on_sigterm(signum: int, frame: FrameType | None) -> None:
+    """Turn SIGTERM into SystemExit so the staged output folder is removed on the way out."""
+    raise SystemExit(128 + signum)
+
+
+def _run(output: Path, scenario: str, *, quiet: bool, **options: Any) -> MissionSummary:
+    """``write_mission`` with a progress bar (one step per 30 s chunk)."""
+    from smoother.progress import Progress
+    from smoother.simulate.recording import write_mission
+
+    with Progress(enabled=not quiet) as progress:
+
+        def on_chunk(done: int, total: int) -> None:
+            if done == 1:
+                progress.stage("simulate", total=total)
+            progress.advance()
+
+        return write_mission(output, scenario, on_chunk=on_chunk, **options)

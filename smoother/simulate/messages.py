@@ -1,0 +1,269 @@
+"""ROS messages of the simulated recording (ROS 1 Noetic or ROS 2 Humble types).
+
+Conventions are those of a real ROV recording (REP-103): sensor vectors in
+each sensor's frame with FLU axes (``R_FLU_FRD @ x_frd``), SI units, header
+stamps = measurement time, the bag's log time = stamp + transport delay.
+
+- ``/imu/data`` (sensor_msgs/Imu): rates and specific force, frame ``imu_link``,
+  covariances diag(sigma^2), orientation unknown (``orientation_covariance[0] = -1``).
+- ``/imu/mag`` (sensor_msgs/MagneticField): tesla, covariance diag(sigma^2).
+- ``/dvl/twist`` (geometry_msgs/TwistWithCovarianceStamped): DVL-frame velocity,
+  linear covariance diag(sigma^2), angular diagonal -1 (unknown).
+- ``/dvl/data`` (waterlinked_a50_ros_driver/DVL, with ``--dvl-message a50``): as the
+  Water Linked A50 driver publishes it, invalid reports flagged.
+- ``/pressure`` (sensor_msgs/FluidPressure): absolute pressure, Pa, variance sigma^2.
+- ``/thrusters/input`` (std_msgs/Float64MultiArray): inputs in config order, no header.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from smoother.config.model import Config
+from smoother.rotations import R_FLU_FRD
+from smoother.simulate.measurements import SensorChunk, required_sensors
+from smoother.simulate.options import DvlMessage
+
+FloatArray = NDArray[np.float64]
+
+IMU_TOPIC = "/imu/data"
+MAG_TOPIC = "/imu/mag"
+DVL_TWIST_TOPIC = "/dvl/twist"
+DVL_A50_TOPIC = "/dvl/data"
+PRESSURE_TOPIC = "/pressure"
+THRUSTER_TOPIC = "/thrusters/input"
+
+IMU_TYPE = "sensor_msgs/msg/Imu"
+MAG_TYPE = "sensor_msgs/msg/MagneticField"
+TWIST_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
+A50_TYPE = "waterlinked_a50_ros_driver/msg/DVL"
+A50_BEAM_TYPE = "waterlinked_a50_ros_driver/msg/DVLBeam"
+PRESSURE_TYPE = "sensor_msgs/msg/FluidPressure"
+THRUSTER_TYPE = "std_msgs/msg/Float64MultiArray"
+
+#: Field lists of the Water Linked A50 ROS driver (waterlinked/dvl-a50-ros-driver).
+A50_MSG_DEFINITIONS = {
+    A50_TYPE: """std_msgs/Header header
+float64 time
+geometry_msgs/Vector3 velocity
+float64 fom
+float64 altitude
+DVLBeam[] beams
+bool velocity_valid
+int64 status
+string form
+""",
+    A50_BEAM_TYPE: """int64 id
+float64 velocity
+float64 distance
+float64 rssi
+float64 nsd
+bool valid
+""",
+}
+
+_FLU = np.diag(R_FLU_FRD)  # [1, -1, -1]: FRD components to FLU components
+
+
+def make_typestore(ros1: bool) -> Typestore:
+    """ROS 1 Noetic or ROS 2 Humble types plus the A50 driver's DVL messages."""
+    typestore = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    types: dict[str, Any] = {}
+    for name, text in A50_MSG_DEFINITIONS.items():
+        types.update(get_types_from_msg(text, name))
+    typestore.register(types)
+    return typestore
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One connection of the bag."""
+
+    topic: str
+    msgtype: str
+
+
+class MessageFactory:
+    """Builds and serialises the messages of sensor chunks, in ROS 1 or ROS 2 form.
+
+    ``serialize`` returns ``(log_ns, topic index, bytes)`` for every message of a
+    chunk; the topic index refers to :attr:`topics`.
+    """
+
+    def __init__(self, config: Config, dvl_message: DvlMessage, *, ros1: bool) -> None:
+        self.ros1 = ros1
+        self.typestore = make_typestore(ros1)
+        types = self.typestore.types
+        self._Header = types["std_msgs/msg/Header"]
+        self._Time = types["builtin_interfaces/msg/Time"]
+        self._Vector3 = types["geometry_msgs/msg/Vector3"]
+        self._Quaternion = types["geometry_msgs/msg/Quaternion"]
+        self._Twist = types["geometry_msgs/msg/Twist"]
+        self._TwistCov = types["geometry_msgs/msg/TwistWithCovariance"]
+        self._types = types
+        self.dvl_message = dvl_message
+        dvl_topic = (
+            Topic(DVL_TWIST_TOPIC, TWIST_TYPE)
+            if dvl_message is DvlMessage.TWIST
+            else Topic(DVL_A50_TOPIC, A50_TYPE)
+        )
+        self.topics = (
+            Topic(IMU_TOPIC, IMU_TYPE),
+            Topic(MAG_TOPIC, MAG_TYPE),
+            dvl_topic,
+            Topic(PRESSURE_TOPIC, PRESSURE_TYPE),
+            Topic(THRUSTER_TOPIC, THRUSTER_TYPE),
+        )
+        s = config.sensors
+        mag, dvl, depth = required_sensors(config)
+        self._imu_orientation_cov = np.zeros(9)
+        self._imu_orientation_cov[0] = -1.0
+        self._gyro_cov = np.diag(np.full(3, s.imu.gyro_sigma**2)).ravel()
+        self._accel_cov = np.diag(np.full(3, s.imu.accel_sigma**2)).ravel()
+        self._mag_cov = np.diag(np.full(3, mag.noise_sigma**2)).ravel()
+        twist_cov = np.zeros((6, 6))
+        twist_cov[:3, :3] = np.eye(3) * dvl.noise_sigma**2
+        twist_cov[3:, 3:] = -np.eye(3)
+        self._twist_cov = twist_cov.ravel()
+        self._pressure_variance = depth.noise_sigma**2
+        n = len(config.vehicle.thrusters)
+        self._layout = types["std_msgs/msg/MultiArrayLayout"](
+            dim=[types["std_msgs/msg/MultiArrayDimension"](label="thrusters", size=n, stride=n)],
+            data_offset=0,
+        )
+        self._seq = [0] * len(self.topics)
+        self._serialize: Callable[[object, str], memoryview] = (
+            self.typestore.serialize_ros1 if ros1 else self.typestore.serialize_cdr
+        )
+
+    def _header(self, index: int, t_ns: int, frame_id: str) -> Any:
+        stamp = self._Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+        if self.ros1:
+            self._seq[index] += 1
+            return self._Header(seq=self._seq[index], stamp=stamp, frame_id=frame_id)
+        return self._Header(stamp=stamp, frame_id=frame_id)
+
+    def _vector(self, v: list[float]) -> Any:
+        return self._Vector3(x=v[0], y=v[1], z=v[2])
+
+    def serialize(self, chunk: SensorChunk) -> list[tuple[int, int, bytes]]:
+        """All messages of ``chunk`` as (log time ns, topic index, serialised bytes)."""
+        out: list[tuple[int, int, bytes]] = []
+        self._imu_messages(chunk, out)
+        self._dvl_messages(chunk, out)
+        self._pressure_messages(chunk, out)
+        self._thruster_messages(chunk, out)
+        return out
+
+    def _imu_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
+        imu, mag = self._types[IMU_TYPE], self._types[MAG_TYPE]
+        c = chunk.imu
+        identity = self._Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        rows = zip(
+            c.t_ns.tolist(),
+            c.log_ns.tolist(),
+            (c.omega_imu * _FLU).tolist(),
+            (c.f_imu * _FLU).tolist(),
+            strict=True,
+        )
+        for t, log, omega, f in rows:
+            msg = imu(
+                header=self._header(0, t, "imu_link"),
+                orientation=identity,
+                orientation_covariance=self._imu_orientation_cov,
+                angular_velocity=self._vector(omega),
+                angular_velocity_covariance=self._gyro_cov,
+                linear_acceleration=self._vector(f),
+                linear_acceleration_covariance=self._accel_cov,
+            )
+            out.append((log, 0, bytes(self._serialize(msg, IMU_TYPE))))
+        m = chunk.mag
+        for t, log, field in zip(
+            m.t_ns.tolist(), m.log_ns.tolist(), (m.m_mag * _FLU).tolist(), strict=True
+        ):
+            field_msg = mag(
+                header=self._header(1, t, "imu_link"),
+                magnetic_field=self._vector(field),
+                magnetic_field_covariance=self._mag_cov,
+            )
+            out.append((log, 1, bytes(self._serialize(field_msg, MAG_TYPE))))
+
+    def _dvl_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
+        c = chunk.dvl
+        velocities = (c.v_dvl * _FLU).tolist()
+        if self.dvl_message is DvlMessage.TWIST:
+            twist = self._types[TWIST_TYPE]
+            zero = self._vector([0.0, 0.0, 0.0])
+            for t, log, v in zip(c.t_ns.tolist(), c.log_ns.tolist(), velocities, strict=True):
+                msg = twist(
+                    header=self._header(2, t, "dvl_link"),
+                    twist=self._TwistCov(
+                        twist=self._Twist(linear=self._vector(v), angular=zero),
+                        covariance=self._twist_cov,
+                    ),
+                )
+                out.append((log, 2, bytes(self._serialize(msg, TWIST_TYPE))))
+            return
+        report, beam = self._types[A50_TYPE], self._types[A50_BEAM_TYPE]
+        rows = zip(
+            c.t_ns.tolist(),
+            c.log_ns.tolist(),
+            velocities,
+            c.valid.tolist(),
+            c.altitude.tolist(),
+            c.beam_ranges.tolist(),
+            c.beam_velocities.tolist(),
+            c.fom.tolist(),
+            c.since_last_ms.tolist(),
+            strict=True,
+        )
+        for t, log, v, valid, altitude, ranges, beam_v, fom, since in rows:
+            beams = [
+                beam(
+                    id=i,
+                    velocity=0.0 if math.isnan(r) else bv,
+                    distance=-1.0 if math.isnan(r) else r,
+                    rssi=-40.0,
+                    nsd=-90.0,
+                    valid=not math.isnan(r),
+                )
+                for i, (r, bv) in enumerate(zip(ranges, beam_v, strict=True))
+            ]
+            msg = report(
+                header=self._header(2, t, "dvl_link"),
+                time=since,
+                velocity=self._vector(v),
+                fom=fom,
+                altitude=altitude if valid else -1.0,
+                beams=beams,
+                velocity_valid=valid,
+                status=0,
+                form="json_v3",
+            )
+            out.append((log, 2, bytes(self._serialize(msg, A50_TYPE))))
+
+    def _pressure_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
+        fluid = self._types[PRESSURE_TYPE]
+        c = chunk.depth
+        for t, log, p in zip(c.t_ns.tolist(), c.log_ns.tolist(), c.pressure.tolist(), strict=True):
+            msg = fluid(
+                header=self._header(3, t, "pressure_link"),
+                fluid_pressure=p,
+                variance=self._pressure_variance,
+            )
+            out.append((log, 3, bytes(self._serialize(msg, PRESSURE_TYPE))))
+
+    def _thruster_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
+        array = self._types[THRUSTER_TYPE]
+        c = chunk.commands
+        for log, u in zip(c.log_ns.tolist(), c.u, strict=True):
+            msg = array(layout=self._layout, data=np.array(u, dtype=np.float64))
+            out.append((log, 4, bytes(self._serialize(msg, THRUSTER_TYPE))))

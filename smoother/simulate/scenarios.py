@@ -1,0 +1,351 @@
+"""Mission scenarios: leg plans, water current, seabed, DVL outages and truth mismatch.
+
+A scenario describes what the operator asks of the vehicle (a plan of legs
+with reference speed, heading and depth), the environment (water current
+``c_n``, NED, m/s; a seabed for the DVL altitude) and how the truth vehicle
+differs from the navigation model. Positions are local NED metres from the
+start point; headings are degrees clockwise from north.
+
+``--duration`` stretches a scenario: :meth:`Scenario.plan` repeats the
+scenario's legs (the lake transect runs back and forth, the survey mows the
+next block) until the plan covers the requested time, and periodic DVL
+outage segments repeat with the scenario's base duration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smoother.config.model import Vehicle
+from smoother.errors import ScenarioError
+from smoother.vehicle import Mismatch
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Stop for ``duration_s``: zero surge and sway speed, heading kept, at ``depth`` (m)."""
+
+    duration_s: float
+    depth: float
+
+
+@dataclass(frozen=True)
+class Cruise:
+    """Timed leg at ``speed`` (m/s, negative = backwards) on ``heading_deg``.
+
+    ``heading_deg = None`` keeps the heading the vehicle has when the leg starts.
+    """
+
+    duration_s: float
+    speed: float
+    depth: float
+    heading_deg: float | None = None
+
+
+@dataclass(frozen=True)
+class Goto:
+    """Follow the straight line from the previous waypoint to ``(north, east)`` (m, NED).
+
+    Line-of-sight guidance at ``speed`` (m/s); the leg ends when the along-track
+    distance left is below the guidance's arrival radius.
+    """
+
+    north: float
+    east: float
+    speed: float
+    depth: float
+
+
+Leg = Hold | Cruise | Goto
+
+
+@dataclass(frozen=True)
+class Current:
+    """Water current over ground, NED (m/s): constant plus a slowly rotating part.
+
+    ``c_n(t) = s [cos(chi), sin(chi), 0] + a [cos(w t + phi), sin(w t + phi), 0]``
+    with ``chi`` the direction the water flows towards (clockwise from north),
+    ``w = 2 pi / period_s``; its rate is ``c_dot_n = a w [-sin(w t + phi), cos(w t + phi), 0]``.
+    """
+
+    speed: float = 0.0
+    towards_deg: float = 0.0
+    variation: float = 0.0
+    period_s: float = 600.0
+    phase_deg: float = 0.0
+
+    def c_n(self, t_s: ArrayLike) -> FloatArray:
+        """Current (N, 3), m/s, at times ``t_s`` (s from mission start)."""
+        t = np.asarray(t_s, dtype=float)
+        chi = math.radians(self.towards_deg)
+        angle = 2.0 * math.pi * t / self.period_s + math.radians(self.phase_deg)
+        out = np.zeros((t.shape[0], 3))
+        out[:, 0] = self.speed * math.cos(chi) + self.variation * np.cos(angle)
+        out[:, 1] = self.speed * math.sin(chi) + self.variation * np.sin(angle)
+        return out
+
+    def c_dot_n(self, t_s: ArrayLike) -> FloatArray:
+        """Rate of the current (N, 3), m/s^2, at times ``t_s``."""
+        t = np.asarray(t_s, dtype=float)
+        rate = 2.0 * math.pi / self.period_s
+        angle = rate * t + math.radians(self.phase_deg)
+        out = np.zeros((t.shape[0], 3))
+        out[:, 0] = -self.variation * rate * np.sin(angle)
+        out[:, 1] = self.variation * rate * np.cos(angle)
+        return out
+
+    def to_json(self) -> dict[str, float]:
+        """The parameters, for scenario.json."""
+        return {
+            "speed_m_s": self.speed,
+            "towards_deg": self.towards_deg,
+            "variation_m_s": self.variation,
+            "period_s": self.period_s,
+            "phase_deg": self.phase_deg,
+        }
+
+
+@dataclass(frozen=True)
+class Seabed:
+    """Seabed depth (m, positive down) under the vehicle, for the DVL altitude.
+
+    ``d(n, e) = depth + slope_n n + slope_e e + a sin(2 pi n / L) cos(2 pi e / L)``.
+    """
+
+    depth: float
+    slope_n: float = 0.0
+    slope_e: float = 0.0
+    undulation: float = 0.0
+    wavelength: float = 50.0
+
+    def depth_at(self, north: FloatArray, east: FloatArray) -> FloatArray:
+        """Seabed depth (m) at NED positions."""
+        k = 2.0 * math.pi / self.wavelength
+        result: FloatArray = (
+            self.depth
+            + self.slope_n * north
+            + self.slope_e * east
+            + self.undulation * np.sin(k * north) * np.cos(k * east)
+        )
+        return result
+
+
+@dataclass(frozen=True)
+class MismatchLevels:
+    """How far the truth vehicle departs from the navigation model, relative to the vehicle.
+
+    - ``added_mass_coupling``: off-diagonal added mass between sway and yaw and
+      between surge and pitch, as a fraction of ``sqrt(M_A_ii M_A_jj)``.
+    - ``damping_coupling``: linear damping coupling sway-yaw and surge-pitch, as
+      a fraction of ``sqrt(d_ii d_jj)`` (below 1 keeps the damping dissipative).
+    - ``quadratic_speed_gain`` (s/m), ``thrust_loss_per_speed`` (s/m),
+      ``thruster_time_constant`` (s): as in :class:`smoother.vehicle.Mismatch`.
+    """
+
+    added_mass_coupling: float = 0.0
+    damping_coupling: float = 0.0
+    quadratic_speed_gain: float = 0.0
+    thrust_loss_per_speed: float = 0.0
+    thruster_time_constant: float | None = None
+
+    def for_vehicle(self, vehicle: Vehicle) -> Mismatch:
+        """The :class:`Mismatch` these levels give for ``vehicle``."""
+        added = np.zeros((6, 6))
+        coupling = np.zeros((6, 6))
+        M_A = np.asarray(vehicle.added_mass, dtype=float)
+        d_l = np.asarray(vehicle.linear_damping, dtype=float)
+        for i, j in ((1, 5), (0, 4)):  # sway-yaw, surge-pitch
+            added[i, j] = added[j, i] = self.added_mass_coupling * math.sqrt(
+                abs(M_A[i, i] * M_A[j, j])
+            )
+            coupling[i, j] = coupling[j, i] = self.damping_coupling * math.sqrt(d_l[i] * d_l[j])
+        return Mismatch(
+            added_mass_offdiag=added,
+            linear_damping_coupling=coupling,
+            quadratic_damping_speed_gain=self.quadratic_speed_gain,
+            thrust_loss_per_speed=self.thrust_loss_per_speed,
+            thruster_time_constant=self.thruster_time_constant,
+        )
+
+
+#: Falcon-like field mismatch: sway/yaw and surge/pitch coupling, drag growing with speed,
+#: thrust loss in the inflow, and the 120 ms thruster rise time (T = 0.12 s / 2.2 = 0.055 s).
+FIELD_MISMATCH = MismatchLevels(
+    added_mass_coupling=0.15,
+    damping_coupling=0.3,
+    quadratic_speed_gain=0.25,
+    thrust_loss_per_speed=0.15,
+    thruster_time_constant=0.055,
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One named mission: plan, environment, DVL outages and mismatch.
+
+    ``legs(cycle)`` gives the legs of the ``cycle``-th repetition (0 first);
+    ``base_duration_s`` is the default duration and the period of the
+    scenario's DVL outage segments ``dvl_outages_s`` (start, end) in seconds.
+    ``hard_iron`` (T, magnetometer frame) and ``soft_iron`` are the truth
+    magnetometer's uncalibrated iron effects.
+    """
+
+    name: str
+    description: str
+    base_duration_s: float
+    start_depth: float
+    start_heading_deg: float
+    legs: Callable[[int], Sequence[Leg]]
+    current: Current
+    seabed: Seabed
+    mismatch: MismatchLevels
+    dvl_outages_s: tuple[tuple[float, float], ...] = ()
+    hard_iron: FloatArray = field(default_factory=lambda: np.zeros(3))
+    soft_iron: FloatArray = field(default_factory=lambda: np.eye(3))
+
+    def plan(self, duration_s: float) -> tuple[Leg, ...]:
+        """Legs covering at least ``duration_s`` (repeating the scenario's cycle)."""
+        legs: list[Leg] = []
+        cycle = 0
+        while True:
+            legs.extend(self.legs(cycle))
+            cycle += 1
+            if cycle * self.base_duration_s >= duration_s:
+                return tuple(legs)
+
+    def outages(self, duration_s: float) -> tuple[tuple[float, float], ...]:
+        """The scenario's DVL outage segments repeated every ``base_duration_s`` up to the end."""
+        segments: list[tuple[float, float]] = []
+        offset = 0.0
+        while offset < duration_s:
+            for start, end in self.dvl_outages_s:
+                if offset + start < duration_s:
+                    segments.append((offset + start, min(offset + end, duration_s)))
+            offset += self.base_duration_s
+        return tuple(segments)
+
+
+def _lake_transect_legs(cycle: int) -> Sequence[Leg]:
+    """The paper's field test (Fig. 6): about 45 m north and 40 m west along a cable.
+
+    Odd cycles run the transect back to the start.
+    """
+    depth = 3.0
+    waypoints = [(0.0, 0.0), (14.0, -2.0), (28.0, -10.0), (38.0, -25.0), (45.5, -40.5)]
+    if cycle % 2 == 1:
+        waypoints.reverse()
+    legs: list[Leg] = [Hold(duration_s=8.0, depth=depth)]
+    legs.extend(Goto(north=n, east=e, speed=0.37, depth=depth) for n, e in waypoints[1:])
+    legs.extend(
+        [
+            Cruise(duration_s=6.0, speed=0.05, depth=depth),
+            Cruise(duration_s=12.0, speed=-0.08, depth=depth),  # the slow backwards creep
+            Hold(duration_s=10.0, depth=depth),
+        ]
+    )
+    return legs
+
+
+_SURVEY_LINES = 8
+_SURVEY_LINE_LENGTH = 150.0
+_SURVEY_SPACING = 15.0
+
+
+def _survey_legs(cycle: int) -> Sequence[Leg]:
+    """A lawnmower block of north-south lines; odd cycles mow it back, offset by half a line."""
+    depth = 12.0
+    speed = 0.6
+    east_offset = 0.0 if cycle % 2 == 0 else 0.5 * _SURVEY_SPACING
+    lines = list(range(_SURVEY_LINES))
+    if cycle % 2 == 1:
+        lines.reverse()
+    legs: list[Leg] = []
+    if cycle == 0:
+        legs.append(Hold(duration_s=10.0, depth=depth))
+    for j in lines:
+        east = east_offset + j * _SURVEY_SPACING
+        northward = j % 2 == 0
+        start_n, end_n = (0.0, _SURVEY_LINE_LENGTH) if northward else (_SURVEY_LINE_LENGTH, 0.0)
+        legs.append(Goto(north=start_n, east=east, speed=speed, depth=depth))
+        legs.append(Goto(north=end_n, east=east, speed=speed, depth=depth))
+    return legs
+
+
+def _mag_calibration_legs(cycle: int) -> Sequence[Leg]:
+    """Two slow turns through eight headings (20 s each) at 0.3 m/s: data to fit the iron."""
+    depth = 5.0
+    legs: list[Leg] = [Hold(duration_s=8.0, depth=depth)] if cycle == 0 else []
+    for turn in range(2):
+        headings = [45.0 * k for k in range(8)]
+        if turn == 1:
+            headings.reverse()
+        legs.extend(
+            Cruise(duration_s=20.0, speed=0.3, depth=depth, heading_deg=h) for h in headings
+        )
+    return legs
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "lake-transect": Scenario(
+        name="lake-transect",
+        description=(
+            "the paper's Lake Vaettern field test: about 45 m north and 40 m west in about "
+            "220 s at 3 m depth, a slow backwards creep near 200 s, no current"
+        ),
+        base_duration_s=220.0,
+        start_depth=3.0,
+        start_heading_deg=0.0,
+        legs=_lake_transect_legs,
+        current=Current(),
+        seabed=Seabed(depth=8.0, slope_n=0.02, undulation=0.3, wavelength=30.0),
+        mismatch=FIELD_MISMATCH,
+    ),
+    "survey": Scenario(
+        name="survey",
+        description=(
+            "a lawnmower survey of 150 m lines 15 m apart at 0.6 m/s and 12 m depth, 30 min, "
+            "0.2 m/s current slowly turning, two DVL outages per 30 min"
+        ),
+        base_duration_s=1800.0,
+        start_depth=12.0,
+        start_heading_deg=0.0,
+        legs=_survey_legs,
+        current=Current(speed=0.2, towards_deg=60.0, variation=0.03, period_s=900.0),
+        seabed=Seabed(depth=22.0, slope_e=0.01, undulation=0.8, wavelength=80.0),
+        mismatch=FIELD_MISMATCH,
+        dvl_outages_s=((420.0, 480.0), (1250.0, 1370.0)),
+    ),
+    "mag-calibration": Scenario(
+        name="mag-calibration",
+        description=(
+            "two slow turns through eight headings at 5 m depth, 330 s, with an uncalibrated "
+            "magnetometer (hard iron about 500 nT, soft iron a few per cent): data for an "
+            "iron calibration"
+        ),
+        base_duration_s=330.0,
+        start_depth=5.0,
+        start_heading_deg=0.0,
+        legs=_mag_calibration_legs,
+        current=Current(speed=0.05, towards_deg=200.0),
+        seabed=Seabed(depth=12.0),
+        mismatch=FIELD_MISMATCH,
+        hard_iron=np.array([400e-9, -250e-9, 150e-9]),
+        soft_iron=np.array([[1.03, 0.02, 0.0], [0.02, 0.98, 0.01], [0.0, 0.01, 1.0]]),
+    ),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``; ScenarioError naming the known ones otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        known = ", ".join(sorted(SCENARIOS))
+        raise ScenarioError(f"unknown scenario {name!r}: choose one of {known}") from None
