@@ -52,6 +52,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from factors.surge import SurgeParameters
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
 from smoother.rotations import quat_omega_matrix, quat_wxyz_to_R, quat_wxyz_to_R_d_q, skew
@@ -100,19 +101,6 @@ class Mismatch:
             )
         if self.thruster_time_constant is not None and self.thruster_time_constant < 0.0:
             raise ScenarioError("mismatch: thruster_time_constant must be >= 0 s")
-
-
-@dataclass(frozen=True)
-class SurgeParameters:
-    """Decoupled surge model ``m_x u_r_dot = X - d_l u_r - d_q |u_r| u_r``.
-
-    ``mass_x`` = ``M[0, 0]`` (kg, rigid body plus added mass), ``linear_drag``
-    (N s/m), ``quadratic_drag`` (N s^2/m^2).
-    """
-
-    mass_x: float
-    linear_drag: float
-    quadratic_drag: float
 
 
 class NuDotJacobians(NamedTuple):
