@@ -23,11 +23,10 @@ from smoother.config.model import (
     Sensors,
     Thruster,
     ThrusterInputSpec,
-    TopicSpec,
     Vehicle,
 )
 from smoother.config.tables import FloatArray, Table
-from smoother.config.topics import parse_topics
+from smoother.config.topics import parse_topics, topics_to_toml
 from smoother.config.units import Quantity
 from smoother.errors import ConfigError
 from smoother.rotations import R_to_rpy, rpy_to_R
@@ -350,24 +349,7 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
         sensors["thrusters"] = {"rate_hz": s.thrusters.rate_hz}
     document: dict[str, Any] = {"vehicle": vehicle, "sensors": sensors}
     if config.topics:
-        document["topics"] = topics_to_toml_dict(config.topics)
-    return document
-
-
-def topics_to_toml_dict(topics: dict[str, TopicSpec]) -> dict[str, Any]:
-    """The ``[topics]`` tables for ``topics`` (adapter options are written as given)."""
-    document: dict[str, Any] = {}
-    for role, spec in topics.items():
-        table: dict[str, Any] = {"topic": spec.topic}
-        if spec.msgtype is not None:
-            table["type"] = spec.msgtype
-        table["convention"] = spec.convention.value
-        if spec.unit is not None:
-            table["unit"] = spec.unit
-        if spec.time_offset_ns:
-            table["time_offset_s"] = spec.time_offset_ns * 1e-9
-        table.update(spec.options)
-        document[role] = table
+        document["topics"] = topics_to_toml(config.topics)
     return document
 
 

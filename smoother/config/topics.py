@@ -83,13 +83,15 @@ def parse_topics(table: dict[str, Any], source: str) -> dict[str, TopicSpec]:
     Raises :class:`ConfigError` (one line: ``FILE: topics.ROLE.KEY: PROBLEM``) for
     an unknown role or key, a wrong value, or a missing ``[topics.imu]``.
     """
-    root = Table(table, "topics", source)
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: topics: must be a table of roles ([topics.imu], ...)")
-    roles = ", ".join(r.value for r in Role)
+    root = Table(table, "topics", source)
+    roles = [r.value for r in Role]
     for name in table:
-        if name not in Role.__members__.values():
-            raise root.error(name, f"is not a role: use one of {roles}")
+        if name not in roles:
+            close = difflib.get_close_matches(name, roles, n=1)
+            hint = f'did you mean "{close[0]}"?' if close else f"use one of {', '.join(roles)}"
+            raise root.error(name, f"is not a role: {hint}")
     if Role.IMU.value not in table:
         raise root.error("imu", "missing: every mission needs [topics.imu] (topic = ...)")
     return {
@@ -114,7 +116,7 @@ def _parse_role(role: Role, data: Any, root: Table) -> TopicSpec:
         t.choice("convention", tuple(c.value for c in Convention), default="enu-flu")
     )
     unit = _unit(role, t)
-    offset_s = t.number("time_offset_s", unit="s", default=0.0) if t.has("time_offset_s") else 0.0
+    offset_s = t.number("time_offset_s", unit="s", default=0.0)
     if t.has("stamp"):
         options["stamp"] = t.choice("stamp", tuple(s.value for s in Stamp))
     if role is Role.DEPTH and t.has("field"):
@@ -184,10 +186,8 @@ def _unit(role: Role, t: Table) -> str | None:
     unit = t.string("unit").strip()
     if role is Role.MAGNETOMETER:
         if unit_factor(Quantity.MAGNETIC_FIELD, unit) is None:
-            raise t.error(
-                "unit",
-                f"{unit!r} is not a magnetic field unit: use {accepted_units(Quantity.MAGNETIC_FIELD)}",
-            )
+            units = accepted_units(Quantity.MAGNETIC_FIELD)
+            raise t.error("unit", f"{unit!r} is not a magnetic field unit: use {units}")
         return unit
     if unit_factor(Quantity.PRESSURE, unit) is None and unit_factor(Quantity.LENGTH, unit) is None:
         raise t.error(

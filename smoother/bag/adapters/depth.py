@@ -1,0 +1,103 @@
+"""Depth of the pressure sensor, metres, positive down.
+
+- sensor_msgs/FluidPressure (``fluid_pressure``, Pa unless ``unit`` says
+  otherwise): ``depth = (p - p_atm) / (rho g)`` with ``rho`` and ``p_atm`` from
+  ``[sensors.depth]`` and ``g`` from the vehicle. A median depth that cannot be
+  a vehicle's (above the surface, below the deepest ocean) means the unit is
+  wrong: the mission fails with the unit that would make sense (one widely used
+  simulator publishes kPa in this Pa field).
+- std_msgs/Float64 (``data``, header-less: log time) and any message with a
+  float64 depth field (``field = "depth"``): depth in ``unit`` (default m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, unit_factor_of
+from smoother.bag.findings import Check, Decision
+from smoother.config.topics import Role
+from smoother.config.units import UNITS, Quantity
+from smoother.streams import DepthSamples
+
+#: Depths a vehicle can have, m: a little above the surface to the deepest ocean.
+PLAUSIBLE_DEPTH_M = (-5.0, 11000.0)
+#: Median depths a whole mission can have, m.
+PLAUSIBLE_MEDIAN_DEPTH_M = (-2.0, 11000.0)
+
+
+class FluidPressureAdapter(Adapter):
+    """sensor_msgs/FluidPressure -> :class:`DepthSamples` via ``(p - p_atm) / (rho g)``."""
+
+    role = Role.DEPTH
+    msgtypes = ("sensor_msgs/msg/FluidPressure",)
+    paths = ("fluid_pressure",)
+
+    def convert(self, t_ns: Int64Array, values: FloatArray) -> DepthSamples:
+        """Depth in metres; fails when the pressure unit cannot be right."""
+        factor = unit_factor_of(self.spec, Quantity.PRESSURE, "Pa")
+        pressure = values[:, 0]
+        depth = self._depth(pressure * factor)
+        finite = np.isfinite(depth)
+        if np.any(finite):
+            median = float(np.median(depth[finite]))
+            low, high = PLAUSIBLE_MEDIAN_DEPTH_M
+            if not low <= median <= high:
+                self.findings.add(
+                    Check.IMPLAUSIBLE,
+                    Decision.FAIL,
+                    f"topic {self.spec.topic}: pressure read as {self.spec.unit or 'Pa'} gives a "
+                    f"median depth of {median:.1f} m: {self._unit_hint(pressure[finite])}",
+                    role=self.role.value,
+                    topic=self.spec.topic,
+                    count=int(finite.sum()),
+                )
+        return DepthSamples(t_ns=t_ns, depth=depth)
+
+    def _depth(self, pressure_pa: FloatArray) -> FloatArray:
+        c = self.conversion
+        return (pressure_pa - c.atmospheric_pressure) / (c.water_density * c.gravity)
+
+    def _unit_hint(self, pressure: FloatArray) -> str:
+        median_value = float(np.median(pressure))
+        for unit, factor in UNITS[Quantity.PRESSURE].items():
+            depth = float(self._depth(np.array([median_value * factor]))[0])
+            if PLAUSIBLE_MEDIAN_DEPTH_M[0] <= depth <= 1000.0 and unit != (self.spec.unit or "Pa"):
+                return (
+                    f'set unit = "{unit}" in [topics.depth] (gives {depth:.1f} m), or check '
+                    "[sensors.depth] atmospheric_pressure"
+                )
+        return "check the unit in [topics.depth] and [sensors.depth] atmospheric_pressure"
+
+
+class DepthValueAdapter(Adapter):
+    """A depth value (positive down) from std_msgs/Float64 or a message's float64 field."""
+
+    role = Role.DEPTH
+    msgtypes = ("std_msgs/msg/Float64",)
+    paths = ("data",)
+
+    def field_paths(self) -> tuple[str, ...]:
+        """``data``, or the configured ``field``."""
+        field = self.spec.options.get("field")
+        return (field,) if isinstance(field, str) else self.paths
+
+    def convert(self, t_ns: Int64Array, values: FloatArray) -> DepthSamples:
+        """Depth in metres; fails when the values cannot be depths."""
+        factor = unit_factor_of(self.spec, Quantity.LENGTH, "m")
+        depth = values[:, 0] * factor
+        finite = np.isfinite(depth)
+        if np.any(finite):
+            median = float(np.median(depth[finite]))
+            low, high = PLAUSIBLE_MEDIAN_DEPTH_M
+            if not low <= median <= high:
+                self.findings.add(
+                    Check.IMPLAUSIBLE,
+                    Decision.FAIL,
+                    f"topic {self.spec.topic}: median depth {median:.1f} m is not a depth below "
+                    "the surface: the field must be positive down, in the configured unit",
+                    role=self.role.value,
+                    topic=self.spec.topic,
+                    count=int(finite.sum()),
+                )
+        return DepthSamples(t_ns=t_ns, depth=depth)

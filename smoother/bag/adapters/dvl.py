@@ -1,0 +1,60 @@
+"""What all DVL adapters share: frame conversion, covariance and altitude conventions.
+
+Every DVL message family ends in :func:`dvl_samples`: velocity over ground in
+the DVL frame (FLU topics turned into FRD with ``R_FLU_FRD``, the covariance
+with ``R cov R^T``), a covariance of NaN where the driver gave none (-1 or
+zeros on the diagonal mark it unknown), altitude NaN where negative (drivers
+send -1 without bottom lock) and beam ranges NaN where a beam is invalid.
+``valid`` is the driver's own flag here; the input validation adds its
+checks (sentinels, zeros, NaN, implausible speed) afterwards.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.bag.adapters.base import FloatArray, Int64Array, covariance_to_frd, to_frd
+from smoother.config.model import Convention
+from smoother.streams import DvlSamples
+
+#: Flattened indices of the linear 3x3 block of a row-major 6x6 twist covariance.
+TWIST_LINEAR_COVARIANCE = (0, 1, 2, 6, 7, 8, 12, 13, 14)
+
+
+def covariance_from_rows(rows: FloatArray) -> FloatArray:
+    """(N, 9) row-major values -> (N, 3, 3), NaN where the diagonal marks it unknown."""
+    cov = rows.reshape(-1, 3, 3).copy()
+    diagonal = np.diagonal(cov, axis1=1, axis2=2)
+    unknown = np.any(diagonal <= 0.0, axis=1) | ~np.all(np.isfinite(diagonal), axis=1)
+    cov[unknown] = np.nan
+    return cov
+
+
+def dvl_samples(
+    t_ns: Int64Array,
+    v: FloatArray,
+    cov: FloatArray | None,
+    convention: Convention,
+    *,
+    valid: NDArray[np.bool_] | None = None,
+    altitude: FloatArray | None = None,
+    beam_ranges: FloatArray | None = None,
+) -> DvlSamples:
+    """A :class:`DvlSamples` in FRD axes from columns in the topic's convention."""
+    n = len(t_ns)
+    cov_frd = np.full((n, 3, 3), np.nan) if cov is None else covariance_to_frd(cov, convention)
+    alt = np.full(n, np.nan) if altitude is None else np.where(altitude >= 0.0, altitude, np.nan)
+    ranges = (
+        np.empty((n, 0))
+        if beam_ranges is None
+        else np.where(beam_ranges > 0.0, beam_ranges, np.nan)
+    )
+    return DvlSamples(
+        t_ns=t_ns,
+        v_dvl=to_frd(v, convention),
+        cov_dvl=cov_frd,
+        valid=np.ones(n, dtype=bool) if valid is None else valid.astype(bool),
+        altitude=alt,
+        beam_ranges=ranges,
+    )

@@ -1,0 +1,139 @@
+"""``inspect_bags``: what a set of bags holds and whether it can be navigated.
+
+Lists every topic (type, count, mean rate over the bag), reads the navigation
+topics (those of ``config.topics``, or the auto-detected ones) through the
+same ingestion as :func:`~smoother.bag.read_mission`, and returns the
+validation report and a proposed ``[topics]`` section. Unlike
+``read_mission`` it does not stop at ``fail`` findings: they are part of the
+result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from smoother.bag.adapters import Conversion
+from smoother.bag.findings import ValidationReport
+from smoother.bag.ingest import ingest
+from smoother.bag.reader import open_bags
+from smoother.bag.suggest import suggest_topics, suggestion_toml
+from smoother.config.model import Config, TopicSpec
+
+
+@dataclass(frozen=True)
+class BagTopic:
+    """One topic of the bags: type, message count, mean rate (Hz) and its role, if any."""
+
+    topic: str
+    msgtype: str
+    count: int
+    mean_rate_hz: float
+    role: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {
+            "topic": self.topic,
+            "type": self.msgtype,
+            "count": self.count,
+            "mean_rate_hz": self.mean_rate_hz,
+            "role": self.role,
+        }
+
+
+@dataclass(frozen=True)
+class InspectionResult:
+    """What :func:`inspect_bags` found.
+
+    ``mapping``: the roles read (from the config, or detected: ``mapping_from``
+    says which); ``report``: their validation; ``suggested_toml``: the detected
+    ``[topics]`` section as TOML text.
+    """
+
+    paths: tuple[Path, ...]
+    storage: str
+    start_ns: int
+    end_ns: int
+    message_count: int
+    topics: tuple[BagTopic, ...]
+    mapping: dict[str, TopicSpec]
+    mapping_from: str
+    report: ValidationReport
+    suggested_toml: str
+
+    @property
+    def duration_s(self) -> float:
+        """Log-time span of the bags, s."""
+        return max(0, self.end_ns - self.start_ns) * 1e-9
+
+    @property
+    def navigable(self) -> bool:
+        """Whether ``read_mission`` would accept these bags with this mapping."""
+        return not self.report.failures
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict of everything above."""
+        return {
+            "paths": [str(p) for p in self.paths],
+            "storage": self.storage,
+            "start_ns": self.start_ns,
+            "end_ns": self.end_ns,
+            "duration_s": self.duration_s,
+            "message_count": self.message_count,
+            "navigable": self.navigable,
+            "mapping_from": self.mapping_from,
+            "mapping": {role: spec.topic for role, spec in self.mapping.items()},
+            "topics": [t.to_json() for t in self.topics],
+            "validation": self.report.to_json(),
+            "suggested_toml": self.suggested_toml,
+        }
+
+
+def inspect_bags(
+    paths: Sequence[Path], *, config: Config | None = None, msg_dir: Path | None = None
+) -> InspectionResult:
+    """Describe ``paths`` (one mission) and validate its navigation topics."""
+    bag_paths = tuple(Path(p) for p in paths)
+    conversion = Conversion.from_config(config) if config is not None else Conversion()
+    with open_bags(bag_paths, msg_dir=msg_dir) as bags:
+        infos = bags.topics()
+        suggestion = suggest_topics(
+            infos, source=bags.label, thruster_count=conversion.thruster_count
+        )
+        if config is not None and config.topics:
+            mapping, mapping_from = dict(config.topics), "config"
+        else:
+            mapping, mapping_from = suggestion.topics, "detected"
+        report = ingest(bags, mapping, conversion).report
+        roles = {name: role for role, spec in mapping.items() for name in _topic_names(spec)}
+        duration_s = max(0, bags.end_ns - bags.start_ns) * 1e-9
+        topics = tuple(
+            BagTopic(
+                topic=i.topic,
+                msgtype=i.msgtype,
+                count=i.count,
+                mean_rate_hz=(i.count - 1) / duration_s if duration_s > 0 and i.count > 1 else 0.0,
+                role=roles.get(i.topic),
+            )
+            for i in infos.values()
+        )
+        return InspectionResult(
+            paths=bag_paths,
+            storage=bags.storage,
+            start_ns=bags.start_ns,
+            end_ns=bags.end_ns,
+            message_count=bags.message_count,
+            topics=topics,
+            mapping=mapping,
+            mapping_from=mapping_from,
+            report=report,
+            suggested_toml=suggestion_toml(suggestion),
+        )
+
+
+def _topic_names(spec: TopicSpec) -> list[str]:
+    names = spec.options.get("topics")
+    return [str(n) for n in names] if isinstance(names, list) else [spec.topic]

@@ -1,0 +1,207 @@
+"""Auto-detection: a proposed ``[topics]`` section from the message types in a bag.
+
+Detection goes by message type (never by guessing a frame convention from
+data): the IMU is a ``sensor_msgs/Imu`` topic, the DVL a DVL driver message or
+a twist topic with ``dvl`` in its name, depth a ``FluidPressure`` topic or a
+``Float64`` with ``depth`` in its name, thrusters a ``Float64MultiArray`` with
+``thrust`` in its name, ``FloatStamped`` thruster topics or ``RCOut``. Where
+several topics fit, the one with most messages wins and the others are listed
+in a comment. Values a type cannot tell (conventions, units, PWM maps) are
+given their documented defaults with a comment saying what to check.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field
+
+from smoother.bag.adapters import types_for_role
+from smoother.bag.adapters.float_stamped import FloatStampedAdapter
+from smoother.bag.adapters.rcout import DEFAULT_PWM_NEUTRAL_US
+from smoother.bag.adapters.waterlinked import WaterLinkedA50Adapter
+from smoother.bag.reader import TopicInfo
+from smoother.config.model import Convention, TopicSpec
+from smoother.config.topics import Role, Stamp, topics_to_toml
+
+_DVL_DRIVER_TYPES = (
+    "waterlinked_a50_ros_driver/msg/DVL",
+    "uuv_sensor_ros_plugins_msgs/msg/DVL",
+    "marine_acoustic_msgs/msg/Dvl",
+)
+_TWIST_TYPES = ("geometry_msgs/msg/TwistWithCovarianceStamped", "geometry_msgs/msg/TwistStamped")
+_HEADERLESS = ("std_msgs/msg/Float64", "std_msgs/msg/Float64MultiArray")
+#: RCOut guesses: eight outputs (a BlueROV2 Heavy), 1100-1900 us for inputs in [-1, 1].
+DEFAULT_RCOUT_THRUSTERS = 8
+DEFAULT_PWM_PER_UNIT_INPUT = 400.0
+
+
+@dataclass(frozen=True)
+class Suggestion:
+    """A proposed mapping of roles to topics, with comments per role for the TOML."""
+
+    source: str
+    topics: dict[str, TopicSpec]
+    comments: dict[str, list[str]] = field(default_factory=dict)
+    missing: tuple[str, ...] = ()
+
+
+def suggest_topics(
+    topics: dict[str, TopicInfo], *, source: str, thruster_count: int | None = None
+) -> Suggestion:
+    """Propose a ``[topics]`` mapping for a bag with these topics."""
+    detector = _Detector(topics)
+    imu = detector.pick(Role.IMU, detector.of_types(types_for_role(Role.IMU)))
+    if imu is not None:
+        detector.add(Role.IMU, imu)
+        detector.note(
+            Role.IMU,
+            "check convention: enu-flu is the ROS default, many marine drivers publish ned-frd",
+        )
+    mag = detector.pick(Role.MAGNETOMETER, detector.of_types(types_for_role(Role.MAGNETOMETER)))
+    if mag is not None:
+        detector.add(Role.MAGNETOMETER, mag)
+    dvl = detector.pick(Role.DVL, detector.of_types(_DVL_DRIVER_TYPES)) or detector.pick(
+        Role.DVL, detector.of_types(_TWIST_TYPES, "dvl")
+    )
+    if dvl is not None and dvl.msgtype in WaterLinkedA50Adapter.msgtypes:
+        detector.add(Role.DVL, dvl, convention=Convention.NED_FRD)
+        detector.note(
+            Role.DVL, "the A50 reports in its own frame: x forward, y right, z down (ned-frd)"
+        )
+    elif dvl is not None:
+        detector.add(Role.DVL, dvl)
+        detector.note(Role.DVL, "check the driver's axis convention")
+    pressure = detector.pick(Role.DEPTH, detector.of_types(("sensor_msgs/msg/FluidPressure",)))
+    if pressure is not None:
+        detector.add(Role.DEPTH, pressure, unit="Pa")
+        detector.note(Role.DEPTH, "FluidPressure is defined in Pa; some simulators publish kPa")
+    else:
+        depth = detector.pick(Role.DEPTH, detector.of_types(("std_msgs/msg/Float64",), "depth"))
+        if depth is not None:
+            detector.add(Role.DEPTH, depth, unit="m")
+    detector.thrusters(thruster_count)
+    missing = tuple(r.value for r in Role if r.value not in detector.specs)
+    return Suggestion(
+        source=source, topics=detector.specs, comments=detector.comments, missing=missing
+    )
+
+
+class _Detector:
+    """Picks topics by type and accumulates specs and comments."""
+
+    def __init__(self, topics: dict[str, TopicInfo]) -> None:
+        self.topics = topics
+        self.specs: dict[str, TopicSpec] = {}
+        self.comments: dict[str, list[str]] = {}
+
+    def note(self, role: Role, comment: str) -> None:
+        self.comments.setdefault(role.value, []).append(comment)
+
+    def of_types(self, types: tuple[str, ...], name: str | None = None) -> list[TopicInfo]:
+        return [
+            i
+            for i in self.topics.values()
+            if i.msgtype in types and (name is None or name in i.topic.lower())
+        ]
+
+    def pick(self, role: Role, candidates: list[TopicInfo]) -> TopicInfo | None:
+        if not candidates:
+            return None
+        ranked = sorted(candidates, key=lambda i: (-i.count, i.topic))
+        others = [f"{i.topic} ({i.msgtype}, {i.count} messages)" for i in ranked[1:]]
+        if others:
+            self.note(role, f"other candidates: {', '.join(others)}")
+        return ranked[0]
+
+    def add(
+        self,
+        role: Role,
+        info: TopicInfo,
+        *,
+        convention: Convention = Convention.ENU_FLU,
+        unit: str | None = None,
+        options: dict[str, object] | None = None,
+        topics: list[str] | None = None,
+    ) -> None:
+        settings = dict(options or {})
+        if topics is not None:
+            settings["topics"] = topics
+        if info.msgtype in _HEADERLESS:
+            settings["stamp"] = Stamp.LOG.value
+            self.note(
+                role,
+                "no header: measurement time = log time; set time_offset_s for the driver latency",
+            )
+        self.specs[role.value] = TopicSpec(
+            role=role.value,
+            topic=info.topic,
+            msgtype=info.msgtype,
+            convention=convention,
+            unit=unit,
+            options=settings,
+        )
+
+    def thrusters(self, thruster_count: int | None) -> None:
+        role = Role.THRUSTERS
+        array = self.pick(role, self.of_types(("std_msgs/msg/Float64MultiArray",), "thrust"))
+        if array is not None:
+            self.add(role, array)
+            return
+        stamped = sorted(
+            self.of_types(FloatStampedAdapter.msgtypes), key=lambda i: _natural(i.topic)
+        )
+        if stamped:
+            self.add(role, stamped[0], topics=[i.topic for i in stamped])
+            self.note(role, "one topic per thruster: order them as the vehicle's thrusters")
+            return
+        rcout = self.pick(role, self.of_types(("mavros_msgs/msg/RCOut",)))
+        if rcout is not None:
+            count = thruster_count if thruster_count is not None else DEFAULT_RCOUT_THRUSTERS
+            self.add(
+                role,
+                rcout,
+                options={
+                    "channels": list(range(count)),
+                    "pwm_neutral_us": DEFAULT_PWM_NEUTRAL_US,
+                    "pwm_per_unit_input": DEFAULT_PWM_PER_UNIT_INPUT,
+                },
+            )
+            self.note(
+                role,
+                "check channels (one PWM output per thruster, 0 = first) and the PWM map: "
+                "u = (pwm - pwm_neutral_us) / pwm_per_unit_input",
+            )
+
+
+def _natural(name: str) -> list[object]:
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", name)]
+
+
+def suggestion_toml(suggestion: Suggestion) -> str:
+    """The suggestion as a commented ``[topics]`` TOML section."""
+    lines = [
+        f"# [topics] proposed by `hydronav inspect --suggest-config` for {suggestion.source}",
+        "# from the message types in the bag: check every value (docs/ingestion.md).",
+    ]
+    for role in suggestion.missing:
+        need = "required: hydronav cannot navigate without it" if role == Role.IMU else "optional"
+        lines.append(f"# no {role} topic found ({need})")
+    for role, table in topics_to_toml(suggestion.topics).items():
+        lines.append("")
+        lines.append(f"[topics.{role}]")
+        lines.extend(f"# {c}" for c in suggestion.comments.get(role, []))
+        lines.extend(f"{key} = {_toml_value(value)}" for key, value in table.items())
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")

@@ -1,0 +1,341 @@
+"""Checks on each converted stream, with a decision for every finding.
+
+Applied after the time base (:mod:`smoother.bag.timebase`) and the adapter's
+conversion, in this order:
+
+1. order: stamps out of order are sorted (repair, stable); messages with the
+   same stamp and the same values are exact duplicates (drop); the same stamp
+   with different values keeps the first (drop).
+2. non-finite values: IMU, magnetometer, depth and thruster samples with NaN
+   or Inf are dropped; DVL reports are flagged invalid and kept.
+3. DVL sentinels: a component equal to +-32.768 (lost track), an exact
+   (0, 0, 0) velocity (drivers after losing bottom lock), a speed above
+   :data:`MAX_DVL_SPEED`: flagged invalid.
+4. plausibility: an IMU whose median specific force is not gravity (wrong
+   unit) or points up in the body (wrong convention or mounting) fails; an
+   axis repeatedly at its extreme value is reported saturated (keep); a
+   magnetometer whose median field is not geomagnetic fails with the unit that
+   fits; depth samples outside the possible range are dropped; thruster
+   inputs outside the vehicle's range are reported (keep).
+5. statistics and gaps longer than :data:`GAP_PERIODS` nominal periods (keep).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.bag.adapters.base import Conversion
+from smoother.bag.adapters.depth import PLAUSIBLE_DEPTH_M
+from smoother.bag.findings import MAX_LISTED_GAPS, Check, Decision, Findings, Gap, TopicStats
+from smoother.config.topics import Role
+from smoother.config.units import UNITS, Quantity
+from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
+
+Stream = ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs
+S = TypeVar("S", bound=ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs)
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: A pause longer than this many nominal periods is a gap.
+GAP_PERIODS = 3.0
+#: DVL speeds above this (m/s) are not a vehicle's: flagged invalid.
+MAX_DVL_SPEED = 10.0
+#: Lost-track sentinel of many DVLs: -32768 mm/s.
+DVL_SENTINEL = 32.768
+#: Median |specific force| must lie within this range of g for an IMU in m/s^2.
+GRAVITY_RATIO_RANGE = (0.7, 1.3)
+#: Plausible median |field| of a magnetometer, T (geomagnetic field plus hard iron).
+PLAUSIBLE_FIELD_T = (2e-6, 1e-3)
+#: The Earth's field strength, T: a unit that puts the median here is the one to suggest.
+GEOMAGNETIC_FIELD_T = (2e-5, 1.5e-4)
+#: A value at an axis' extreme this many times is saturation.
+SATURATION_REPEATS = 10
+
+
+def take(samples: S, rows: NDArray[np.integer[Any]] | BoolArray) -> S:
+    """The samples at ``rows`` (every array field indexed along its first axis)."""
+    return dataclasses.replace(
+        samples,
+        **{f.name: getattr(samples, f.name)[rows] for f in dataclasses.fields(samples)},
+    )
+
+
+def _values(samples: Stream) -> FloatArray:
+    """All value fields of a sample stream flattened to (N, K) for comparisons."""
+    n = len(samples)
+    parts = []
+    for f in dataclasses.fields(samples):
+        if f.name != "t_ns":
+            values = np.asarray(getattr(samples, f.name), dtype=np.float64)
+            parts.append(values.reshape(n, int(np.prod(values.shape[1:], dtype=np.int64))))
+    return np.concatenate(parts, axis=1) if parts else np.empty((n, 0))
+
+
+def order(samples: S, findings: Findings, *, role: str, topic: str) -> S:
+    """Sorted by stamp with unique stamps (see module doc, step 1)."""
+    t = samples.t_ns
+    if t.size < 2:
+        return samples
+    steps = np.diff(t)
+    if np.any(steps < 0):
+        late = int((steps < 0).sum())
+        findings.add(
+            Check.OUT_OF_ORDER,
+            Decision.REPAIR,
+            f"topic {topic}: {late} messages are stamped earlier than the one before: sorted",
+            role=role,
+            topic=topic,
+            count=late,
+            t_ns=int(t[1:][steps < 0][0]),
+        )
+        samples = take(samples, np.argsort(t, kind="stable"))
+        t = samples.t_ns
+    same = np.flatnonzero(np.diff(t) == 0) + 1
+    if same.size == 0:
+        return samples
+    values = _values(samples)
+    a, b = values[same], values[same - 1]
+    identical = np.all((a == b) | (np.isnan(a) & np.isnan(b)), axis=1)
+    for mask, check, what in (
+        (identical, Check.DUPLICATE, "exact duplicates of the message before"),
+        (~identical, Check.CONFLICTING_STAMP, "stamped like the message before with other values"),
+    ):
+        count = int(mask.sum())
+        if count:
+            findings.add(
+                check,
+                Decision.DROP,
+                f"topic {topic}: {count} messages are {what}: dropped (first kept)",
+                role=role,
+                topic=topic,
+                count=count,
+                t_ns=int(t[same[mask][0]]),
+            )
+    keep = np.ones(len(t), dtype=bool)
+    keep[same] = False
+    return take(samples, keep)
+
+
+def drop_non_finite(samples: S, findings: Findings, *, role: str, topic: str) -> S:
+    """Samples without NaN/Inf values (IMU, magnetometer, depth, thrusters)."""
+    finite = np.all(np.isfinite(_values(samples)), axis=1)
+    bad = int((~finite).sum())
+    if bad:
+        findings.add(
+            Check.NON_FINITE,
+            Decision.DROP,
+            f"topic {topic}: {bad} messages hold NaN or Inf values: dropped",
+            role=role,
+            topic=topic,
+            count=bad,
+            t_ns=int(samples.t_ns[~finite][0]),
+        )
+    return take(samples, finite)
+
+
+def check_dvl(samples: DvlSamples, findings: Findings, *, topic: str) -> DvlSamples:
+    """Flag non-finite, sentinel, zero and implausible reports invalid (kept in the stream)."""
+    v = samples.v_dvl
+    valid = samples.valid.copy()
+    speed = np.linalg.norm(np.where(np.isfinite(v), v, 0.0), axis=1)
+    reasons = (
+        (~np.all(np.isfinite(v), axis=1), Check.NON_FINITE, "hold NaN or Inf velocities"),
+        (
+            np.any(np.isclose(np.abs(v), DVL_SENTINEL, rtol=0.0, atol=1e-6), axis=1),
+            Check.DVL_SENTINEL,
+            f"hold the lost-track value +-{DVL_SENTINEL}",
+        ),
+        (np.all(v == 0.0, axis=1), Check.DVL_ZERO, "are exactly (0, 0, 0) (lost bottom lock)"),
+        (speed > MAX_DVL_SPEED, Check.DVL_IMPLAUSIBLE, f"are faster than {MAX_DVL_SPEED:g} m/s"),
+    )
+    for mask, check, what in reasons:
+        hit = mask & valid
+        count = int(hit.sum())
+        if count:
+            findings.add(
+                check,
+                Decision.FLAG,
+                f"topic {topic}: {count} reports {what}: kept with valid = False, never fused",
+                role=Role.DVL.value,
+                topic=topic,
+                count=count,
+                t_ns=int(samples.t_ns[hit][0]),
+            )
+            valid &= ~hit
+    return dataclasses.replace(samples, valid=valid)
+
+
+def check_imu(
+    samples: ImuSamples, findings: Findings, conversion: Conversion, *, topic: str
+) -> None:
+    """Gravity magnitude and direction, and saturation (see module doc, step 4)."""
+    if len(samples) == 0:
+        return
+    role = Role.IMU.value
+    g = conversion.gravity
+    norm = float(np.median(np.linalg.norm(samples.f_imu, axis=1)))
+    low, high = GRAVITY_RATIO_RANGE
+    if not low * g <= norm <= high * g:
+        findings.add(
+            Check.IMPLAUSIBLE,
+            Decision.FAIL,
+            f"topic {topic}: median |linear_acceleration| is {norm:.3g} m/s^2, not gravity "
+            f"({g:g} m/s^2): the driver does not publish m/s^2",
+            role=role,
+            topic=topic,
+            count=len(samples),
+        )
+    else:
+        f_b_z = float(np.median(samples.f_imu @ conversion.R_b_imu[2]))
+        if f_b_z > 0.5 * g:
+            findings.add(
+                Check.UPSIDE_DOWN,
+                Decision.FAIL,
+                f"topic {topic}: gravity points up in the body (median f_z = {f_b_z:+.2f} "
+                "m/s^2, FRD): check convention in [topics.imu] and the IMU mounting",
+                role=role,
+                topic=topic,
+                count=len(samples),
+            )
+    for name, values, floor in (
+        ("angular_velocity", samples.omega_imu, 2.0),
+        ("linear_acceleration", samples.f_imu, 2.0 * g),
+    ):
+        extreme = np.max(np.abs(values), axis=0)
+        for axis in range(3):
+            at_extreme = int(np.sum(np.abs(values[:, axis]) == extreme[axis]))
+            if extreme[axis] > floor and at_extreme >= SATURATION_REPEATS:
+                findings.add(
+                    Check.SATURATED,
+                    Decision.KEEP,
+                    f"topic {topic}: {name} axis {'xyz'[axis]} sits at +-{extreme[axis]:.4g} in "
+                    f"{at_extreme} samples: the IMU saturates there (samples kept)",
+                    role=role,
+                    topic=topic,
+                    count=at_extreme,
+                )
+
+
+def check_mag(samples: MagSamples, findings: Findings, *, topic: str, unit: str | None) -> None:
+    """Fail when the median field is not geomagnetic, naming the unit that would fit."""
+    if len(samples) == 0:
+        return
+    norm = float(np.median(np.linalg.norm(samples.m_mag, axis=1)))
+    low, high = PLAUSIBLE_FIELD_T
+    if low <= norm <= high:
+        return
+    units = UNITS[Quantity.MAGNETIC_FIELD]
+    published = norm / units[unit or "T"]  # the median as the driver publishes it
+    low_earth, high_earth = GEOMAGNETIC_FIELD_T
+    fits = [u for u, f in units.items() if low_earth <= published * f <= high_earth]
+    hint = f'set unit = "{fits[0]}" in [topics.magnetometer]' if fits else "check the driver's unit"
+    findings.add(
+        Check.IMPLAUSIBLE,
+        Decision.FAIL,
+        f"topic {topic}: median |magnetic_field| is {norm:.3g} T, not a geomagnetic field "
+        f"(about 25-65 uT): {hint}",
+        role=Role.MAGNETOMETER.value,
+        topic=topic,
+        count=len(samples),
+    )
+
+
+def drop_implausible_depth(
+    samples: DepthSamples, findings: Findings, *, topic: str
+) -> DepthSamples:
+    """Depth samples outside the possible range are spikes: dropped."""
+    low, high = PLAUSIBLE_DEPTH_M
+    ok = (samples.depth >= low) & (samples.depth <= high)
+    bad = int((~ok).sum())
+    if bad:
+        findings.add(
+            Check.IMPLAUSIBLE,
+            Decision.DROP,
+            f"topic {topic}: {bad} depth samples outside {low:g}..{high:g} m: dropped",
+            role=Role.DEPTH.value,
+            topic=topic,
+            count=bad,
+            t_ns=int(samples.t_ns[~ok][0]),
+        )
+    return take(samples, ok)
+
+
+def check_thrusters(
+    samples: ThrusterInputs, findings: Findings, conversion: Conversion, *, topic: str
+) -> None:
+    """Report inputs outside the vehicle's input range (the model saturates them)."""
+    if conversion.thruster_input_range is None or len(samples) == 0:
+        return
+    low, high = conversion.thruster_input_range
+    outside = np.any((samples.u < low) | (samples.u > high), axis=1)
+    count = int(outside.sum())
+    if count:
+        findings.add(
+            Check.THRUSTER_RANGE,
+            Decision.KEEP,
+            f"topic {topic}: {count} samples have inputs outside the vehicle's range "
+            f"[{low:g}, {high:g}]: check input_scale / the PWM map (samples kept)",
+            role=Role.THRUSTERS.value,
+            topic=topic,
+            count=count,
+            t_ns=int(samples.t_ns[outside][0]),
+        )
+
+
+def stream_stats(
+    samples: Stream,
+    findings: Findings,
+    *,
+    role: str,
+    topic: str,
+    msgtype: str,
+    messages: int,
+    nominal_rate_hz: float | None,
+    stamp: str,
+    latency_ns: float,
+) -> TopicStats:
+    """Rate, span and gaps of a validated stream; one ``gap`` finding when there are gaps."""
+    t = samples.t_ns
+    steps = np.diff(t)
+    rate = 1e9 / float(np.median(steps)) if steps.size else float("nan")
+    nominal = nominal_rate_hz if nominal_rate_hz is not None else rate
+    gaps: list[Gap] = []
+    gap_count = 0
+    if steps.size and np.isfinite(nominal) and nominal > 0:
+        threshold = GAP_PERIODS * 1e9 / nominal
+        at = np.flatnonzero(steps > threshold)
+        gap_count = int(at.size)
+        longest = at[np.argsort(steps[at])[::-1][:MAX_LISTED_GAPS]]
+        gaps = [Gap(int(t[k]), int(steps[k])) for k in longest]
+        if gap_count:
+            findings.add(
+                Check.GAP,
+                Decision.KEEP,
+                f"topic {topic}: {gap_count} gaps longer than {GAP_PERIODS:g} periods at "
+                f"{nominal:.3g} Hz, longest {gaps[0].duration_ns * 1e-9:.3f} s",
+                role=role,
+                topic=topic,
+                count=gap_count,
+                t_ns=int(t[at[0]]),
+            )
+    invalid = int((~samples.valid).sum()) if isinstance(samples, DvlSamples) else 0
+    return TopicStats(
+        role=role,
+        topic=topic,
+        msgtype=msgtype,
+        messages=messages,
+        samples=len(samples),
+        invalid=invalid,
+        t_start_ns=int(t[0]) if t.size else 0,
+        t_end_ns=int(t[-1]) if t.size else 0,
+        rate_hz=rate,
+        nominal_rate_hz=nominal,
+        stamp=stamp,
+        latency_s=latency_ns * 1e-9,
+        gap_count=gap_count,
+        gaps=tuple(gaps),
+    )
