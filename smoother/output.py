@@ -17,6 +17,13 @@ from pathlib import Path
 from smoother.errors import OutputError
 
 
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     """Yield a staging folder that becomes ``path`` when the block succeeds.
@@ -33,7 +40,7 @@ def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     try:
         parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=parent))
-        staging.chmod(0o755)  # mkdtemp makes it private; the result is an ordinary folder
+        staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the result is not
     except OSError as err:
         raise OutputError(f"cannot create output folder {path}: {err.strerror}") from err
     try:
@@ -57,6 +64,7 @@ def write_text_atomic(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
             handle.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; the result is not
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
