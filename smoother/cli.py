@@ -35,9 +35,19 @@ def main() -> None:
 
 def _register() -> None:
     """Attach the subcommands (each lives with the code it drives)."""
+    from smoother.bag.command import inspect_command
+    from smoother.batch.command import batch
     from smoother.config.command import check_config
+    from smoother.reconstruct import reconstruct
+    from smoother.report.command import compare
+    from smoother.simulate.command import simulate
 
+    main.add_command(batch)
     main.add_command(check_config)
+    main.add_command(compare)
+    main.add_command(inspect_command)
+    main.add_command(reconstruct)
+    main.add_command(simulate)
 
 
 _register()

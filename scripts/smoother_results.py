@@ -1,0 +1,192 @@
+"""The smoother's accuracy numbers of docs/results.md ``## Smoother`` (run by hand).
+
+Simulates the lake transect (about 220 s) and the 30 min survey (realistic
+sensors, 0.2 m/s current, model mismatch) for each ``--seeds`` value, runs the
+smoother in the configurations of the claims and the kinematic EKF (paper and
+extended mode) on the same data, and prints markdown tables:
+
+- with the DVL: horizontal RMS error (m and % of the distance travelled), the
+  EKFs' on the same data, position NEES, horizontal current RMS error while
+  the DVL reports;
+- a 120 s DVL outage on the lake transect: the error growth across it with and
+  without the surge model;
+- no DVL at all on the lake transect;
+- the survey with the DVL lost for its last 20 minutes, with the scenario's
+  slowly turning current and with a constant one.
+
+    python scripts/smoother_results.py --seeds 1 2 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.graph.options import SmootherOptions
+from smoother.graph.run import run_isam2
+from smoother.reconstruct import run_estimator
+from smoother.simulate import Simulation, run_scenario
+from smoother.simulate.scenarios import SCENARIOS, Current
+
+LAKE_OUTAGE_S = (60.0, 180.0)
+SURVEY_LOST_FROM_S = 600.0
+
+
+def horizontal_error(estimate: Estimate, sim: Simulation) -> np.ndarray:
+    error: np.ndarray = np.linalg.norm(
+        estimate.p_n[:, :2] - sim.truth.at(estimate.t_ns).p_n[:, :2], axis=1
+    )
+    return error
+
+
+def distance(sim: Simulation, t_ns: np.ndarray) -> float:
+    p = sim.truth.at(t_ns).p_n[:, :2]
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+
+
+def rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(values**2)))
+
+
+def nees(estimate: Estimate, sim: Simulation) -> float:
+    error = estimate.p_n - sim.truth.at(estimate.t_ns).p_n
+    return float(np.mean(np.einsum("ni,nij,nj->n", error, np.linalg.inv(estimate.cov_p_n), error)))
+
+
+def current_rms(estimate: Estimate, sim: Simulation) -> float:
+    """Horizontal current error RMS over the keyframes within 1 s of a valid DVL report."""
+    assert estimate.c_n is not None and sim.sensor_data.dvl is not None
+    valid_t = sim.sensor_data.dvl.t_ns[sim.sensor_data.dvl.valid]
+    near = np.clip(np.searchsorted(valid_t, estimate.t_ns), 1, len(valid_t) - 1)
+    gap = np.minimum(
+        np.abs(valid_t[near] - estimate.t_ns), np.abs(valid_t[near - 1] - estimate.t_ns)
+    )
+    covered = gap <= 1_000_000_000
+    error = estimate.c_n[:, :2] - sim.truth.at(estimate.t_ns).c_n[:, :2]
+    return rms(np.linalg.norm(error[covered], axis=1))
+
+
+def growth_after(estimate: Estimate, sim: Simulation, start_s: float, end_s: float) -> tuple[
+    float, float
+]:
+    """Error growth (m) from ``start_s`` to the worst point before ``end_s``, and the path (m)."""
+    t_s = (estimate.t_ns - estimate.t_ns[0]) * 1e-9
+    inside = (t_s >= start_s) & (t_s <= end_s)
+    error = horizontal_error(estimate, sim)
+    growth = float(error[inside].max() - error[np.searchsorted(t_s, start_s)])
+    return growth, distance(sim, estimate.t_ns[inside])
+
+
+@contextmanager
+def constant_current_survey() -> Iterator[str]:
+    """The survey scenario with its current held at 0.2 m/s (registered for the block)."""
+    name = "survey-constant-current"
+    SCENARIOS[name] = dataclasses.replace(
+        SCENARIOS["survey"], name=name, current=Current(speed=0.2, towards_deg=60.0)
+    )
+    try:
+        yield name
+    finally:
+        del SCENARIOS[name]
+
+
+def ekf_rms(sim: Simulation, extended: bool) -> float:
+    options = EstimatorOptions(extended=extended, output_rate_hz=None)
+    estimate = run_estimator(sim.sensor_data, sim.config, "ekf-kinematic", options)
+    return rms(horizontal_error(estimate, sim))
+
+
+def with_dvl_row(name: str, seed: int, sim: Simulation) -> str:
+    smoothed = run_isam2(sim.sensor_data, sim.config).smoothed
+    error = rms(horizontal_error(smoothed, sim))
+    path = distance(sim, smoothed.t_ns)
+    paper, extended = ekf_rms(sim, False), ekf_rms(sim, True)
+    return (
+        f"| {name} | {seed} | {path:.0f} | {error:.3f} | {100 * error / path:.3f} | "
+        f"{paper:.3f} | {error / paper:.2f} | {extended:.3f} | {error / extended:.2f} | "
+        f"{nees(smoothed, sim):.2f} | {current_rms(smoothed, sim):.4f} |"
+    )
+
+
+def outage_row(seed: int, sim: Simulation) -> str:
+    growths = []
+    for hydro in (True, False):
+        options = SmootherOptions(
+            dvl_outages_s=(LAKE_OUTAGE_S,), use_hydro=hydro, compute_marginals=False
+        )
+        smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
+        growths.append(growth_after(smoothed, sim, *LAKE_OUTAGE_S)[0])
+    return f"| {seed} | {growths[0]:.3f} | {growths[1]:.3f} | {growths[0] / growths[1]:.3f} |"
+
+
+def no_dvl_row(seed: int, sim: Simulation) -> str:
+    smoothed = run_isam2(sim.sensor_data, sim.config, SmootherOptions(use_dvl=False)).smoothed
+    error = horizontal_error(smoothed, sim)
+    path = distance(sim, smoothed.t_ns)
+    return (
+        f"| {seed} | {path:.1f} | {rms(error):.2f} | {100 * rms(error) / path:.2f} | "
+        f"{error[-1]:.2f} | {nees(smoothed, sim):.2f} |"
+    )
+
+
+def lost_row(label: str, seed: int, sim: Simulation) -> str:
+    options = SmootherOptions(dvl_outages_s=((SURVEY_LOST_FROM_S, 1.0e6),), compute_marginals=False)
+    smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
+    growth, path = growth_after(smoothed, sim, SURVEY_LOST_FROM_S, 1.0e6)
+    return f"| {label} | {seed} | {path:.0f} | {growth:.2f} | {100 * growth / path:.2f} |"
+
+
+def table(header: str, rows: Callable[[], Iterator[str]]) -> None:
+    print(header)
+    print("| " + " | ".join("---" for _ in header.strip("|").split("|")) + " |")
+    for row in rows():
+        print(row, flush=True)
+    print()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    args = parser.parse_args()
+    lakes = {seed: run_scenario("lake-transect", seed=seed) for seed in args.seeds}
+
+    def dvl_rows() -> Iterator[str]:
+        for seed, sim in lakes.items():
+            yield with_dvl_row("lake-transect", seed, sim)
+        for seed in args.seeds:
+            yield with_dvl_row("survey 30 min", seed, run_scenario("survey", seed=seed))
+
+    table(
+        "| scenario | seed | path (m) | smoother RMS (m) | % of path | EKF paper RMS (m) | "
+        "ratio | EKF extended RMS (m) | ratio | position NEES (3) | current RMS (m/s) |",
+        dvl_rows,
+    )
+    table(
+        "| seed | growth with surge model (m) | without (m) | ratio |",
+        lambda: (outage_row(seed, sim) for seed, sim in lakes.items()),
+    )
+    table(
+        "| seed | path (m) | RMS (m) | % of path | final error (m) | position NEES (3) |",
+        lambda: (no_dvl_row(seed, sim) for seed, sim in lakes.items()),
+    )
+
+    def lost_rows() -> Iterator[str]:
+        for seed in args.seeds:
+            yield lost_row("turning current", seed, run_scenario("survey", seed=seed))
+        with constant_current_survey() as name:
+            for seed in args.seeds:
+                yield lost_row("constant current", seed, run_scenario(name, seed=seed))
+
+    table(
+        "| survey current | seed | path without DVL (m) | error growth (m) | % of that path |",
+        lost_rows,
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+"""Quaternion algebra the EKFs need, with analytic Jacobians.
+
+The filters carry ``q_nb_wxyz`` (Hamilton, scalar first, body to NED) as four
+state components and keep it unit by normalising after every step. The
+measurement and process models use the polynomial rotation
+
+    R(q) = I + 2 w S(u) + 2 S(u)^2,   q = [w, u],
+
+which equals :func:`smoother.rotations.quat_wxyz_to_R` on unit quaternions and
+whose derivative is :func:`smoother.rotations.quat_wxyz_to_R_d_q`; the
+Jacobians below are of this polynomial, so they can be checked by perturbing
+the four quaternion components directly.
+
+Attitude errors are reported as a body-frame rotation vector ``dtheta_b``:
+``q_true = q_est (x) [1, dtheta_b / 2]``, i.e. ``R_nb_true = R_nb_est Exp(dtheta_b)``
+(the right perturbation, as GTSAM's ``Rot3``/``Pose3`` retract). Then
+``q_true - q_est = 1/2 W(q) dtheta_b`` with ``W`` from :func:`quat_rate_matrix`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+_EYE4 = np.eye(4)
+
+
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a x b`` for 3-vectors (a lean replacement for ``np.cross`` in per-step code)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def skew3(a: FloatArray) -> FloatArray:
+    """``S(a)`` with ``S(a) b = a x b`` (paper eq. 12)."""
+    a0, a1, a2 = a.tolist()
+    return np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
+
+
+def rotation_entries(w: float, x: float, y: float, z: float) -> list[float]:
+    """The nine entries (row-major) of the polynomial ``R(q)``."""
+    return [
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    ]
+
+
+def rotate_entries(q: Sequence[float], v: Sequence[float], sign: float) -> list[float]:
+    """``R(q) v`` (``sign = 1``) or ``R(q)^T v`` (``sign = -1``):
+    ``v + 2 sign w (u x v) + 2 u x (u x v)`` with ``q = [w, u]``, ``u = [x, y, z]``."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    ddx, ddy, ddz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
+    s = 2.0 * sign * w
+    return [vx + s * cx + 2.0 * ddx, vy + s * cy + 2.0 * ddy, vz + s * cz + 2.0 * ddz]
+
+
+def d_rotate_entries(q: Sequence[float], v: Sequence[float], sign: float) -> list[float]:
+    """``d/dq`` of :func:`rotate_entries`, (3, 4) row-major.
+
+    ``d/dw = 2 sign (u x v)``; ``d/du = -2 sign w S(v) + 2 (u v^T + (u.v) I - 2 v u^T)``.
+    """
+    w, x, y, z = q
+    vx, vy, vz = v
+    udotv = x * vx + y * vy + z * vz
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    s = 2.0 * sign * w
+    t = 2.0 * sign
+    return [
+        t * cx,
+        2.0 * (udotv - x * vx),
+        2.0 * (x * vy - 2.0 * vx * y) + s * vz,
+        2.0 * (x * vz - 2.0 * vx * z) - s * vy,
+        t * cy,
+        2.0 * (y * vx - 2.0 * vy * x) - s * vz,
+        2.0 * (udotv - y * vy),
+        2.0 * (y * vz - 2.0 * vy * z) + s * vx,
+        t * cz,
+        2.0 * (z * vx - 2.0 * vz * x) + s * vy,
+        2.0 * (z * vy - 2.0 * vz * y) - s * vx,
+        2.0 * (udotv - z * vz),
+    ]
+
+
+def rotation_matrix(q_wxyz: FloatArray) -> FloatArray:
+    """``R(q) = I + 2 w S(u) + 2 S(u)^2`` without normalisation (= R_nb for unit q)."""
+    return np.array(rotation_entries(*q_wxyz.tolist())).reshape(3, 3)
+
+
+def d_rotate_d_q(q_wxyz: FloatArray, v_b: FloatArray) -> FloatArray:
+    """``d (R(q) v_b) / d q_wxyz``, shape (3, 4) (body vector into NED)."""
+    return np.array(d_rotate_entries(q_wxyz.tolist(), v_b.tolist(), 1.0)).reshape(3, 4)
+
+
+def d_rotate_inverse_d_q(q_wxyz: FloatArray, v_n: FloatArray) -> FloatArray:
+    """``d (R(q)^T v_n) / d q_wxyz``, shape (3, 4) (NED vector into body)."""
+    return np.array(d_rotate_entries(q_wxyz.tolist(), v_n.tolist(), -1.0)).reshape(3, 4)
+
+
+def quat_rate_matrix(q_wxyz: FloatArray) -> FloatArray:
+    """``W(q)`` (4, 3) with ``S(omega) q = W(q) omega = q (x) [0, omega]`` (paper eq. 28)."""
+    w, x, y, z = q_wxyz.tolist()
+    return np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
+
+
+def normalisation_jacobian(q_wxyz: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``q / |q|`` and its Jacobian ``(I - q_hat q_hat^T) / |q|`` (4, 4)."""
+    norm = float(np.sqrt(q_wxyz @ q_wxyz))
+    q_hat = q_wxyz / norm
+    return q_hat, (_EYE4 - q_hat[:, None] * q_hat[None, :]) / norm
+
+
+def quat_covariance_from_rotvec(q_wxyz: FloatArray, cov_theta_b: FloatArray) -> FloatArray:
+    """Quaternion-component covariance (4, 4, rank 3) of a body rotation-vector covariance."""
+    W = quat_rate_matrix(q_wxyz)
+    return 0.25 * W @ cov_theta_b @ W.T
+
+
+def rotvec_covariance_from_quat(q_wxyz: FloatArray, cov_q: FloatArray) -> FloatArray:
+    """Body rotation-vector covariance (3, 3), rad^2, of a quaternion-component covariance."""
+    W = quat_rate_matrix(q_wxyz)
+    return 4.0 * W.T @ cov_q @ W
+
+
+def rotvec_error_b(q_est_wxyz: FloatArray, q_true_wxyz: FloatArray) -> FloatArray:
+    """``dtheta_b = Log(R_est^T R_true)`` (rad) for (N, 4) or (4,) quaternion arrays."""
+    q_est = np.atleast_2d(q_est_wxyz)
+    q_true = np.atleast_2d(q_true_wxyz)
+    w1, v1 = q_est[:, 0], q_est[:, 1:]
+    w2, v2 = q_true[:, 0], q_true[:, 1:]
+    # q_err = conj(q_est) (x) q_true
+    w = w1 * w2 + np.einsum("ij,ij->i", v1, v2)
+    v = w1[:, None] * v2 - w2[:, None] * v1 - np.cross(v1, v2)
+    sign = np.where(w < 0.0, -1.0, 1.0)
+    w, v = w * sign, v * sign[:, None]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, w)
+    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 2.0)
+    out = v * scale[:, None]
+    return out if np.ndim(q_est_wxyz) == 2 else out[0]

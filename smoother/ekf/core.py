@@ -1,0 +1,259 @@
+"""The extended Kalman filter of the paper's Algorithm 1 (eqs. 36-39).
+
+Time update (eq. 36): ``x_t|t-1 = f(x_t-1|t-1, u_t)``, ``P_t|t-1 = F P F^T + Q``
+with ``F = df/dx`` (eq. 38) and ``Q`` the discrete process noise of the model
+(``Q_D = T Q``, paper section IV.B). Measurement update (eq. 37):
+``K = P H^T (H P H^T + R)^-1``, ``x_t|t = x_t|t-1 + K (y - h(x_t|t-1))`` and,
+by default, the Joseph form ``P_t|t = (I - K H) P (I - K H)^T + K R K^T``, which
+equals eq. 37c for the optimal gain but stays symmetric positive semi-definite
+in floating point; eq. 37c itself is :attr:`CovarianceForm.STANDARD`.
+
+Quaternion normalisation (paper section IV.B: "the quaternion should also be
+normalized in each time step"): after every time and measurement update
+``q <- q / |q|``, and the covariance is mapped through the normalisation's
+Jacobian ``J = (I - q_hat q_hat^T) / |q|``. The time update's ``F`` therefore
+includes ``J`` (it is the Jacobian of the normalised step), and the quaternion
+block of ``P`` stays rank 3, tangent to the unit sphere: its null direction is
+``q_hat`` itself. Measurement Jacobians may carry a radial component; it meets
+that null direction and has no effect.
+
+Process models add no noise to the quaternion components directly (the
+paper's eqs. 24a and 29d have none; attitude noise enters through
+``omega_b``), so ``Q_D`` needs no normalisation mapping.
+
+Innovation gating (optional): for each sensor block ``b`` of a stacked update,
+``NIS_b = r_b^T S_bb^-1 r_b`` is compared with the chi-square quantile of
+``dim(b)`` degrees of freedom at the configured probability; rejected blocks are
+left out of the update. All blocks' NIS are reported either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from enum import Enum
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import lapack
+
+from smoother.ekf.attitude import normalisation_jacobian
+from smoother.ekf.layout import StateLayout
+from smoother.errors import EstimationError
+
+FloatArray = NDArray[np.float64]
+
+
+class CovarianceForm(Enum):
+    """How the measurement update writes the covariance."""
+
+    JOSEPH = "joseph"  # (I - K H) P (I - K H)^T + K R K^T
+    STANDARD = "standard"  # eq. 37c: P - K H P
+
+
+class ProcessModel(Protocol):
+    """A discrete process model ``x_t+1 = f(x_t, u_t) + w_t`` (Euler over ``dt``)."""
+
+    @property
+    def layout(self) -> StateLayout:
+        """The state layout the model works on."""
+        ...
+
+    def step(
+        self, x: FloatArray, tau_b: FloatArray | None, dt: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """``f(x, u)`` before quaternion normalisation, and ``F = df/dx`` (eq. 38)."""
+        ...
+
+    def noise(self, dt: float) -> FloatArray:
+        """Discrete process noise covariance ``Q_D`` over ``dt`` seconds."""
+        ...
+
+
+class Prediction(NamedTuple):
+    """Result of a time update: state, covariance, and the Jacobian of the whole step."""
+
+    x: FloatArray
+    P: FloatArray
+    F: FloatArray
+
+
+def normalise_quaternion(x: FloatArray, P: FloatArray, q: slice) -> None:
+    """Normalise the quaternion of ``x`` in place and map ``P`` through the Jacobian."""
+    q_hat, J = normalisation_jacobian(x[q])
+    x[q] = q_hat
+    P[q, :] = J @ P[q, :]
+    P[:, q] = P[:, q] @ J
+
+
+def _euler_step(
+    model: ProcessModel, x: FloatArray, P: FloatArray, tau_b: FloatArray | None, dt: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One normalised model step: ``(x, F P F^T + Q, F)``, ``F`` through the normalisation."""
+    q = model.layout.q
+    x_raw, F = model.step(x, tau_b, dt)
+    q_hat, J = normalisation_jacobian(x_raw[q])
+    x_raw[q] = q_hat
+    F[q] = J @ F[q]
+    return x_raw, F @ P @ F.T + model.noise(dt), F
+
+
+def time_update(
+    model: ProcessModel,
+    x: FloatArray,
+    P: FloatArray,
+    tau_b: FloatArray | None,
+    dt: float,
+    *,
+    max_step_s: float,
+) -> Prediction:
+    """Eq. 36 over ``dt`` seconds with the input held, quaternion normalised.
+
+    Intervals longer than ``max_step_s`` (data gaps) are split into equal Euler
+    sub-steps; ``F`` is then the product of the sub-steps' Jacobians and ``P``
+    accumulates each sub-step's ``Q_D``. ``P`` is symmetric up to rounding (the
+    measurement update symmetrises it).
+    """
+    if dt <= 0.0:
+        raise EstimationError(f"time update over a non-positive interval ({dt} s)")
+    steps = 1 if dt <= max_step_s else int(np.ceil(dt / max_step_s - 1e-9))
+    h = dt / steps
+    x, P, F_total = _euler_step(model, x, P, tau_b, h)
+    for _ in range(steps - 1):
+        x, P, F = _euler_step(model, x, P, tau_b, h)
+        F_total = F @ F_total
+    return Prediction(x, P, F_total)
+
+
+class MeasurementBlock(NamedTuple):
+    """One sensor's rows in a (possibly stacked) measurement update."""
+
+    y: FloatArray
+    h: FloatArray
+    H: FloatArray
+    R: FloatArray
+    gate: float | None  # chi-square threshold on NIS, or None for no gating
+
+
+class UpdateResult(NamedTuple):
+    """The posterior and, over the stacked rows, the innovation ``r = y - h(x_pred)``, its
+    sigma ``sqrt(diag(S))``; per block (starting at row ``starts[b]``) its NIS and whether
+    it was fused."""
+
+    x: FloatArray
+    P: FloatArray
+    innovation: FloatArray
+    sigma: FloatArray
+    starts: list[int]
+    nis: list[float]
+    accepted: list[bool]
+
+
+class _Structure(NamedTuple):
+    """Row layout of a stack of blocks: starts, sizes and a block-diagonal mask."""
+
+    starts: list[int]
+    sizes: tuple[int, ...]
+    mask: FloatArray
+    offsets: NDArray[np.intp]
+
+
+_STRUCTURES: dict[tuple[int, ...], _Structure] = {}
+
+
+def _structure(sizes: tuple[int, ...]) -> _Structure:
+    found = _STRUCTURES.get(sizes)
+    if found is None:
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.intp)
+        m = int(sum(sizes))
+        mask = np.zeros((m, m))
+        for start, size in zip(offsets.tolist(), sizes, strict=True):
+            mask[start : start + size, start : start + size] = 1.0
+        found = _Structure(offsets.tolist(), sizes, mask, offsets)
+        _STRUCTURES[sizes] = found
+    return found
+
+
+_IDENTITIES: dict[int, FloatArray] = {}
+
+
+def _identity(n: int) -> FloatArray:
+    eye = _IDENTITIES.get(n)
+    if eye is None:
+        eye = _IDENTITIES[n] = np.eye(n)
+    return eye
+
+
+def _solve_spd(S: FloatArray, B: FloatArray) -> FloatArray:
+    """``S^-1 B`` for a symmetric positive definite ``S`` (LAPACK dposv)."""
+    _, solution, info = lapack.dposv(S, B)
+    if info != 0:
+        raise EstimationError(
+            "an innovation covariance is not positive definite "
+            "(a sensor noise of zero, or a diverged filter)"
+        )
+    result: FloatArray = solution
+    return result
+
+
+def measurement_update(
+    x: FloatArray,
+    P: FloatArray,
+    blocks: Sequence[MeasurementBlock],
+    layout: StateLayout,
+    *,
+    form: CovarianceForm,
+) -> UpdateResult:
+    """Eq. 37 for the stacked blocks (same time stamp), with per-block gating.
+
+    After the update only ``x``'s quaternion is normalised: the update moves it
+    tangentially to first order (the gain has no radial component because the
+    predicted covariance has none), so the normalisation leaves ``P`` as is to
+    that order; the next time update projects ``P`` exactly.
+    """
+    if len(blocks) == 1:
+        block = blocks[0]
+        H, r, R = block.H, block.y - block.h, block.R
+        structure = _structure((r.shape[0],))
+    else:
+        structure = _structure(tuple([b.y.shape[0] for b in blocks]))
+        H = np.concatenate([b.H for b in blocks])
+        r = np.concatenate([b.y for b in blocks]) - np.concatenate([b.h for b in blocks])
+        m = r.shape[0]
+        R = np.zeros((m, m))
+        for start, size, b in zip(structure.starts, structure.sizes, blocks, strict=True):
+            R[start : start + size, start : start + size] = b.R
+    HP = H @ P
+    S = HP @ H.T + R
+    # the block-diagonal part of S: one solve gives every block's S_bb^-1 r_b
+    w = _solve_spd(S * structure.mask, r)
+    nis: list[float] = np.add.reduceat(r * w, structure.offsets).tolist()
+    sigma = np.sqrt(S.diagonal())
+    accepted = [b.gate is None or v <= b.gate for b, v in zip(blocks, nis, strict=True)]
+    if not all(accepted):
+        if not any(accepted):
+            return UpdateResult(x, P, r, sigma, structure.starts, nis, accepted)
+        rows = np.concatenate(
+            [
+                np.arange(start, start + size)
+                for start, size, ok in zip(structure.starts, structure.sizes, accepted, strict=True)
+                if ok
+            ]
+        )
+        H, R, HP = H[rows], R[np.ix_(rows, rows)], HP[rows]
+        S = S[np.ix_(rows, rows)]
+        r_used = r[rows]
+    else:
+        r_used = r
+    K = _solve_spd(S, HP).T
+    x_post = x + K @ r_used
+    if form is CovarianceForm.JOSEPH:
+        A = _identity(layout.n) - K @ H
+        P_post = A @ P @ A.T + K @ R @ K.T
+    else:
+        P_post = P - K @ HP
+    P_post = 0.5 * (P_post + P_post.T)
+    q = layout.q
+    q_post = x_post[q]
+    x_post[q] = q_post / np.sqrt(q_post @ q_post)
+    return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis, accepted)

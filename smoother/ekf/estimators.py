@@ -1,0 +1,285 @@
+"""The EKF baselines as estimators: kinematic or hydrodynamic, filtered or RTS-smoothed.
+
+:func:`run_ekf` builds the process model (:mod:`smoother.ekf.kinematic` or
+:mod:`smoother.ekf.hydrodynamic`), the measurement noise and the initial state
+(:mod:`smoother.ekf.tuning`, :mod:`smoother.ekf.initial`), runs the filter over
+the mission (:mod:`smoother.ekf.runner`) and, for the RTS variants, smooths it
+(:mod:`smoother.ekf.rts`), returning a :class:`smoother.estimate.Estimate`.
+
+Defaults follow the paper: the kinematic EKF fuses the DVL, the hydrodynamic one
+does not (its point is navigating without it) but still logs the DVL's
+innovations (``MONITORED``); paper mode has no bias states and no innovation
+gating; ``extended`` mode adds the IMU bias states and a chi-square gate at
+:data:`EXTENDED_GATE_PROBABILITY`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from smoother.config.model import Config
+from smoother.ekf.core import CovarianceForm, ProcessModel
+from smoother.ekf.hydrodynamic import HydrodynamicProcess, thrust_from_inputs
+from smoother.ekf.initial import FilterState, align
+from smoother.ekf.kinematic import KinematicModel
+from smoother.ekf.rts import smooth
+from smoother.ekf.runner import EkfRunner, Outputs, RunSettings
+from smoother.ekf.tuning import (
+    EkfTuning,
+    hydrodynamic_noise,
+    kinematic_noise,
+    measurement_noise,
+)
+from smoother.errors import ConfigError, EstimationError
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.progress import Progress
+from smoother.streams import SensorData
+from smoother.vehicle import HydrodynamicModel
+
+#: Chi-square gate probability of extended mode (a consistent filter rejects 1 in 10^4).
+EXTENDED_GATE_PROBABILITY = 0.9999
+
+
+class FilterKind(Enum):
+    """Which process model the EKF uses."""
+
+    KINEMATIC = "kinematic"  # paper section IV.C, eq. 29
+    HYDRODYNAMIC = "hydrodynamic"  # paper section IV, eq. 24
+
+
+@dataclass(frozen=True)
+class EkfSettings:
+    """Everything :func:`run_ekf` needs besides the data and the configuration.
+
+    ``use_dvl``: ``None`` for the paper's default (kinematic: on, hydrodynamic:
+    off). ``gate_probability``: ``None`` for no gating; ``gate_recovery_s``: see
+    :class:`~smoother.ekf.runner.RunSettings`. ``initial``: a given
+    initial filter state instead of the coarse alignment (e.g. a known start).
+    ``checkpoint_interval``: epochs between the RTS smoother's checkpoints.
+    """
+
+    kind: FilterKind
+    extended: bool = False
+    smooth: bool = False
+    use_dvl: bool | None = None
+    use_mag: bool = True
+    dvl_outages_s: tuple[tuple[float, float], ...] = ()
+    covariance_form: CovarianceForm = CovarianceForm.JOSEPH
+    gate_probability: float | None = None
+    gate_recovery_s: float = 2.0
+    max_step_s: float = 0.05
+    output_rate_hz: float | None = 10.0
+    tuning: EkfTuning = field(default_factory=EkfTuning)
+    checkpoint_interval: int = 2000
+    initial: FilterState | None = None
+
+    @property
+    def dvl_fused(self) -> bool:
+        """Whether DVL reports are fused."""
+        if self.use_dvl is None:
+            return self.kind is FilterKind.KINEMATIC
+        return self.use_dvl
+
+    @property
+    def name(self) -> str:
+        """The estimator's registry name, e.g. ``rts-hydro``."""
+        kind = "kinematic" if self.kind is FilterKind.KINEMATIC else "hydro"
+        return f"{'rts' if self.smooth else 'ekf'}-{kind}"
+
+
+def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> EkfRunner:
+    """The process model, measurement models and epoch plan for ``data``."""
+    if len(data.imu) == 0:
+        raise EstimationError(f"{data.source}: no IMU samples: the EKFs need the IMU")
+    imu = config.sensors.imu
+    tuning = settings.tuning
+    t0_ns = int(data.imu.t_ns[0])
+    tau_b = None
+    process: ProcessModel
+    if settings.kind is FilterKind.KINEMATIC:
+        process = KinematicModel(kinematic_noise(imu, tuning), extended=settings.extended)
+    else:
+        if data.thrusters is None or len(data.thrusters) == 0:
+            raise EstimationError(
+                f"{data.source}: the hydrodynamic EKF needs thruster inputs; configure "
+                "[topics.thrusters] or use ekf-kinematic"
+            )
+        model = HydrodynamicModel(config.vehicle)
+        process = HydrodynamicProcess(
+            model, hydrodynamic_noise(imu, tuning), extended=settings.extended
+        )
+        tau_b = thrust_from_inputs(model, data.thrusters.u)
+        # start at the first IMU sample with an input to hold
+        first_input = int(data.thrusters.t_ns[0])
+        later = data.imu.t_ns[data.imu.t_ns >= first_input]
+        if later.shape[0] == 0:
+            raise EstimationError(f"{data.source}: no IMU data after the first thruster input")
+        t0_ns = int(later[0])
+    run_settings = RunSettings(
+        use_dvl=settings.dvl_fused,
+        use_mag=settings.use_mag,
+        covariance_form=settings.covariance_form,
+        gate_probability=settings.gate_probability,
+        gate_recovery_s=settings.gate_recovery_s,
+        max_step_s=settings.max_step_s,
+        dvl_outages_s=settings.dvl_outages_s,
+        output_rate_hz=settings.output_rate_hz,
+        checkpoint_interval=settings.checkpoint_interval if settings.smooth else None,
+    )
+    return EkfRunner(
+        process,
+        data,
+        config,
+        measurement_noise(
+            config, tuning, angular_acceleration_in_state=process.layout.alpha is not None
+        ),
+        run_settings,
+        t0_ns=t0_ns,
+        tau_b=tau_b,
+    )
+
+
+def initial_state(
+    runner: EkfRunner, data: SensorData, config: Config, settings: EkfSettings
+) -> FilterState:
+    """The given initial state, or the coarse alignment at the runner's start; with the
+    held input the hydrodynamic EKF starts from."""
+    if settings.initial is not None:
+        state = settings.initial
+        if state.x.shape != (runner.layout.n,) or state.P.shape != (runner.layout.n,) * 2:
+            raise ConfigError(
+                f"initial state has {state.x.shape[0]} components, the {settings.name} "
+                f"{'extended' if settings.extended else 'paper'}-mode state has {runner.layout.n}"
+            )
+    else:
+        state = align(
+            data,
+            config,
+            runner.layout,
+            settings.tuning,
+            t0_ns=runner.t0_ns,
+            use_dvl=settings.dvl_fused,
+            use_mag=settings.use_mag,
+        )
+    tau_b = None
+    if data.thrusters is not None and settings.kind is FilterKind.HYDRODYNAMIC:
+        k = int(np.searchsorted(data.thrusters.t_ns, state.t_ns, side="right")) - 1
+        tau_b = thrust_from_inputs(HydrodynamicModel(config.vehicle), data.thrusters.u[max(k, 0)])
+    return FilterState(t_ns=state.t_ns, x=state.x.copy(), P=state.P.copy(), tau_b=tau_b)
+
+
+def run_ekf(
+    data: SensorData,
+    config: Config,
+    settings: EkfSettings,
+    *,
+    progress: Progress | None = None,
+) -> Estimate:
+    """Run one EKF (and its RTS smoother when ``settings.smooth``) over a mission."""
+    started = time.perf_counter()
+    runner = build_runner(data, config, settings)
+    initial = initial_state(runner, data, config, settings)
+    if progress is not None:
+        progress.stage("filter", total=None)
+    forward = runner.forward(initial)
+    filtered_s = time.perf_counter() - started
+    outputs: Outputs = forward.outputs
+    smoothed_s = 0.0
+    if settings.smooth:
+        if progress is not None:
+            progress.stage("smooth", total=None)
+        outputs = smooth(runner, forward)
+        smoothed_s = time.perf_counter() - started - filtered_s
+    summary = {
+        "estimator": settings.name,
+        "filter": settings.kind.value,
+        "mode": "extended" if settings.extended else "paper",
+        "dvl_fused": settings.dvl_fused,
+        "magnetometer_fused": settings.use_mag,
+        "covariance_form": settings.covariance_form.value,
+        "gate_probability": settings.gate_probability,
+        "epochs": forward.epochs,
+        "filter_time_s": filtered_s,
+        "smoother_time_s": smoothed_s,
+        "innovations": {
+            name: {
+                **log.counts(),
+                "mean_nis": _mean_or_none(log.nis[log.accepted]),
+                "nis_dof": log.nis_dof,
+            }
+            for name, log in forward.innovations.items()
+        },
+    }
+    return Estimate(
+        estimator=settings.name,
+        t_ns=outputs.t_ns,
+        p_n=outputs.p_n,
+        q_nb_wxyz=outputs.q_nb_wxyz,
+        v_n=outputs.v_n,
+        v_b=outputs.v_b,
+        cov_p_n=outputs.cov_p_n,
+        cov_v_n=outputs.cov_v_n,
+        cov_theta_b=outputs.cov_theta_b,
+        innovations=forward.innovations,
+        summary=summary,
+    )
+
+
+def _mean_or_none(values: np.ndarray) -> float | None:
+    return float(np.mean(values)) if values.size else None
+
+
+def settings_from_options(kind: FilterKind, smooth: bool, options: EstimatorOptions) -> EkfSettings:
+    """The EKF settings behind a registry name and the common estimator options."""
+    if options.use_hydro is not None and options.use_hydro != (kind is FilterKind.HYDRODYNAMIC):
+        other = "ekf-hydro" if options.use_hydro else "ekf-kinematic"
+        raise ConfigError(
+            f"the {kind.value} EKF {'does not use' if options.use_hydro else 'is built on'} "
+            f"the hydrodynamic model: use {other} (or the isam2 estimator) instead"
+        )
+    return EkfSettings(
+        kind=kind,
+        extended=options.extended,
+        smooth=smooth,
+        use_dvl=options.use_dvl,
+        use_mag=options.use_mag,
+        dvl_outages_s=options.dvl_outages_s,
+        gate_probability=EXTENDED_GATE_PROBABILITY if options.extended else None,
+        output_rate_hz=options.output_rate_hz,
+    )
+
+
+def ekf_kinematic(
+    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
+) -> Estimate:
+    """The kinematic EKF (paper section IV.C) with DVL by default."""
+    settings = settings_from_options(FilterKind.KINEMATIC, False, options)
+    return run_ekf(data, config, settings, progress=progress)
+
+
+def ekf_hydro(
+    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
+) -> Estimate:
+    """The hydrodynamic EKF (paper section IV), without DVL by default."""
+    settings = settings_from_options(FilterKind.HYDRODYNAMIC, False, options)
+    return run_ekf(data, config, settings, progress=progress)
+
+
+def rts_kinematic(
+    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
+) -> Estimate:
+    """The kinematic EKF followed by its RTS smoother."""
+    settings = settings_from_options(FilterKind.KINEMATIC, True, options)
+    return run_ekf(data, config, settings, progress=progress)
+
+
+def rts_hydro(
+    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
+) -> Estimate:
+    """The hydrodynamic EKF followed by its RTS smoother."""
+    settings = settings_from_options(FilterKind.HYDRODYNAMIC, True, options)
+    return run_ekf(data, config, settings, progress=progress)

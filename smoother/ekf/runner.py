@@ -1,0 +1,560 @@
+"""Running an EKF over a mission: the multi-rate synchronisation of paper section VI.B.
+
+The events of :meth:`smoother.streams.SensorData.events` (time ordered; at equal
+stamps thruster inputs first) are grouped into *epochs* of equal stamp. At each
+epoch ``t_k+1``:
+
+1. time update (eq. 36) over ``T = t_k+1 - t_k`` with the input held since the
+   previous thruster event (the hydrodynamic EKF; the kinematic one has none);
+2. a thruster event then replaces the held input;
+3. the sensor events of the epoch form one stacked measurement update (eq. 37).
+   The Xsens delivers accelerometer, gyro and magnetometer with one stamp, so an
+   IMU epoch is a single 9-row update: for a block-diagonal ``R`` this equals
+   three sequential updates, at a third of the cost.
+
+A DVL report is fused only when it is valid (``DvlSamples.valid``), the DVL is
+switched on and the report lies outside the configured outages; otherwise it
+is logged (``INVALID``, or ``MONITORED``: innovation and NIS against the
+prediction, not fused). The same holds for the magnetometer when switched off.
+
+Outputs are the filtered state at the epochs chosen by
+:func:`smoother.estimate.decimation_mask` on the epoch stamps. For the RTS
+smoother (:mod:`smoother.ekf.rts`) the run keeps checkpoints every
+``checkpoint_interval`` epochs and can re-run any segment between two of them
+bit for bit, keeping the per-epoch predictions, Jacobians and posteriors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import chi2
+
+from smoother.config.model import Config
+from smoother.ekf.attitude import d_rotate_d_q, quat_rate_matrix, rotation_matrix
+from smoother.ekf.core import (
+    CovarianceForm,
+    MeasurementBlock,
+    ProcessModel,
+    measurement_update,
+    time_update,
+)
+from smoother.ekf.initial import FilterState
+from smoother.ekf.layout import StateLayout
+from smoother.ekf.measurements import (
+    AccelerometerModel,
+    DepthModel,
+    DvlModel,
+    GyroscopeModel,
+    MagnetometerModel,
+)
+from smoother.ekf.tuning import MeasurementNoise
+from smoother.errors import EstimationError
+from smoother.estimate import InnovationLog, InnovationStatus, decimation_mask
+from smoother.streams import EventKind, SensorData
+
+FloatArray = NDArray[np.float64]
+Int64Array = NDArray[np.int64]
+
+_THRUSTERS, _IMU, _MAG, _DEPTH, _DVL = (
+    int(EventKind.THRUSTERS),
+    int(EventKind.IMU),
+    int(EventKind.MAG),
+    int(EventKind.DEPTH),
+    int(EventKind.DVL),
+)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How the filter runs: which sensors it fuses, update form, gating, output rate.
+
+    ``gate_probability``: chi-square gate probability (e.g. 0.9999) or ``None``
+    for no gating (paper mode). ``gate_recovery_s``: a sensor none of whose
+    measurements passed the gate for this long (s) has its next one fused
+    ungated, so that a filter pushed off by a transient cannot lock a sensor
+    out for good. ``max_step_s``: longest Euler step (s); longer
+    intervals (data gaps) are sub-stepped. ``dvl_outages_s``: (start, end) s
+    from the start during which DVL reports are only monitored.
+    ``checkpoint_interval``: epochs between checkpoints kept for the RTS
+    smoother (``None``: none kept).
+    """
+
+    use_dvl: bool
+    use_mag: bool
+    covariance_form: CovarianceForm = CovarianceForm.JOSEPH
+    gate_probability: float | None = None
+    gate_recovery_s: float = 2.0
+    max_step_s: float = 0.05
+    dvl_outages_s: tuple[tuple[float, float], ...] = ()
+    output_rate_hz: float | None = 10.0
+    checkpoint_interval: int | None = None
+
+
+class EpochPlan(NamedTuple):
+    """Events grouped by stamp: epoch ``e`` holds events ``starts[e]:starts[e + 1]``."""
+
+    t_ns: list[int]
+    starts: list[int]
+    kinds: list[int]
+    rows: list[int]
+    is_output: list[bool]
+
+
+def plan_epochs(
+    data: SensorData, kinds: set[EventKind], t0_ns: int, output_rate_hz: float | None
+) -> EpochPlan:
+    """The epochs from ``t0_ns`` on, for the event kinds the filter uses."""
+    events = data.events()
+    keep = np.isin(events.kind, [int(k) for k in kinds]) & (events.t_ns >= t0_ns)
+    t = events.t_ns[keep]
+    if t.shape[0] == 0:
+        raise EstimationError(f"{data.source}: no data after the start time")
+    new_epoch = np.ones(t.shape[0], dtype=bool)
+    new_epoch[1:] = t[1:] != t[:-1]
+    starts = np.flatnonzero(new_epoch)
+    epoch_t = t[starts]
+    if output_rate_hz is None:
+        is_output = np.ones(epoch_t.shape[0], dtype=bool)
+    else:
+        is_output = decimation_mask(epoch_t, output_rate_hz)
+    return EpochPlan(
+        t_ns=epoch_t.tolist(),
+        starts=np.r_[starts, t.shape[0]].tolist(),
+        kinds=events.kind[keep].astype(int).tolist(),
+        rows=events.index[keep].tolist(),
+        is_output=is_output.tolist(),
+    )
+
+
+@dataclass
+class _SensorLog:
+    """Preallocated innovation log of one sensor over the rows the plan visits."""
+
+    sensor: str
+    t_ns: Int64Array
+    offset: int
+    innovation: FloatArray
+    sigma: FloatArray
+    nis: FloatArray
+    status: NDArray[np.int8]
+    nis_dof: int
+    dim: int
+
+    @classmethod
+    def create(
+        cls, sensor: str, t_ns: Int64Array, first_row: int, dim: int, nis_dof: int
+    ) -> _SensorLog:
+        m = t_ns.shape[0] - first_row
+        return cls(
+            sensor=sensor,
+            t_ns=t_ns[first_row:].copy(),
+            offset=first_row,
+            innovation=np.full((m, dim), np.nan),
+            sigma=np.full((m, dim), np.nan),
+            nis=np.full(m, np.nan),
+            status=np.full(m, int(InnovationStatus.INVALID), dtype=np.int8),
+            nis_dof=nis_dof,
+            dim=dim,
+        )
+
+    def frozen(self) -> InnovationLog:
+        return InnovationLog(
+            sensor=self.sensor,
+            t_ns=self.t_ns,
+            innovation=self.innovation,
+            sigma=self.sigma,
+            nis=self.nis,
+            status=self.status,
+            nis_dof=self.nis_dof,
+        )
+
+
+@dataclass
+class Outputs:
+    """Estimate rows at the output epochs, filled in place (fields as in ``Estimate``)."""
+
+    t_ns: Int64Array
+    p_n: FloatArray
+    q_nb_wxyz: FloatArray
+    v_n: FloatArray
+    v_b: FloatArray
+    cov_p_n: FloatArray
+    cov_v_n: FloatArray
+    cov_theta_b: FloatArray
+
+    @classmethod
+    def create(cls, t_ns: Int64Array) -> Outputs:
+        n = t_ns.shape[0]
+        return cls(
+            t_ns=t_ns,
+            p_n=np.zeros((n, 3)),
+            q_nb_wxyz=np.zeros((n, 4)),
+            v_n=np.zeros((n, 3)),
+            v_b=np.zeros((n, 3)),
+            cov_p_n=np.zeros((n, 3, 3)),
+            cov_v_n=np.zeros((n, 3, 3)),
+            cov_theta_b=np.zeros((n, 3, 3)),
+        )
+
+
+def write_output_row(
+    out: Outputs, row: int, layout: StateLayout, x: FloatArray, P: FloatArray
+) -> None:
+    """Fill output ``row`` from a state and covariance: NED velocity and body attitude error.
+
+    ``v_n = R_nb v_b`` with ``d v_n = R_nb d v_b + d(R v_b)/dq d q``;
+    ``dtheta_b = 2 W(q)^T d q`` (see :mod:`smoother.ekf.attitude`).
+    """
+    q = x[layout.q]
+    v_b = x[layout.v]
+    R_nb = rotation_matrix(q)
+    idx = np.r_[np.arange(layout.v.start, layout.v.stop), np.arange(layout.q.start, layout.q.stop)]
+    J = np.hstack([R_nb, d_rotate_d_q(q, v_b)])
+    W = quat_rate_matrix(q)
+    out.p_n[row] = x[layout.p]
+    out.q_nb_wxyz[row] = q
+    out.v_b[row] = v_b
+    out.v_n[row] = R_nb @ v_b
+    out.cov_p_n[row] = P[layout.p, layout.p]
+    out.cov_v_n[row] = J @ P[np.ix_(idx, idx)] @ J.T
+    out.cov_theta_b[row] = 4.0 * W.T @ P[layout.q, layout.q] @ W
+
+
+@dataclass
+class SegmentTrace:
+    """Per-epoch filter quantities of one segment, for the RTS smoother.
+
+    Row ``i`` is epoch ``start + i``: the prediction into it (``x_pred``,
+    ``P_pred``, ``F`` of the time update from the previous epoch; the identity
+    at the first epoch of the run) and the posterior (``x_post``, ``P_post``).
+    """
+
+    start: int
+    x_pred: FloatArray
+    P_pred: FloatArray
+    F: FloatArray
+    x_post: FloatArray
+    P_post: FloatArray
+
+    @classmethod
+    def create(cls, start: int, length: int, n: int) -> SegmentTrace:
+        return cls(
+            start=start,
+            x_pred=np.zeros((length, n)),
+            P_pred=np.zeros((length, n, n)),
+            F=np.zeros((length, n, n)),
+            x_post=np.zeros((length, n)),
+            P_post=np.zeros((length, n, n)),
+        )
+
+
+@dataclass
+class ForwardRun:
+    """Everything a forward pass produced."""
+
+    outputs: Outputs
+    innovations: dict[str, InnovationLog]
+    checkpoints: list[tuple[int, FilterState]] = field(default_factory=list)
+    final: FilterState | None = None
+    epochs: int = 0
+
+
+class _Predictor(Protocol):
+    def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]: ...
+
+
+@dataclass(frozen=True)
+class _Channel:
+    """One sensor's model and data: measurements ``y`` (rows), noise (one R or one per row),
+    which rows are valid (``None``: all) and which are fused (``None``: all valid ones)."""
+
+    sensor: str
+    model: _Predictor
+    y: FloatArray
+    R: FloatArray
+    R_per_row: bool
+    gate: float | None
+    valid: list[bool] | None
+    fused: list[bool] | None
+
+
+class EkfRunner:
+    """One EKF (process model + measurement models) over one mission's data."""
+
+    def __init__(
+        self,
+        process: ProcessModel,
+        data: SensorData,
+        config: Config,
+        noise: MeasurementNoise,
+        settings: RunSettings,
+        *,
+        t0_ns: int,
+        tau_b: FloatArray | None = None,
+    ) -> None:
+        self.process = process
+        self.layout = process.layout
+        self.settings = settings
+        self.data = data
+        self.t0_ns = t0_ns
+        self._tau_b = tau_b
+        lay = self.layout
+        sensors = config.sensors
+        p = settings.gate_probability
+        gates = {d: (None if p is None else float(chi2.ppf(p, d))) for d in (1, 2, 3)}
+        imu = sensors.imu
+        self._channels: dict[int, tuple[_Channel, ...]] = {
+            _IMU: (
+                _Channel(
+                    "accelerometer",
+                    AccelerometerModel(lay, imu, config.vehicle.gravity),
+                    data.imu.f_imu,
+                    noise.accelerometer,
+                    False,
+                    gates[3],
+                    None,
+                    None,
+                ),
+                _Channel(
+                    "gyroscope",
+                    GyroscopeModel(lay, imu),
+                    data.imu.omega_imu,
+                    noise.gyroscope,
+                    False,
+                    gates[3],
+                    None,
+                    None,
+                ),
+            )
+        }
+        self._log_t_ns: dict[str, Int64Array] = {
+            "accelerometer": data.imu.t_ns,
+            "gyroscope": data.imu.t_ns,
+        }
+        self._nis_dof = {
+            "accelerometer": 3,
+            "gyroscope": 3,
+            "magnetometer": 2,
+            "dvl": 3,
+            "depth": 1,
+        }
+        if data.mag is not None and sensors.mag is not None and noise.magnetometer is not None:
+            mag = MagnetometerModel(lay, sensors.mag)
+            fused = None if settings.use_mag else [False] * len(data.mag)
+            self._channels[_MAG] = (
+                _Channel(
+                    "magnetometer",
+                    mag,
+                    mag.prepare(data.mag.m_mag),
+                    noise.magnetometer,
+                    False,
+                    gates[2],
+                    None,
+                    fused,
+                ),
+            )
+            self._log_t_ns["magnetometer"] = data.mag.t_ns
+        if data.dvl is not None and sensors.dvl is not None and noise.dvl is not None:
+            dvl = data.dvl
+            has_cov = np.all(np.isfinite(dvl.cov_dvl), axis=(1, 2))
+            R_dvl = np.where(has_cov[:, None, None], np.nan_to_num(dvl.cov_dvl), noise.dvl)
+            t_rel_s = (dvl.t_ns - t0_ns) * 1e-9
+            in_outage = np.zeros(len(dvl), dtype=bool)
+            for start_s, end_s in settings.dvl_outages_s:
+                in_outage |= (t_rel_s >= start_s) & (t_rel_s <= end_s)
+            self._channels[_DVL] = (
+                _Channel(
+                    "dvl",
+                    DvlModel(lay, sensors.dvl),
+                    dvl.v_dvl,
+                    R_dvl,
+                    True,
+                    gates[3],
+                    dvl.valid.tolist(),
+                    (dvl.valid & ~in_outage & settings.use_dvl).tolist(),
+                ),
+            )
+            self._log_t_ns["dvl"] = dvl.t_ns
+        if data.depth is not None and sensors.depth is not None and noise.depth is not None:
+            self._channels[_DEPTH] = (
+                _Channel(
+                    "depth",
+                    DepthModel(lay, sensors.depth),
+                    data.depth.depth[:, None].astype(float),
+                    noise.depth,
+                    False,
+                    gates[1],
+                    None,
+                    None,
+                ),
+            )
+            self._log_t_ns["depth"] = data.depth.t_ns
+        kinds = {EventKind(k) for k in self._channels}
+        if tau_b is not None:
+            kinds.add(EventKind.THRUSTERS)
+        self.plan = plan_epochs(data, kinds, t0_ns, settings.output_rate_hz)
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The sensors this runner evaluates (and logs)."""
+        return tuple(self._log_t_ns)
+
+    def _create_logs(self) -> dict[str, _SensorLog]:
+        return {
+            name: _SensorLog.create(
+                name,
+                t_ns,
+                int(np.searchsorted(t_ns, self.t0_ns)),
+                1 if name == "depth" else 3,
+                self._nis_dof[name],
+            )
+            for name, t_ns in self._log_t_ns.items()
+        }
+
+    # --- running ----------------------------------------------------------------------------
+
+    def forward(self, initial: FilterState) -> ForwardRun:
+        """The whole mission from ``initial`` (at the first epoch's stamp)."""
+        plan = self.plan
+        out_t = np.asarray(plan.t_ns, dtype=np.int64)[np.asarray(plan.is_output, dtype=bool)]
+        outputs = Outputs.create(out_t)
+        logs = self._create_logs()
+        checkpoints: list[tuple[int, FilterState]] = []
+        final = self._run(
+            initial,
+            0,
+            len(plan.t_ns),
+            outputs=outputs,
+            logs=logs,
+            trace=None,
+            checkpoints=checkpoints,
+        )
+        return ForwardRun(
+            outputs=outputs,
+            innovations={name: log.frozen() for name, log in logs.items()},
+            checkpoints=checkpoints,
+            final=final,
+            epochs=len(plan.t_ns),
+        )
+
+    def rerun(self, state: FilterState, start: int, stop: int) -> SegmentTrace:
+        """Re-run epochs ``start:stop`` from the checkpoint ``state`` (taken before ``start``)."""
+        trace = SegmentTrace.create(start, stop - start, self.layout.n)
+        self._run(state, start, stop, outputs=None, logs=None, trace=trace, checkpoints=None)
+        return trace
+
+    def _run(
+        self,
+        state: FilterState,
+        start: int,
+        stop: int,
+        *,
+        outputs: Outputs | None,
+        logs: dict[str, _SensorLog] | None,
+        trace: SegmentTrace | None,
+        checkpoints: list[tuple[int, FilterState]] | None,
+    ) -> FilterState:
+        lay = self.layout
+        process = self.process
+        channels = self._channels
+        taus = self._tau_b
+        settings = self.settings
+        max_step = settings.max_step_s
+        form = settings.covariance_form
+        interval = settings.checkpoint_interval
+        recovery_ns = round(settings.gate_recovery_s * 1e9)
+        last_fused = dict(state.last_fused_ns)
+        t_list, starts, kinds, rows, is_output = self.plan
+        output_row = sum(is_output[:start])
+        eye = np.eye(lay.n)
+        x, P, tau_b, t_prev = state.x, state.P, state.tau_b, state.t_ns
+        for e in range(start, stop):
+            if checkpoints is not None and interval is not None and (e - start) % interval == 0:
+                checkpoints.append(
+                    (e, FilterState(t_prev, x.copy(), P.copy(), tau_b, tuple(last_fused.items())))
+                )
+            t = t_list[e]
+            if t > t_prev:
+                x, P, F = time_update(
+                    process, x, P, tau_b, (t - t_prev) * 1e-9, max_step_s=max_step
+                )
+            else:
+                F = eye
+            if trace is not None:
+                i = e - trace.start
+                trace.x_pred[i] = x
+                trace.P_pred[i] = P
+                trace.F[i] = F
+            blocks: list[MeasurementBlock] = []
+            entries: list[tuple[str, int]] = []
+            for j in range(starts[e], starts[e + 1]):
+                kind = kinds[j]
+                row = rows[j]
+                if kind == _THRUSTERS:
+                    if taus is not None:  # the new input holds from this epoch on
+                        tau_b = taus[row]
+                    continue
+                for channel in channels[kind]:
+                    if channel.valid is not None and not channel.valid[row]:
+                        continue  # the log row stays INVALID
+                    h, H = channel.model.predict(x)
+                    gate = channel.gate
+                    if gate is not None and t - last_fused.get(channel.sensor, t) > recovery_ns:
+                        gate = None  # locked out for too long: fuse this one ungated
+                    block = MeasurementBlock(
+                        channel.y[row],
+                        h,
+                        H,
+                        channel.R[row] if channel.R_per_row else channel.R,
+                        gate,
+                    )
+                    if channel.fused is None or channel.fused[row]:
+                        blocks.append(block)
+                        entries.append((channel.sensor, row))
+                    elif logs is not None:
+                        _monitor(logs[channel.sensor], row, block, P)
+            if blocks:
+                result = measurement_update(x, P, blocks, lay, form=form)
+                for k, (sensor, _) in enumerate(entries):
+                    if result.accepted[k] or sensor not in last_fused:
+                        last_fused[sensor] = t
+                if logs is not None:
+                    r, sigma = result.innovation, result.sigma
+                    for k, (sensor, row) in enumerate(entries):
+                        log = logs[sensor]
+                        i = row - log.offset
+                        a = result.starts[k]
+                        b = a + log.dim
+                        log.innovation[i] = r[a:b]
+                        log.sigma[i] = sigma[a:b]
+                        log.nis[i] = result.nis[k]
+                        log.status[i] = _FUSED if result.accepted[k] else _GATED
+                x, P = result.x, result.P
+            if trace is not None:
+                i = e - trace.start
+                trace.x_post[i] = x
+                trace.P_post[i] = P
+            if outputs is not None and is_output[e]:
+                write_output_row(outputs, output_row, lay, x, P)
+                output_row += 1
+            t_prev = t
+        return FilterState(t_prev, x, P, tau_b, tuple(last_fused.items()))
+
+
+_FUSED = int(InnovationStatus.FUSED)
+_GATED = int(InnovationStatus.GATED)
+
+
+def _monitor(log: _SensorLog, row: int, block: MeasurementBlock, P_pred: FloatArray) -> None:
+    """Log a measurement that is evaluated against the prediction but not fused."""
+    r = block.y - block.h
+    S = block.H @ P_pred @ block.H.T + block.R
+    i = row - log.offset
+    log.innovation[i] = r
+    log.sigma[i] = np.sqrt(np.diag(S))
+    log.nis[i] = float(r @ np.linalg.solve(S, r))
+    log.status[i] = int(InnovationStatus.MONITORED)

@@ -1,0 +1,1 @@
+"""Evaluation of estimates: references, alignment, accuracy metrics, model replay."""

@@ -1,0 +1,46 @@
+"""The smoother as a registered estimator (:data:`smoother.reconstruct.ESTIMATORS`).
+
+``isam2`` maps the shared :class:`~smoother.estimate.EstimatorOptions` onto
+:class:`~smoother.graph.options.SmootherOptions` (the DVL and the
+hydrodynamic model are on unless switched off; the smoother always estimates
+the IMU biases, so ``extended`` changes nothing; the output is the keyframes,
+at most ``output_rate_hz``) and returns the smoothed estimate with the run's
+summary. The smoother's other files (causal estimate, current, residuals,
+calibration) come from :func:`smoother.graph.outputs.smoother_files`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from smoother.config.model import Config
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.graph.options import SmootherOptions
+from smoother.graph.run import run_isam2
+from smoother.progress import Progress
+from smoother.streams import SensorData
+
+
+def smoother_options(options: EstimatorOptions) -> SmootherOptions:
+    """The smoother options that honour ``options`` (defaults elsewhere)."""
+    return SmootherOptions(
+        use_dvl=True if options.use_dvl is None else options.use_dvl,
+        use_hydro=True if options.use_hydro is None else options.use_hydro,
+        use_mag=options.use_mag,
+        dvl_outages_s=options.dvl_outages_s,
+    )
+
+
+def isam2(
+    data: SensorData,
+    config: Config,
+    options: EstimatorOptions,
+    *,
+    progress: Progress | None = None,
+) -> Estimate:
+    """Smooth the mission with :func:`smoother.graph.run.run_isam2` (module docstring)."""
+    result = run_isam2(data, config, smoother_options(options), progress=progress)
+    smoothed = result.smoothed
+    if options.output_rate_hz is not None:
+        smoothed = smoothed.decimated(options.output_rate_hz)
+    return replace(smoothed, summary=result.summary)

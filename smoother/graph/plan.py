@@ -1,0 +1,180 @@
+"""Which sensors the smoother uses, and the documented fallbacks when data are missing.
+
+Decisions (each one recorded as a note in the summary):
+
+- IMU: required; a gap longer than ``max_imu_gap_s`` is an
+  :class:`~smoother.errors.EstimationError` (preintegrating over it would
+  invent minutes of motion): split the mission at the gap.
+- DVL: used when enabled, present in the data and the config, and at least one
+  report is usable (valid, finite, outside the outages); otherwise the mission
+  is navigated without it.
+- Thruster inputs (hydrodynamic model): used when enabled and present; the
+  input columns must match the configured thrusters.
+- No DVL and no thruster model: nothing measures the velocity, the horizontal
+  position is unobservable: EstimationError.
+- Magnetometer: without it (or with ``use_mag`` off) yaw is anchored only by
+  the initial prior at 0: the trajectory is in a frame whose north is the
+  initial heading (documented fallback).
+- Depth: without it the vertical position rests on the IMU (and DVL).
+- Water current: with DVL reports it is estimated (random walk,
+  ``current_random_walk``, zero-mean prior ``current_prior_sigma``). With
+  none, it is unobservable (the model factors see only ``v_n - c_n`` and the
+  IMU cannot fix the absolute velocity for long): it is held constant at zero
+  with ``current_sigma_without_dvl`` (a 1e-5 m/s/sqrt(s) walk keeps the chain
+  well-posed), i.e. dead reckoning through the water.
+- Model calibration (``calibrate_model``) is on whenever the model is used:
+  the DVL observes the scales directly; without one the IMU still sees the
+  accelerations they produce, weakly, and the prior keeps them near the
+  identified values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.config.model import Config
+from smoother.errors import EstimationError
+from smoother.graph.keyframes import usable_dvl_rows
+from smoother.graph.options import SmootherOptions
+from smoother.streams import DepthSamples, DvlSamples, MagSamples, SensorData, ThrusterInputs
+
+Int64Array = NDArray[np.int64]
+
+_NS_PER_S = 1_000_000_000
+#: Random walk (m/s/sqrt(s)) of a current held constant (no DVL): keeps the chain well-posed.
+_HELD_CURRENT_WALK = 1.0e-5
+
+
+@dataclass(frozen=True)
+class SensorPlan:
+    """The streams the graph is built from (``None``: not used) and why.
+
+    ``dvl_rows``: usable DVL rows (empty when the DVL is not used);
+    ``calibrate_model``, ``calibrate_dvl_scale``: estimate those globals;
+    ``notes``: one line per decision that changed what is estimated.
+    """
+
+    t_start_ns: int
+    t_end_ns: int
+    dvl: DvlSamples | None
+    dvl_rows: Int64Array
+    mag: MagSamples | None
+    depth: DepthSamples | None
+    thrusters: ThrusterInputs | None
+    calibrate_model: bool
+    calibrate_dvl_scale: bool
+    current_prior_sigma: float
+    current_random_walk: float
+    notes: tuple[str, ...]
+
+    @property
+    def uses_dvl(self) -> bool:
+        """Whether any DVL report is fused."""
+        return self.dvl is not None and self.dvl_rows.size > 0
+
+
+def check_imu(data: SensorData, options: SmootherOptions) -> None:
+    """EstimationError if the IMU stream is too short or has a gap over ``max_imu_gap_s``."""
+    t = data.imu.t_ns
+    if len(t) < 2:
+        raise EstimationError(
+            f"{data.source}: the IMU stream has {len(t)} sample(s): at least two are needed"
+        )
+    gaps = np.diff(t)
+    worst = int(np.argmax(gaps))
+    gap_s = float(gaps[worst]) / _NS_PER_S
+    if gap_s > options.max_imu_gap_s:
+        at_s = float(t[worst] - t[0]) / _NS_PER_S
+        raise EstimationError(
+            f"{data.source}: the IMU stream has a gap of {gap_s:.1f} s at {at_s:.1f} s from its "
+            f"start (more than {options.max_imu_gap_s} s): the motion over it is unknown; "
+            "split the mission at the gap and navigate each part"
+        )
+
+
+def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> SensorPlan:
+    """Decide what to fuse (see the module docstring); raises EstimationError if unnavigable."""
+    check_imu(data, options)
+    t_start, t_end = int(data.imu.t_ns[0]), int(data.imu.t_ns[-1])
+    notes: list[str] = []
+    sensors = config.sensors
+
+    dvl: DvlSamples | None = None
+    rows = np.zeros(0, dtype=np.int64)
+    if options.use_dvl and data.dvl is not None and sensors.dvl is not None:
+        rows = usable_dvl_rows(data.dvl, t_start, t_end, options.dvl_outages_s)
+        if rows.size > 0:
+            dvl = data.dvl
+        else:
+            notes.append(
+                f"no usable DVL report (of {len(data.dvl)}: invalid, outside the IMU span or in "
+                "an outage): navigating without the DVL"
+            )
+    elif options.use_dvl:
+        notes.append("no DVL stream or DVL configuration: navigating without the DVL")
+
+    thrusters: ThrusterInputs | None = None
+    if options.use_hydro:
+        if data.thrusters is None or len(data.thrusters) == 0:
+            notes.append("no thruster inputs: the hydrodynamic model is not used")
+        else:
+            columns = int(data.thrusters.u.shape[1])
+            expected = len(config.vehicle.thrusters)
+            if columns != expected:
+                raise EstimationError(
+                    f"{data.source}: the thruster inputs have {columns} columns but the vehicle "
+                    f"{config.vehicle.name!r} has {expected} thrusters: fix the config's "
+                    "[[vehicle.thrusters]] or the thruster topic"
+                )
+            thrusters = data.thrusters
+
+    if dvl is None and thrusters is None:
+        raise EstimationError(
+            f"{data.source}: nothing measures the velocity (no usable DVL report and no thruster "
+            "inputs for the hydrodynamic model): the horizontal position is unobservable; "
+            "record the DVL or the thruster inputs, or drop --no-dvl/--no-hydro"
+        )
+
+    mag: MagSamples | None = None
+    if options.use_mag and data.mag is not None and len(data.mag) > 0 and sensors.mag is not None:
+        mag = data.mag
+    else:
+        notes.append(
+            "no heading source (magnetometer off or absent): yaw is relative to the initial "
+            "heading, which defines north of the output frame"
+        )
+
+    depth: DepthSamples | None = None
+    usable_depth = data.depth is not None and len(data.depth) > 0 and sensors.depth is not None
+    if options.use_depth and usable_depth:
+        depth = data.depth
+    if depth is None:
+        notes.append("no depth sensor: the vertical position rests on the IMU")
+
+    calibrate = thrusters is not None and options.calibrate_model
+    if dvl is None:
+        notes.append(
+            "no DVL: the water current is unobservable and held at zero "
+            f"(sigma {options.current_sigma_without_dvl} m/s): dead reckoning through the water"
+        )
+    return SensorPlan(
+        t_start_ns=t_start,
+        t_end_ns=t_end,
+        dvl=dvl,
+        dvl_rows=rows if dvl is not None else np.zeros(0, dtype=np.int64),
+        mag=mag,
+        depth=depth,
+        thrusters=thrusters,
+        calibrate_model=calibrate,
+        calibrate_dvl_scale=options.calibrate_dvl_scale and dvl is not None,
+        current_prior_sigma=(
+            options.current_prior_sigma if dvl is not None else options.current_sigma_without_dvl
+        ),
+        current_random_walk=(
+            options.current_random_walk if dvl is not None else _HELD_CURRENT_WALK
+        ),
+        notes=tuple(notes),
+    )

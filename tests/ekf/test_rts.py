@@ -1,0 +1,81 @@
+"""RTS smoother: checkpoint re-runs are exact, and it equals the textbook recursion."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from smoother.ekf.core import normalise_quaternion
+from smoother.ekf.estimators import EkfSettings, FilterKind, build_runner, initial_state
+from smoother.ekf.rts import smooth
+from smoother.ekf.runner import Outputs, write_output_row
+from smoother.errors import EstimationError
+from tests.ekf.fixtures import falcon_config
+from tests.ekf.synthetic import static_mission
+
+CONFIG = falcon_config()
+
+
+def _run(kind: FilterKind, interval: int, duration_s: float = 3.0):
+    data = static_mission(CONFIG, duration_s=duration_s, seed=5)
+    settings = EkfSettings(kind=kind, smooth=True, checkpoint_interval=interval, extended=True)
+    runner = build_runner(data, CONFIG, settings)
+    forward = runner.forward(initial_state(runner, data, CONFIG, settings))
+    return runner, forward
+
+
+@pytest.mark.parametrize("kind", list(FilterKind))
+def test_checkpoint_interval_does_not_change_the_result(kind: FilterKind) -> None:
+    runner_a, forward_a = _run(kind, 7)
+    runner_b, forward_b = _run(kind, 10**6)
+    assert len(forward_a.checkpoints) > 10 and len(forward_b.checkpoints) == 1
+    a, b = smooth(runner_a, forward_a), smooth(runner_b, forward_b)
+    for name in ("p_n", "q_nb_wxyz", "v_n", "cov_p_n", "cov_v_n", "cov_theta_b"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_equals_textbook_rts_with_a_pseudo_inverse() -> None:
+    runner, forward = _run(FilterKind.KINEMATIC, 50)
+    smoothed = smooth(runner, forward)
+    # the whole trace at once, and the recursion with numpy's pseudo-inverse
+    trace = runner.rerun(forward.checkpoints[0][1], 0, forward.epochs)
+    lay = runner.layout
+    x_s, P_s = trace.x_post[-1].copy(), trace.P_post[-1].copy()
+    expected = Outputs.create(forward.outputs.t_ns)
+    row = len(expected.t_ns) - 1
+    for i in range(forward.epochs - 1, -1, -1):
+        if i < forward.epochs - 1:
+            C = (
+                trace.P_post[i]
+                @ trace.F[i + 1].T
+                @ np.linalg.pinv(trace.P_pred[i + 1], rcond=1e-12)
+            )
+            x_s = trace.x_post[i] + C @ (x_s - trace.x_pred[i + 1])
+            P_s = trace.P_post[i] + C @ (P_s - trace.P_pred[i + 1]) @ C.T
+            normalise_quaternion(x_s, P_s, lay.q)
+        if runner.plan.is_output[i]:
+            write_output_row(expected, row, lay, x_s, P_s)
+            row -= 1
+    np.testing.assert_allclose(smoothed.p_n, expected.p_n, atol=1e-9)
+    np.testing.assert_allclose(smoothed.v_n, expected.v_n, atol=1e-9)
+    np.testing.assert_allclose(smoothed.cov_p_n, expected.cov_p_n, atol=1e-10)
+    np.testing.assert_allclose(smoothed.cov_theta_b, expected.cov_theta_b, atol=1e-10)
+
+
+def test_smoothing_reduces_uncertainty_and_ends_at_the_filter() -> None:
+    runner, forward = _run(FilterKind.HYDRODYNAMIC, 40)
+    smoothed = smooth(runner, forward)
+    filtered = forward.outputs
+    np.testing.assert_allclose(smoothed.cov_p_n[-1], filtered.cov_p_n[-1], atol=1e-15)
+    tr_s = np.trace(smoothed.cov_v_n, axis1=1, axis2=2)
+    tr_f = np.trace(filtered.cov_v_n, axis1=1, axis2=2)
+    assert np.all(tr_s <= tr_f * (1 + 1e-9))
+    assert np.mean(tr_s[:-10] / tr_f[:-10]) < 0.9
+
+
+def test_smoothing_needs_checkpoints() -> None:
+    runner, forward = _run(FilterKind.KINEMATIC, 50, duration_s=1.0)
+    with pytest.raises(EstimationError, match="checkpoint"):
+        smooth(runner, dataclasses.replace(forward, checkpoints=[]))
