@@ -85,15 +85,25 @@ def main() -> None:
         print(json.dumps(worker(args.worker, args.load_only)))
         return
 
-    print("| survey | keyframes | CPU (s) | wall (s) | ms/keyframe (CPU) | causal / full pass / "
-          "marginals (s) | update ms first / last 10 % | peak RSS (MiB) | load-only RSS (MiB) |")
+    print(
+        "| survey | keyframes | CPU (s) | wall (s) | ms/keyframe (CPU) | causal / full pass / "
+        "marginals (s) | update ms first / last 10 % | peak RSS (MiB) | load-only RSS (MiB) |"
+    )
     print("| --- | ---: | ---: | ---: | ---: | --- | --- | ---: | ---: |")
     for duration in args.durations:
         with tempfile.TemporaryDirectory() as folder:
             data_path = Path(folder) / "mission.pickle"
             started = time.perf_counter()
-            _run_child(["--simulate", str(data_path), "--duration", str(duration),
-                        "--seed", str(args.seed)])
+            _run_child(
+                [
+                    "--simulate",
+                    str(data_path),
+                    "--duration",
+                    str(duration),
+                    "--seed",
+                    str(args.seed),
+                ]
+            )
             simulated_s = time.perf_counter() - started
             load = _run_child(["--worker", str(data_path), "--load-only"])
             run = _run_child(["--worker", str(data_path)])
@@ -107,8 +117,11 @@ def main() -> None:
             f"{run['peak_rss_mib']:.0f} | {load['load_rss_mib']:.0f} |",
             flush=True,
         )
-        print(f"<!-- simulated in {simulated_s:.0f} s; batch iterations "
-              f"{run['batch_iterations']}; load average {os.getloadavg()[0]:.1f} -->", flush=True)
+        print(
+            f"<!-- simulated in {simulated_s:.0f} s; batch iterations "
+            f"{run['batch_iterations']}; load average {os.getloadavg()[0]:.1f} -->",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

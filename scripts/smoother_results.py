@@ -10,7 +10,9 @@ extended mode) on the same data, and prints markdown tables:
   the DVL reports;
 - a 120 s DVL outage on the lake transect: the error growth across it with and
   without the surge model;
-- no DVL at all on the lake transect;
+- no DVL at all on the lake transect: with the identified (configured) model,
+  with the model scales calibrated on an earlier DVL mission (another seed),
+  and with a truth vehicle equal to the model;
 - the survey with the DVL lost for its last 20 minutes, with the scenario's
   slowly turning current and with a constant one.
 
@@ -27,13 +29,15 @@ from contextlib import contextmanager
 import numpy as np
 
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.graph.options import SmootherOptions
+from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
 from smoother.reconstruct import run_estimator
 from smoother.simulate import Simulation, run_scenario
 from smoother.simulate.scenarios import SCENARIOS, Current
 
 LAKE_OUTAGE_S = (60.0, 180.0)
+#: The earlier DVL mission whose calibration the no-DVL runs use.
+CALIBRATION_SEED = 5
 SURVEY_LOST_FROM_S = 600.0
 
 
@@ -60,7 +64,8 @@ def nees(estimate: Estimate, sim: Simulation) -> float:
 
 def current_rms(estimate: Estimate, sim: Simulation) -> float:
     """Horizontal current error RMS over the keyframes within 1 s of a valid DVL report."""
-    assert estimate.c_n is not None and sim.sensor_data.dvl is not None
+    if estimate.c_n is None or sim.sensor_data.dvl is None:
+        raise ValueError("the current error needs an estimated current and a DVL stream")
     valid_t = sim.sensor_data.dvl.t_ns[sim.sensor_data.dvl.valid]
     near = np.clip(np.searchsorted(valid_t, estimate.t_ns), 1, len(valid_t) - 1)
     gap = np.minimum(
@@ -71,9 +76,9 @@ def current_rms(estimate: Estimate, sim: Simulation) -> float:
     return rms(np.linalg.norm(error[covered], axis=1))
 
 
-def growth_after(estimate: Estimate, sim: Simulation, start_s: float, end_s: float) -> tuple[
-    float, float
-]:
+def growth_after(
+    estimate: Estimate, sim: Simulation, start_s: float, end_s: float
+) -> tuple[float, float]:
     """Error growth (m) from ``start_s`` to the worst point before ``end_s``, and the path (m)."""
     t_s = (estimate.t_ns - estimate.t_ns[0]) * 1e-9
     inside = (t_s >= start_s) & (t_s <= end_s)
@@ -124,14 +129,30 @@ def outage_row(seed: int, sim: Simulation) -> str:
     return f"| {seed} | {growths[0]:.3f} | {growths[1]:.3f} | {growths[0] / growths[1]:.3f} |"
 
 
-def no_dvl_row(seed: int, sim: Simulation) -> str:
-    smoothed = run_isam2(sim.sensor_data, sim.config, SmootherOptions(use_dvl=False)).smoothed
+def no_dvl_row(label: str, seed: int, sim: Simulation, options: SmootherOptions) -> str:
+    smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
     error = horizontal_error(smoothed, sim)
     path = distance(sim, smoothed.t_ns)
     return (
-        f"| {seed} | {path:.1f} | {rms(error):.2f} | {100 * rms(error) / path:.2f} | "
+        f"| {label} | {seed} | {path:.1f} | {rms(error):.2f} | {100 * rms(error) / path:.2f} | "
         f"{error[-1]:.2f} | {nees(smoothed, sim):.2f} |"
     )
+
+
+def no_dvl_rows(lakes: dict[int, Simulation]) -> Iterator[str]:
+    """No DVL: the identified model, the model calibrated on a DVL mission, the true model."""
+    earlier = run_scenario("lake-transect", seed=CALIBRATION_SEED)
+    calibration = run_isam2(
+        earlier.sensor_data, earlier.config, SmootherOptions(compute_marginals=False)
+    ).calibration
+    calibrated = with_model_calibration(SmootherOptions(use_dvl=False), calibration)
+    for seed, sim in lakes.items():
+        yield no_dvl_row("identified model", seed, sim, SmootherOptions(use_dvl=False))
+    for seed, sim in lakes.items():
+        yield no_dvl_row(f"calibrated (seed {CALIBRATION_SEED}, DVL)", seed, sim, calibrated)
+    for seed in lakes:
+        truth_model = run_scenario("lake-transect", seed=seed, mismatch=False)
+        yield no_dvl_row("truth = model", seed, truth_model, SmootherOptions(use_dvl=False))
 
 
 def lost_row(label: str, seed: int, sim: Simulation) -> str:
@@ -171,8 +192,8 @@ def main() -> None:
         lambda: (outage_row(seed, sim) for seed, sim in lakes.items()),
     )
     table(
-        "| seed | path (m) | RMS (m) | % of path | final error (m) | position NEES (3) |",
-        lambda: (no_dvl_row(seed, sim) for seed, sim in lakes.items()),
+        "| model | seed | path (m) | RMS (m) | % of path | final error (m) | position NEES (3) |",
+        lambda: no_dvl_rows(lakes),
     )
 
     def lost_rows() -> Iterator[str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,18 +13,18 @@ import tomli_w
 from click.testing import CliRunner
 
 from smoother.cli import main
-from smoother.config import config_to_toml_dict, load_config, parse_config
+from smoother.config import Config, config_to_toml_dict, load_config, parse_config
 from smoother.config.packaged import packaged_vehicle_names, packaged_vehicle_path
 from smoother.errors import ConfigError
 
 FALCON = packaged_vehicle_path("falcon")
 
 
-def falcon_document() -> dict:
+def falcon_document() -> dict[str, Any]:
     return tomllib.loads(FALCON.read_text(encoding="utf-8"))
 
 
-def parse(document: dict):
+def parse(document: dict[str, Any]) -> Config:
     return parse_config(tomli_w.dumps(document), source="test.toml")
 
 
@@ -76,7 +77,7 @@ def test_round_trip_through_toml_dict() -> None:
     )
 
 
-def _error(document: dict) -> str:
+def _error(document: dict[str, Any]) -> str:
     with pytest.raises(ConfigError) as info:
         parse(document)
     message = str(info.value)

@@ -243,6 +243,10 @@ class GraphBuilder:
             Axis.SWAY: self.options.sway_process_noise,
         }
         self.masses_b = np.diag(model.M)[:3].copy()
+        self.axis_scales = {
+            Axis.SURGE: self.options.surge_model_scales,
+            Axis.SWAY: self.options.sway_model_scales,
+        }
         self.model_span_start = model_spans(
             self.schedule.t_ns, int(thrusters.t_ns[0]), self.options.model_interval_s
         )
@@ -312,9 +316,10 @@ class GraphBuilder:
         values.insert(keys.bias, gtsam.imuBias.ConstantBias())
         values.insert(keys.current, np.zeros(3))
         scale_noise = gtsam.noiseModel.Isotropic.Sigma(2, options.model_scale_prior_sigma)
-        for key in self.model_scales_keys().values():
-            factors.append(gtsam.PriorFactorVector(key, np.ones(2), scale_noise))
-            values.insert(key, np.ones(2))
+        for axis, key in self.model_scales_keys().items():
+            identified = np.asarray(self.axis_scales[axis], dtype=float)
+            factors.append(gtsam.PriorFactorVector(key, identified, scale_noise))
+            values.insert(key, identified)
         if self.dvl_scale_key is not None:
             noise = gtsam.noiseModel.Isotropic.Sigma(1, options.dvl_scale_prior_sigma)
             factors.append(gtsam.PriorFactorVector(self.dvl_scale_key, np.zeros(1), noise))
@@ -442,6 +447,8 @@ class GraphBuilder:
                 sigma=self.axis_noise[axis] * math.sqrt(dt_s),
                 axis=axis,
                 scales_key=scales.get(axis),
+                drag_scale=self.axis_scales[axis][0],
+                thrust_scale=self.axis_scales[axis][1],
                 coriolis=coupling,
                 max_step_s=self.options.model_step_s,
             )

@@ -48,6 +48,8 @@ from factors.keys import KeyframeKeys
 FloatArray = NDArray[np.float64]
 
 _DIMS = {"x": 6, "v": 3, "b": 6, "c": 3}
+#: ``arange(d)`` for each variable dimension d (column offsets are added to it).
+_RANGES = {d: np.arange(d, dtype=np.int64) for d in range(1, 7)}
 
 
 @dataclass(frozen=True)
@@ -90,8 +92,10 @@ class _SqrtInformation:
 
     def columns(self, keys: Iterable[int]) -> NDArray[np.int64]:
         """Column indices of ``keys`` (in that order) in ``R``."""
-        parts = [range(self._offsets[k], self._offsets[k] + self._dims[k]) for k in keys]
-        return np.fromiter((i for part in parts for i in part), dtype=np.int64)
+        parts = [_RANGES[self._dims[k]] + self._offsets[k] for k in keys]
+        if not parts:
+            return np.zeros(0, dtype=np.int64)
+        return np.concatenate(parts)
 
     def update(self, factors: list[_Rows], eliminate: set[int]) -> None:
         """Add ``factors``, then marginalise the variables ``eliminate`` out."""

@@ -8,8 +8,10 @@ depth sensor (docs/smoother.md explains each choice).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from enum import Enum
+from typing import Any
 
 from factors.noise import RobustSpec
 from smoother.errors import ConfigError
@@ -60,8 +62,11 @@ class SmootherOptions:
       current is unobservable and held constant at zero with this sigma.
       Robust kernels: ``dvl_robust``, ``heading_robust``.
 
-    Calibration: ``calibrate_model`` (drag and thrust scales of the surge and
-    sway models, prior 1 with ``model_scale_prior_sigma``),
+    Calibration: ``calibrate_model`` (estimate the drag and thrust scales of the
+    surge and sway models, with ``model_scale_prior_sigma``, when DVL reports
+    exist), ``surge_model_scales``, ``sway_model_scales`` (``(drag_scale,
+    thrust_scale)``: the prior mean when calibrating, the values used
+    otherwise; e.g. from the ``calibration.json`` of an earlier mission),
     ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``).
 
     Priors at the first keyframe: ``initial_position_sigma`` (m, horizontal;
@@ -108,6 +113,8 @@ class SmootherOptions:
     heading_robust: RobustSpec = field(default_factory=RobustSpec.none)
 
     calibrate_model: bool = True
+    surge_model_scales: tuple[float, float] = (1.0, 1.0)
+    sway_model_scales: tuple[float, float] = (1.0, 1.0)
     model_scale_prior_sigma: float = 0.3
     calibrate_dvl_scale: bool = True
     dvl_scale_prior_sigma: float = 0.003
@@ -148,9 +155,45 @@ class SmootherOptions:
             raise ConfigError(
                 "smoother options relinearize_skip and batch_max_iterations must be >= 1"
             )
+        for name in ("surge_model_scales", "sway_model_scales"):
+            scales = getattr(self, name)
+            if len(scales) != 2 or not all(math.isfinite(s) and s > 0.0 for s in scales):
+                raise ConfigError(
+                    f"smoother option {name} must be (drag_scale, thrust_scale), both positive, "
+                    f"got {scales}"
+                )
         for start, end in self.dvl_outages_s:
             if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
                 raise ConfigError(
                     f"DVL outage {start}:{end} s: give START:END seconds from the mission start "
                     "with 0 <= START < END"
                 )
+
+
+def with_model_calibration(
+    options: SmootherOptions, calibration: Mapping[str, Any]
+) -> SmootherOptions:
+    """``options`` using the model scales of an earlier mission's ``calibration.json``.
+
+    Axes missing from ``calibration`` keep their scales; a malformed entry is a
+    ConfigError naming it.
+    """
+    return replace(
+        options,
+        surge_model_scales=_scales(calibration, "surge", options.surge_model_scales),
+        sway_model_scales=_scales(calibration, "sway", options.sway_model_scales),
+    )
+
+
+def _scales(
+    calibration: Mapping[str, Any], axis: str, default: tuple[float, float]
+) -> tuple[float, float]:
+    entry = calibration.get(f"{axis}_model")
+    if entry is None:
+        return default
+    try:
+        return float(entry["drag_scale"]), float(entry["thrust_scale"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ConfigError(
+            f"calibration {axis}_model needs numeric drag_scale and thrust_scale ({err})"
+        ) from err

@@ -22,10 +22,13 @@ Decisions (each one recorded as a note in the summary):
   IMU cannot fix the absolute velocity for long): it is held constant at zero
   with ``current_sigma_without_dvl`` (a 1e-5 m/s/sqrt(s) walk keeps the chain
   well-posed), i.e. dead reckoning through the water.
-- Model calibration (``calibrate_model``) is on whenever the model is used:
-  the DVL observes the scales directly; without one the IMU still sees the
-  accelerations they produce, weakly, and the prior keeps them near the
-  identified values.
+- Model calibration (``calibrate_model``) needs DVL reports: the DVL observes
+  the scales directly. Without any, the scales stay at the configured values
+  (``surge_model_scales``, ``sway_model_scales``, e.g. from an earlier
+  mission's calibration): the IMU alone sees the accelerations they produce
+  too weakly, and estimating them from it was measured to degrade the
+  navigation (0.1 % of the distance with the true model held, 0.5-2.5 % with
+  its scales estimated from the IMU).
 """
 
 from __future__ import annotations
@@ -154,12 +157,17 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
     if depth is None:
         notes.append("no depth sensor: the vertical position rests on the IMU")
 
-    calibrate = thrusters is not None and options.calibrate_model
+    calibrate = thrusters is not None and dvl is not None and options.calibrate_model
     if dvl is None:
         notes.append(
             "no DVL: the water current is unobservable and held at zero "
             f"(sigma {options.current_sigma_without_dvl} m/s): dead reckoning through the water"
         )
+        if thrusters is not None:
+            notes.append(
+                "no DVL: the model scales are not calibrated; they stay at "
+                f"surge {options.surge_model_scales}, sway {options.sway_model_scales}"
+            )
     return SensorPlan(
         t_start_ns=t_start,
         t_end_ns=t_end,

@@ -109,6 +109,8 @@ def run_isam2(
     """Smooth one mission (see the module docstring)."""
     options = options if options is not None else SmootherOptions()
     stage_seconds: dict[str, float] = {}
+    if progress is not None:
+        progress.stage("plan", total=None)
     clock = time.perf_counter()
     prepared = prepare(data, config, options)
     plan, schedule, builder = prepared.plan, prepared.schedule, prepared.builder

@@ -3,8 +3,8 @@
 Thresholds are the product's claims (docs/results.md ## Smoother has the full-length numbers):
 with the DVL, horizontal RMS at most 0.5 % of the distance travelled and at most 0.6 times the
 paper's kinematic EKF; a 120 s DVL outage bridged by the surge model with at most a third of
-the error growth of the same smoother without it; no DVL at all within 3 %; position NEES
-within half and twice its dimension.
+the error growth of the same smoother without it; no DVL at all (the model calibrated on an
+earlier DVL mission) within 3 %; position NEES within half and twice its dimension.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.graph.options import SmootherOptions
+from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import SmootherResult, run_isam2
 from smoother.reconstruct import run_estimator
-from smoother.simulate import Simulation
+from smoother.simulate import Simulation, run_scenario
 
 pytestmark = pytest.mark.slow
 
@@ -88,7 +88,13 @@ def test_surge_model_bridges_a_120_s_outage(lake):
 
 
 def test_without_dvl_error_is_below_three_percent_of_distance(lake):
-    result = run_isam2(lake.sensor_data, lake.config, SmootherOptions(use_dvl=False))
+    """The model calibrated on an earlier DVL mission (another seed), then no DVL at all."""
+    earlier = run_scenario("lake-transect", seed=5)
+    calibration = run_isam2(
+        earlier.sensor_data, earlier.config, SmootherOptions(compute_marginals=False)
+    ).calibration
+    options = with_model_calibration(SmootherOptions(use_dvl=False), calibration)
+    result = run_isam2(lake.sensor_data, lake.config, options)
     smoothed = result.smoothed
     assert not result.summary["sensors"]["dvl"]
     assert rms(horizontal_error(smoothed, lake)) <= 0.03 * distance(lake, smoothed.t_ns)

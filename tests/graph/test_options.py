@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from smoother.errors import ConfigError
-from smoother.graph.options import SmootherOptions
+from smoother.graph.options import SmootherOptions, with_model_calibration
 
 
 @pytest.mark.parametrize(
@@ -27,3 +27,14 @@ def test_bad_options_are_refused(changes, message):
 def test_defaults_are_valid():
     options = SmootherOptions()
     assert options.keyframe_min_interval_s < options.keyframe_max_interval_s
+
+
+def test_model_scales_come_from_an_earlier_calibration():
+    calibration = {"surge_model": {"drag_scale": 1.1, "thrust_scale": 0.9}}
+    options = with_model_calibration(SmootherOptions(), calibration)
+    assert options.surge_model_scales == (1.1, 0.9)
+    assert options.sway_model_scales == (1.0, 1.0)
+    with pytest.raises(ConfigError, match="sway_model needs numeric"):
+        with_model_calibration(SmootherOptions(), {"sway_model": {"drag_scale": 1.0}})
+    with pytest.raises(ConfigError, match="surge_model_scales must be"):
+        SmootherOptions(surge_model_scales=(1.0, -1.0))

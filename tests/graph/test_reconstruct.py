@@ -43,9 +43,10 @@ def test_reconstruct_with_isam2(mission: Path, tmp_path: Path, monkeypatch: pyte
     assert summary["options"]["dvl_outages_s"] == [[10.0, 20.0]]
     estimate = read_trajectory_csv(out / "trajectory.csv")
     truth = read_tum(mission / "truth.tum")
-    error = estimate.p_n[:, :2] - np.array(
-        [np.interp(estimate.t_ns, truth.t_ns, truth.p_n[:, i]) for i in range(2)]
-    ).T
+    error = (
+        estimate.p_n[:, :2]
+        - np.array([np.interp(estimate.t_ns, truth.t_ns, truth.p_n[:, i]) for i in range(2)]).T
+    )
     assert np.sqrt(np.mean(np.sum(error**2, axis=1))) < 0.2
 
 
