@@ -51,6 +51,7 @@ ESTIMATORS: dict[str, str] = {
     "ekf-hydro": "smoother.ekf.estimators:ekf_hydro",
     "rts-kinematic": "smoother.ekf.estimators:rts_kinematic",
     "rts-hydro": "smoother.ekf.estimators:rts_hydro",
+    "isam2": "smoother.graph.estimator:isam2",
 }
 
 #: The estimator ``hydronav reconstruct`` uses without ``--estimator``.
