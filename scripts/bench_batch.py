@@ -12,7 +12,9 @@ MiB (warm page cache: the CPU cost; a cold read adds the disk's throughput).
 
 Each run prints its wall time, the CPU time of its worker processes and the
 1-minute load average before and after: on a shared machine, a load above the
-core count means the workers did not have the cores to themselves.
+core count means the workers did not have the cores to themselves. Before each
+pair of runs a control times fixed pure-Python work on one and two processes:
+the speed-up the machine offered at that moment.
 
     python scripts/bench_batch.py --missions 8 --duration 120 --repeat 2 --dask
 """
@@ -25,6 +27,8 @@ import os
 import resource
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 from smoother.batch.executors import DaskExecutor, Executor, LocalPoolExecutor
@@ -64,6 +68,33 @@ def bench_fingerprint(folder: Path, size_mib: int) -> None:
         f"({size_mib / full_s:.0f} MiB/s), first+last MiB {edge_s * 1e3:.2f} ms"
     )
     path.unlink()
+
+
+def _spin(n: int) -> float:
+    """Fixed pure-Python work; returns its CPU time."""
+    started = time.process_time()
+    total = 0
+    for i in range(n):
+        total += i * i
+    return time.process_time() - started
+
+
+def bench_capacity() -> None:
+    """Print how much faster fixed CPU work runs on two processes than on one right now.
+
+    The control for the speed-up below: on a shared machine it shows how many
+    cores were free, whatever the batch code does.
+    """
+    walls = {}
+    for workers in (1, 2):
+        start = time.perf_counter()
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            list(pool.map(_spin, [20_000_000] * 4))
+        walls[workers] = time.perf_counter() - start
+    print(
+        f"control, fixed CPU work in 4 parts: 1 process {walls[1]:.1f} s, "
+        f"2 processes {walls[2]:.1f} s: {walls[1] / walls[2]:.2f}x"
+    )
 
 
 def _children_cpu_s() -> float:
@@ -118,6 +149,7 @@ def bench_speedup(
     config = archive / "mission-01" / "config.toml"
     one, two = [], []
     for run in range(repeat):
+        bench_capacity()
         one.append(_run(archive, config, folder / f"out-1-{run}", LocalPoolExecutor(1), estimator))
         two.append(_run(archive, config, folder / f"out-2-{run}", LocalPoolExecutor(2), estimator))
     print(

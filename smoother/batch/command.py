@@ -68,7 +68,7 @@ class RichBatchProgress:
     def start(self, *, total: int, to_run: int, engine: str) -> None:
         """See :class:`smoother.batch.run.BatchProgress`."""
         self._console.print(
-            f"{total} missions: {total - to_run} up to date, {to_run} to run on {engine}"
+            f"{_missions(total)}: {total - to_run} up to date, {to_run} to run on {engine}"
         )
         self._task = self._progress.add_task(
             "missions", total=total, completed=total - to_run, failures=0
@@ -84,6 +84,10 @@ class RichBatchProgress:
             )
         if self._task is not None:
             self._progress.update(self._task, advance=1, failures=self._failures)
+
+
+def _missions(count: int) -> str:
+    return f"{count} mission{'' if count == 1 else 's'}"
 
 
 def _executor(workers: int | None, dask_local: bool, scheduler: str | None) -> Executor:
@@ -161,7 +165,7 @@ def batch(
             )
             sys.exit(EXIT_INTERRUPTED)
     click.echo(
-        f"{result.total} missions: {result.done} done, {result.failed} failed, "
+        f"{_missions(result.total)}: {result.done} done, {result.failed} failed, "
         f"{result.skipped} up to date; {out_dir / SUMMARY_FILE}",
         err=True,
     )

@@ -24,7 +24,8 @@ Position: the origin of the horizontal NED frame is the first pose; the down
 coordinate is the depth of the body origin, ``z = depth - (R_nb t_b_depth)_z``
 from the first depth sample, or 0 without a depth sensor.
 
-Priors (all at keyframe 0; documented in docs/smoother.md):
+Priors (built by :meth:`smoother.graph.builder.GraphBuilder.prior_factors`; all at
+keyframe 0 except the globals; documented in docs/smoother.md):
 
 - pose: rotation sigmas ``(roll_pitch, roll_pitch, yaw)`` rad and isotropic
   position sigma ``initial_position_sigma`` m, in the Pose3 tangent space
@@ -34,8 +35,12 @@ Priors (all at keyframe 0; documented in docs/smoother.md):
   gave it, else ``initial_velocity_sigma``;
 - IMU bias: zero mean, the configured turn-on sigmas (accelerometer m/s^2,
   gyro rad/s);
-- water current: zero mean, ``current_prior_sigma`` horizontal and
-  ``current_vertical_sigma`` vertical (:func:`factors.current.current_prior_factor`).
+- water current: zero mean, ``current_prior_sigma`` horizontal
+  (``current_sigma_without_dvl`` with no DVL report) and
+  ``current_vertical_sigma`` vertical (:func:`factors.current.current_prior_factor`);
+- model scales: the configured ``(drag_scale, thrust_scale)`` per axis with
+  ``model_scale_prior_sigma``; DVL scale factor: zero with
+  ``dvl_scale_prior_sigma``.
 """
 
 from __future__ import annotations

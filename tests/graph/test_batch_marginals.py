@@ -13,16 +13,22 @@ from smoother.graph.incremental import run_forward
 from smoother.graph.marginals import keyframe_marginals
 from smoother.graph.options import SmootherOptions
 from smoother.graph.run import prepare
-from smoother.simulate import Simulation
+from smoother.simulate import Simulation, run_scenario
 
-#: 20 s of DVL outage in the middle: the velocity is unobserved there (the hard case for
+#: 16 s of DVL outage in the middle: the velocity is unobserved there (the hard case for
 #: covariance recovery), bridged by the hydrodynamic model.
-OPTIONS = SmootherOptions(dvl_outages_s=((20.0, 40.0),))
+OPTIONS = SmootherOptions(dvl_outages_s=((12.0, 28.0),))
 
 
 @pytest.fixture(scope="module")
-def solved(lake_short: Simulation):
-    prepared = prepare(lake_short.sensor_data, lake_short.config, OPTIONS)
+def mission() -> Simulation:
+    """40 s of the lake transect, realistic sensors."""
+    return run_scenario("lake-transect", seed=11, duration_s=40.0)
+
+
+@pytest.fixture(scope="module")
+def solved(mission: Simulation):
+    prepared = prepare(mission.sensor_data, mission.config, OPTIONS)
     forward = run_forward(prepared.builder, prepared.initial)
     ordering = keyframe_ordering(len(prepared.schedule), prepared.builder.global_keys())
     batch = gauss_newton(
@@ -39,7 +45,7 @@ def _positions(values: gtsam.Values, count: int) -> np.ndarray:
     return np.array([values.atPose3(KeyframeKeys.at(k).pose).translation() for k in range(count)])
 
 
-def test_full_pass_equals_levenberg_marquardt(solved, lake_short: Simulation):
+def test_full_pass_equals_levenberg_marquardt(solved, mission: Simulation):
     prepared, forward, batch, ordering = solved
     count = len(prepared.schedule)
     params = gtsam.LevenbergMarquardtParams()
@@ -50,7 +56,7 @@ def test_full_pass_equals_levenberg_marquardt(solved, lake_short: Simulation):
     params.setLinearSolverType("MULTIFRONTAL_QR")
     reference = gtsam.LevenbergMarquardtOptimizer(forward.graph, forward.values, params).optimize()
     ours, theirs = _positions(batch.values, count), _positions(reference, count)
-    truth = lake_short.truth.at(prepared.schedule.t_ns).p_n
+    truth = mission.truth.at(prepared.schedule.t_ns).p_n
     rms_error = np.sqrt(np.mean(np.sum((theirs - truth)[:, :2] ** 2, axis=1)))
     rms_difference = np.sqrt(np.mean(np.sum((ours - theirs) ** 2, axis=1)))
     assert batch.converged

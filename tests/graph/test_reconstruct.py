@@ -1,7 +1,7 @@
 """End to end from a simulated bag: ``hydronav reconstruct --estimator isam2``.
 
-The registry entry is added here for the test (``smoother.reconstruct.ESTIMATORS``, one line);
-the command reads the bag with its config.toml, runs the smoother and writes OUT.
+The command reads the bag with its config.toml, runs the smoother through the estimator
+registry and writes OUT; a mission nothing can navigate fails in one line.
 """
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ def _bag(folder: Path) -> Path:
     return next(p for p in folder.iterdir() if p.name.startswith("mission"))
 
 
-def test_reconstruct_with_isam2(mission: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    monkeypatch.setitem(reconstruct.ESTIMATORS, "isam2", "smoother.graph.estimator:isam2")
+def test_reconstruct_with_isam2(mission: Path, tmp_path: Path):
+    assert reconstruct.ESTIMATORS["isam2"] == "smoother.graph.estimator:isam2"
     out = tmp_path / "out"
     args = ["reconstruct", str(_bag(mission)), "--config", str(mission / "config.toml")]
     args += ["--estimator", "isam2", "--dvl-outage", "10:20", "-q", "-o", str(out)]
@@ -50,8 +50,7 @@ def test_reconstruct_with_isam2(mission: Path, tmp_path: Path, monkeypatch: pyte
     assert np.sqrt(np.mean(np.sum(error**2, axis=1))) < 0.2
 
 
-def test_no_velocity_source_is_one_line_and_exit_1(mission: Path, tmp_path: Path, monkeypatch):
-    monkeypatch.setitem(reconstruct.ESTIMATORS, "isam2", "smoother.graph.estimator:isam2")
+def test_no_velocity_source_is_one_line_and_exit_1(mission: Path, tmp_path: Path):
     out = tmp_path / "out"
     args = ["reconstruct", str(_bag(mission)), "--config", str(mission / "config.toml")]
     args += ["--estimator", "isam2", "--no-dvl", "--no-hydro", "-q", "-o", str(out)]
