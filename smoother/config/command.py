@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.table import Table as RichTable
 
 from smoother.config.loader import load_config
+from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
 
 
 @click.command("check-config")
@@ -25,33 +26,23 @@ def check_config(config_path: Path) -> None:
     )
     table = RichTable("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
     s = config.sensors
-    table.add_row(
-        "imu",
-        f"{s.imu.rate_hz:g}",
-        np.array2string(s.imu.mounting.t_b_s, precision=3),
-        f"gyro {s.imu.gyro_sigma:.2e} rad/s, accel {s.imu.accel_sigma:.2e} m/s^2 per sample",
-    )
+    rows: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec, str]] = [
+        (
+            "imu",
+            s.imu,
+            f"gyro {s.imu.gyro_sigma:.2e} rad/s, accel {s.imu.accel_sigma:.2e} m/s^2 per sample",
+        )
+    ]
     if s.mag is not None:
-        table.add_row(
-            "magnetometer",
-            f"{s.mag.rate_hz:g}",
-            np.array2string(s.mag.mounting.t_b_s, precision=3),
-            f"{s.mag.noise_sigma * 1e9:.0f} nT",
-        )
+        rows.append(("magnetometer", s.mag, f"{s.mag.noise_sigma * 1e9:.0f} nT"))
     if s.dvl is not None:
-        table.add_row(
-            "dvl",
-            f"{s.dvl.rate_hz:g}",
-            np.array2string(s.dvl.mounting.t_b_s, precision=3),
-            f"{s.dvl.noise_sigma:.3f} m/s",
-        )
+        rows.append(("dvl", s.dvl, f"{s.dvl.noise_sigma:.3f} m/s"))
     if s.depth is not None:
-        table.add_row(
-            "depth",
-            f"{s.depth.rate_hz:g}",
-            np.array2string(s.depth.mounting.t_b_s, precision=3),
-            f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma * 1e3:.1f} mm)",
-        )
+        depth_noise = f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma * 1e3:.1f} mm)"
+        rows.append(("depth", s.depth, depth_noise))
+    for name, sensor, noise in rows:
+        t_b_s = np.array2string(sensor.mounting.t_b_s, precision=3)
+        table.add_row(name, f"{sensor.rate_hz:g}", t_b_s, noise)
     console.print(table)
     for role, spec in config.topics.items():
         console.print(

@@ -192,27 +192,24 @@ def _imu(t: Table) -> ImuSpec:
     def density(key: str, sigma: Quantity, dens: Quantity) -> float:
         return t.noise(key, sigma=sigma, density=dens, rate_hz=rate, want="density")
 
+    def random_walk(key: str, walk: Quantity) -> float:
+        return t.noise(key, sigma=walk, density=walk, want="density")
+
     spec = ImuSpec(
         rate_hz=rate,
         mounting=_mounting(t),
         gyro_noise_density=density(
             "gyro_noise", Quantity.ANGULAR_RATE, Quantity.ANGULAR_RATE_DENSITY
         ),
-        gyro_bias_random_walk=t.noise(
-            "gyro_bias_random_walk",
-            sigma=Quantity.ANGULAR_RATE_RANDOM_WALK,
-            density=Quantity.ANGULAR_RATE_RANDOM_WALK,
-            want="density",
+        gyro_bias_random_walk=random_walk(
+            "gyro_bias_random_walk", Quantity.ANGULAR_RATE_RANDOM_WALK
         ),
         gyro_bias_sigma=t.noise("gyro_bias", sigma=Quantity.ANGULAR_RATE),
         accel_noise_density=density(
             "accel_noise", Quantity.ACCELERATION, Quantity.ACCELERATION_DENSITY
         ),
-        accel_bias_random_walk=t.noise(
-            "accel_bias_random_walk",
-            sigma=Quantity.ACCELERATION_RANDOM_WALK,
-            density=Quantity.ACCELERATION_RANDOM_WALK,
-            want="density",
+        accel_bias_random_walk=random_walk(
+            "accel_bias_random_walk", Quantity.ACCELERATION_RANDOM_WALK
         ),
         accel_bias_sigma=t.noise("accel_bias", sigma=Quantity.ACCELERATION),
     )

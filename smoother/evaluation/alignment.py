@@ -17,8 +17,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother import quaternions
 from smoother.errors import HydronavError
-from smoother.evaluation import quaternions
 from smoother.rotations import R_to_quat_wxyz, R_to_rpy
 
 FloatArray = NDArray[np.float64]

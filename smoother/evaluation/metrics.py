@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother import quaternions
 from smoother.errors import HydronavError
 from smoother.estimate import Estimate
-from smoother.evaluation import quaternions
 from smoother.evaluation.alignment import Alignment, RigidTransform, fit_alignment
 from smoother.evaluation.reference import Reference, SurveyedPath, TimedReference
 from smoother.rotations import wrap_angle

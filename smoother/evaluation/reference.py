@@ -25,8 +25,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother import quaternions
 from smoother.errors import HydronavError
-from smoother.evaluation import quaternions
 from smoother.tum import read_tum
 
 FloatArray = NDArray[np.float64]

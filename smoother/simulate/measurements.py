@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother import sensors
+from smoother import quaternions, sensors
 from smoother.config.model import Config, DepthSpec, DvlSpec, MagSpec, Mounting
 from smoother.errors import ScenarioError
 from smoother.simulate.options import DvlMessage
@@ -49,22 +49,6 @@ DVL_ALTITUDE_RANGE = (0.05, 50.0)
 DVL_BEAM_AZIMUTHS = np.deg2rad([45.0, 135.0, 225.0, 315.0])
 _BEAM_RANGE_SIGMA = 0.01  # m
 _INVALID_VELOCITY_SIGMA = 0.05  # m/s, what an unlocked DVL still reports
-
-
-def quat_wxyz_to_R_batch(q_nb_wxyz: FloatArray) -> FloatArray:
-    """``R_nb`` (N, 3, 3) of unit quaternions (N, 4)."""
-    w, x, y, z = q_nb_wxyz.T
-    R = np.empty((q_nb_wxyz.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 @dataclass(frozen=True)
@@ -256,7 +240,7 @@ class SensorSynthesizer:
         rows = self._rows(truth, k0, timing.imu_every, timing.imu_offset, last=last)
         at = truth.rows(rows)
         imu = self.config.sensors.imu
-        R_nb = quat_wxyz_to_R_batch(at.q_nb_wxyz)
+        R_nb = quaternions.to_rotation_matrices(at.q_nb_wxyz)
         f_true = sensors.accelerometer(
             R_nb, at.a_b, at.omega_b, at.omega_dot_b, imu.mounting, self.gravity
         )
@@ -276,7 +260,9 @@ class SensorSynthesizer:
         """Magnetometer samples on IMU instants (every one at equal rates: one Xsens unit)."""
         rows = self._rows(truth, k0, self._mag_every, self.timing.imu_offset, last=last)
         at = truth.rows(rows)
-        m_true = sensors.magnetometer(quat_wxyz_to_R_batch(at.q_nb_wxyz), self._mag_truth)
+        m_true = sensors.magnetometer(
+            quaternions.to_rotation_matrices(at.q_nb_wxyz), self._mag_truth
+        )
         noise = self.streams["mag_noise"].standard_normal((len(at), 3))
         sigma = self._mag_truth.noise_sigma if self.levels.mag_noise else 0.0
         delay = self.delays.draw(self.delays.imu, len(at), self.streams)
@@ -307,7 +293,7 @@ class SensorSynthesizer:
         is_invalid = status == DvlStatus.INVALID
         v[is_invalid] = v_true[is_invalid] + invalid[is_invalid] * _INVALID_VELOCITY_SIGMA
 
-        R_nb = quat_wxyz_to_R_batch(at.q_nb_wxyz)
+        R_nb = quaternions.to_rotation_matrices(at.q_nb_wxyz)
         mounting = self._dvl_truth_mounting
         p_dvl_n = at.p_n + R_nb @ mounting.t_b_s
         altitude = self.seabed.depth_at(p_dvl_n[:, 0], p_dvl_n[:, 1]) - p_dvl_n[:, 2]
@@ -353,7 +339,7 @@ class SensorSynthesizer:
         at = truth.at(t)
         spec = self._depth_spec
         pressure_true = sensors.pressure_batch(
-            at.p_n, quat_wxyz_to_R_batch(at.q_nb_wxyz), spec, self.gravity
+            at.p_n, quaternions.to_rotation_matrices(at.q_nb_wxyz), spec, self.gravity
         )
         noise = self.streams["depth_noise"].standard_normal(len(at))
         pressure = pressure_true + noise * (spec.noise_sigma if self.levels.depth_noise else 0.0)

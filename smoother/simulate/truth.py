@@ -29,6 +29,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smoother import quaternions
 from smoother.errors import ScenarioError
 from smoother.rotations import skew
 from smoother.simulate.controller import Controller, Guidance, NavigationState
@@ -98,7 +99,7 @@ class Truth:
         return Truth(
             t_ns=t,
             p_n=lerp(self.p_n),
-            q_nb_wxyz=slerp(self.q_nb_wxyz[left], self.q_nb_wxyz[left + 1], frac[:, 0]),
+            q_nb_wxyz=quaternions.slerp(self.q_nb_wxyz[left], self.q_nb_wxyz[left + 1], frac[:, 0]),
             v_n=lerp(self.v_n),
             v_b=lerp(self.v_b),
             omega_b=lerp(self.omega_b),
@@ -118,21 +119,6 @@ class Truth:
         return Truth(
             **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Truth)}
         )
-
-
-def slerp(q0_wxyz: FloatArray, q1_wxyz: FloatArray, frac: FloatArray) -> FloatArray:
-    """Spherical linear interpolation of unit quaternions (N, 4) at fractions (N,) in [0, 1]."""
-    dot = np.sum(q0_wxyz * q1_wxyz, axis=1)
-    q1 = np.where((dot < 0.0)[:, None], -q1_wxyz, q1_wxyz)
-    dot = np.abs(dot)
-    angle = np.arccos(np.clip(dot, -1.0, 1.0))
-    small = angle < 1e-9
-    sin_angle = np.where(small, 1.0, np.sin(angle))
-    w0 = np.where(small, 1.0 - frac, np.sin((1.0 - frac) * angle) / sin_angle)
-    w1 = np.where(small, frac, np.sin(frac * angle) / sin_angle)
-    q = w0[:, None] * q0_wxyz + w1[:, None] * q1
-    result: FloatArray = q / np.linalg.norm(q, axis=1, keepdims=True)
-    return result
 
 
 class TruthDynamics:

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from smoother import quaternions
 from smoother.errors import HydronavError
 from smoother.estimate import Estimate, format_trajectory_csv
-from smoother.evaluation import quaternions
 from smoother.evaluation.alignment import umeyama, umeyama_yaw
 from smoother.evaluation.reference import (
     SurveyedPath,

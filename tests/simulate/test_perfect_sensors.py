@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from smoother import quaternions
 from smoother.rotations import R_to_quat_wxyz, quat_multiply_wxyz, quat_wxyz_to_R, so3_exp
 from smoother.simulate import Simulation
-from smoother.simulate.measurements import quat_wxyz_to_R_batch
 
 
 def _strapdown(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +85,7 @@ def test_magnetometer_is_the_field_in_body_axes(perfect_transect: Simulation) ->
     mag = sim.sensor_data.mag
     spec = sim.config.sensors.mag
     assert mag is not None and spec is not None
-    R_nb = quat_wxyz_to_R_batch(sim.truth.at(mag.t_ns).q_nb_wxyz)
+    R_nb = quaternions.to_rotation_matrices(sim.truth.at(mag.t_ns).q_nb_wxyz)
     expected = np.einsum("nji,j->ni", R_nb, spec.field_n) @ spec.mounting.R_s_b.T
     assert np.abs(mag.m_mag - expected).max() < 1e-15
     assert np.linalg.norm(spec.field_n) > 4e-5  # tesla: the Lake Vaettern field
@@ -97,7 +97,7 @@ def test_depth_is_the_true_depth_of_the_sensor(perfect_transect: Simulation) -> 
     spec = sim.config.sensors.depth
     assert depth is not None and spec is not None
     truth = sim.truth.at(depth.t_ns)
-    R_nb = quat_wxyz_to_R_batch(truth.q_nb_wxyz)
+    R_nb = quaternions.to_rotation_matrices(truth.q_nb_wxyz)
     expected = truth.p_n[:, 2] + (R_nb @ spec.mounting.t_b_s)[:, 2]
     assert np.abs(depth.depth - expected).max() < 1e-9
 

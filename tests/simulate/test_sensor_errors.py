@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from smoother import quaternions
 from smoother.simulate import DvlMessage, Simulation, get_scenario, run_scenario
-from smoother.simulate.measurements import quat_wxyz_to_R_batch
 from smoother.simulate.mission import default_config
 from smoother.simulate.sensor_errors import REALISTIC, misalignment_matrix
 
@@ -117,7 +117,7 @@ def test_mag_calibration_scenario_has_uncalibrated_iron() -> None:
     assert mag is not None and spec is not None
     scenario = get_scenario("mag-calibration")
     assert np.allclose(sim.info["magnetometer"]["hard_iron_T"], scenario.hard_iron)
-    R_nb = quat_wxyz_to_R_batch(sim.truth.at(mag.t_ns).q_nb_wxyz)
+    R_nb = quaternions.to_rotation_matrices(sim.truth.at(mag.t_ns).q_nb_wxyz)
     ideal = np.einsum("nji,j->ni", R_nb, spec.field_n) @ spec.mounting.R_s_b.T
     expected = ideal @ scenario.soft_iron.T + scenario.hard_iron
     residual = mag.m_mag - expected

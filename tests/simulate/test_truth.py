@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from smoother.errors import ScenarioError
+from smoother.quaternions import slerp
 from smoother.rotations import R_to_quat_wxyz, quat_wxyz_to_R, so3_exp
 from smoother.simulate import Simulation
 from smoother.simulate.mission import default_config
 from smoother.simulate.scenarios import FIELD_MISMATCH
-from smoother.simulate.truth import TruthDynamics, slerp
+from smoother.simulate.truth import TruthDynamics
 from smoother.thrusters import ThrusterBank
 from smoother.vehicle import HydrodynamicModel, Mismatch, eta_dot
 

@@ -26,6 +26,28 @@ PLAUSIBLE_DEPTH_M = (-5.0, 11000.0)
 PLAUSIBLE_MEDIAN_DEPTH_M = (-2.0, 11000.0)
 
 
+def implausible_median_depth(depth: FloatArray) -> float | None:
+    """The median of the finite depths (m) when no mission can have it, else None."""
+    finite = depth[np.isfinite(depth)]
+    if finite.shape[0] == 0:
+        return None
+    median = float(np.median(finite))
+    low, high = PLAUSIBLE_MEDIAN_DEPTH_M
+    return None if low <= median <= high else median
+
+
+def fail_depth(adapter: Adapter, message: str, *, count: int) -> None:
+    """Record that the depth topic cannot be right: the mission fails with ``message``."""
+    adapter.findings.add(
+        Check.IMPLAUSIBLE,
+        Decision.FAIL,
+        message,
+        role=adapter.role.value,
+        topic=adapter.spec.topic,
+        count=count,
+    )
+
+
 class FluidPressureAdapter(Adapter):
     """sensor_msgs/FluidPressure -> :class:`DepthSamples` via ``(p - p_atm) / (rho g)``."""
 
@@ -38,20 +60,15 @@ class FluidPressureAdapter(Adapter):
         factor = unit_factor_of(self.spec, Quantity.PRESSURE, "Pa")
         pressure = values[:, 0]
         depth = self._depth(pressure * factor)
-        finite = np.isfinite(depth)
-        if np.any(finite):
-            median = float(np.median(depth[finite]))
-            low, high = PLAUSIBLE_MEDIAN_DEPTH_M
-            if not low <= median <= high:
-                self.findings.add(
-                    Check.IMPLAUSIBLE,
-                    Decision.FAIL,
-                    f"topic {self.spec.topic}: pressure read as {self.spec.unit or 'Pa'} gives a "
-                    f"median depth of {median:.1f} m: {self._unit_hint(pressure[finite])}",
-                    role=self.role.value,
-                    topic=self.spec.topic,
-                    count=int(finite.sum()),
-                )
+        median = implausible_median_depth(depth)
+        if median is not None:
+            finite = np.isfinite(depth)
+            fail_depth(
+                self,
+                f"topic {self.spec.topic}: pressure read as {self.spec.unit or 'Pa'} gives a "
+                f"median depth of {median:.1f} m: {self._unit_hint(pressure[finite])}",
+                count=int(finite.sum()),
+            )
         return DepthSamples(t_ns=t_ns, depth=depth)
 
     def _depth(self, pressure_pa: FloatArray) -> FloatArray:
@@ -86,18 +103,12 @@ class DepthValueAdapter(Adapter):
         """Depth in metres; fails when the values cannot be depths."""
         factor = unit_factor_of(self.spec, Quantity.LENGTH, "m")
         depth = values[:, 0] * factor
-        finite = np.isfinite(depth)
-        if np.any(finite):
-            median = float(np.median(depth[finite]))
-            low, high = PLAUSIBLE_MEDIAN_DEPTH_M
-            if not low <= median <= high:
-                self.findings.add(
-                    Check.IMPLAUSIBLE,
-                    Decision.FAIL,
-                    f"topic {self.spec.topic}: median depth {median:.1f} m is not a depth below "
-                    "the surface: the field must be positive down, in the configured unit",
-                    role=self.role.value,
-                    topic=self.spec.topic,
-                    count=int(finite.sum()),
-                )
+        median = implausible_median_depth(depth)
+        if median is not None:
+            fail_depth(
+                self,
+                f"topic {self.spec.topic}: median depth {median:.1f} m is not a depth below "
+                "the surface: the field must be positive down, in the configured unit",
+                count=int(np.isfinite(depth).sum()),
+            )
         return DepthSamples(t_ns=t_ns, depth=depth)
