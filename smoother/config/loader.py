@@ -17,6 +17,7 @@ from smoother.config.model import (
     Config,
     DepthSpec,
     DvlSpec,
+    GeodeticOrigin,
     ImuSpec,
     MagSpec,
     Mounting,
@@ -62,8 +63,28 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
     sensors = _sensors(root.table("sensors"))
     topics_table = root.optional_table("topics")
     topics = {} if topics_table is None else parse_topics(data["topics"], source)
+    origin_table = root.optional_table("origin")
+    origin = None if origin_table is None else _origin(origin_table)
     root.finish()
-    return Config(vehicle=vehicle, sensors=sensors, topics=topics, source=path, raw=data)
+    return Config(
+        vehicle=vehicle, sensors=sensors, topics=topics, origin=origin, source=path, raw=data
+    )
+
+
+def _origin(t: Table) -> GeodeticOrigin:
+    latitude = t.number("latitude_deg", unit="deg")
+    longitude = t.number("longitude_deg", unit="deg")
+    if not -90.0 <= latitude <= 90.0:
+        raise t.error("latitude_deg", f"must be in [-90, 90] degrees, got {latitude}")
+    if not -180.0 <= longitude <= 180.0:
+        raise t.error("longitude_deg", f"must be in [-180, 180] degrees, got {longitude}")
+    origin = GeodeticOrigin(
+        latitude_deg=latitude,
+        longitude_deg=longitude,
+        height_m=t.number("surface_height", unit="m", default=0.0),
+    )
+    t.finish()
+    return origin
 
 
 def _vehicle(t: Table) -> Vehicle:
@@ -347,6 +368,12 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
     document: dict[str, Any] = {"vehicle": vehicle, "sensors": sensors}
     if config.topics:
         document["topics"] = topics_to_toml(config.topics)
+    if config.origin is not None:
+        document["origin"] = {
+            "latitude_deg": config.origin.latitude_deg,
+            "longitude_deg": config.origin.longitude_deg,
+            "surface_height": config.origin.height_m,
+        }
     return document
 
 

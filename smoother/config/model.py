@@ -209,11 +209,29 @@ class TopicSpec:
 
 
 @dataclass(frozen=True)
+class GeodeticOrigin:
+    """The WGS-84 position of the nav frame's origin: the sea surface above the first pose.
+
+    The estimators put the horizontal origin at the vehicle's first pose and
+    measure down from the surface (depth), so this is the launch point's
+    latitude and longitude with the surface's ellipsoidal height.
+    ``latitude_deg`` in [-90, 90], ``longitude_deg`` in [-180, 180],
+    ``height_m`` ellipsoidal height of the sea surface (m, up; the geoid is
+    tens of metres from the ellipsoid, so this is rarely 0).
+    """
+
+    latitude_deg: float
+    longitude_deg: float
+    height_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole hydronav configuration, as loaded from one TOML file."""
 
     vehicle: Vehicle
     sensors: Sensors
     topics: dict[str, TopicSpec]
+    origin: GeodeticOrigin | None = None
     source: Path | None = None
     raw: dict[str, object] = field(default_factory=dict, repr=False, compare=False)
