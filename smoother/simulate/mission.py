@@ -131,7 +131,7 @@ class MissionRun:
 
     def __init__(
         self,
-        name: str,
+        name: str | Scenario,
         *,
         seed: int,
         duration_s: float | None = None,
@@ -141,7 +141,7 @@ class MissionRun:
         dvl_outages_s: Sequence[tuple[float, float]] = (),
         dvl_message: DvlMessage = DvlMessage.TWIST,
     ) -> None:
-        self.scenario: Scenario = get_scenario(name)
+        self.scenario: Scenario = name if isinstance(name, Scenario) else get_scenario(name)
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise ScenarioError(f"seed must be a non-negative integer, got {seed!r}")
         duration = self.scenario.base_duration_s if duration_s is None else float(duration_s)
@@ -336,7 +336,7 @@ def sensor_data_from_chunks(
 
 
 def run_scenario(
-    name: str,
+    name: str | Scenario,
     *,
     seed: int,
     duration_s: float | None = None,
@@ -347,6 +347,10 @@ def run_scenario(
     dvl_message: DvlMessage = DvlMessage.TWIST,
 ) -> Simulation:
     """Simulate scenario ``name`` in memory (no bag I/O).
+
+    ``name`` is a registered scenario's name or a :class:`Scenario` itself (e.g. a
+    registered one with another current: ``dataclasses.replace(SCENARIOS["survey"],
+    current=Current(speed=0.2, towards_deg=60.0))``).
 
     ``duration_s`` defaults to the scenario's own; ``perfect_sensors`` turns
     off noise, biases, DVL faults and transport delays; ``mismatch = False``

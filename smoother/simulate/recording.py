@@ -22,6 +22,7 @@ from smoother.simulate.bagwriter import BagSink
 from smoother.simulate.messages import MessageFactory
 from smoother.simulate.mission import CHUNK_STEPS, MissionRun
 from smoother.simulate.options import TRUTH_FILE_RATE_HZ, BagFormat, DvlMessage
+from smoother.simulate.scenarios import Scenario
 from smoother.simulate.truth_io import TruthWriter, config_toml, scenario_json
 
 
@@ -37,7 +38,7 @@ class MissionSummary:
 
 def write_mission(
     folder: Path,
-    name: str,
+    name: str | Scenario,
     *,
     seed: int,
     duration_s: float | None = None,
@@ -95,8 +96,8 @@ def write_mission(
         info["bag_format"] = bag_format.value
         info["truth_file_rate_hz"] = grid_rate / truth_every
         comment = (
-            f"navigation configuration of the simulated mission {name!r} (seed {seed}); "
-            "the truth vehicle's mismatch is in scenario.json"
+            f"navigation configuration of the simulated mission {run.scenario.name!r} "
+            f"(seed {seed}); the truth vehicle's mismatch is in scenario.json"
         )
         (staging / "config.toml").write_text(config_toml(run.config, comment), encoding="utf-8")
         (staging / "scenario.json").write_text(scenario_json(info), encoding="utf-8")

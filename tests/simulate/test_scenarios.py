@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from smoother.rotations import R_to_rpy, quat_wxyz_to_R
 from smoother.simulate import Simulation, get_scenario, run_scenario
 from smoother.simulate.controller import ThrusterInverse
 from smoother.simulate.mission import default_config
+from smoother.simulate.scenarios import Current
 from smoother.thrusters import ThrusterBank
 
 
@@ -75,6 +78,17 @@ def test_extra_outages_apply_even_with_perfect_sensors() -> None:
     assert dvl is not None
     t = (dvl.t_ns - sim.truth.t_ns[0]) * 1e-9
     assert not np.any((t >= 10.0) & (t < 20.0)) and np.any(t > 20.0)
+
+
+def test_a_scenario_object_runs_with_its_own_current() -> None:
+    """A registered scenario with a constant current instead of its turning one."""
+    steady = dataclasses.replace(
+        get_scenario("survey"), current=Current(speed=0.2, towards_deg=60.0)
+    )
+    sim = run_scenario(steady, seed=2, duration_s=20.0, perfect_sensors=True)
+    expected = 0.2 * np.array([np.cos(np.deg2rad(60.0)), np.sin(np.deg2rad(60.0))])
+    np.testing.assert_allclose(sim.truth.c_n[:, :2], np.tile(expected, (len(sim.truth.c_n), 1)))
+    assert sim.info["current"] == steady.current.to_json()
 
 
 def test_no_mismatch_means_the_navigation_model() -> None:
