@@ -28,6 +28,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from smoother.calibration import ModelCalibration
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
@@ -145,7 +146,10 @@ def no_dvl_rows(lakes: dict[int, Simulation]) -> Iterator[str]:
     calibration = run_isam2(
         earlier.sensor_data, earlier.config, SmootherOptions(compute_marginals=False)
     ).calibration
-    calibrated = with_model_calibration(SmootherOptions(use_dvl=False), calibration)
+    calibrated = with_model_calibration(
+        SmootherOptions(use_dvl=False),
+        ModelCalibration.from_mapping(calibration, source=f"seed {CALIBRATION_SEED}"),
+    )
     for seed, sim in lakes.items():
         yield no_dvl_row("identified model", seed, sim, SmootherOptions(use_dvl=False))
     for seed, sim in lakes.items():

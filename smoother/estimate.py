@@ -22,7 +22,7 @@ Files (:func:`write_trajectory`): ``trajectory.tum`` through :mod:`smoother.tum`
 (same conventions as the simulator's ``truth.tum``: header-stamp seconds, NED
 position of the body origin, ``q_nb_xyzw``), and ``trajectory.csv`` with one
 header row of names and units (see :data:`CSV_COLUMNS`); :func:`read_trajectory_csv`
-reads it back.
+reads it back; :func:`write_estimate_files` writes ``Estimate.files``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.calibration import ModelCalibration
 from smoother.config.model import Config
 from smoother.errors import HydronavError, OutputError
 from smoother.output import write_text_atomic
@@ -234,7 +235,9 @@ class EstimatorOptions:
     ``use_mag``: fuse the magnetometer. ``dvl_outages_s``: (start, end) seconds
     from the mission start during which DVL reports are ignored (simulated
     outages). ``output_rate_hz``: trajectory output rate (``None``: every
-    filter epoch).
+    filter epoch). ``model_calibration``: hydrodynamic model scales from an
+    earlier mission's ``calibration.json`` (the smoother starts from them; the
+    EKFs do not use them).
     """
 
     extended: bool = False
@@ -243,6 +246,7 @@ class EstimatorOptions:
     use_mag: bool = True
     dvl_outages_s: tuple[tuple[float, float], ...] = ()
     output_rate_hz: float | None = 10.0
+    model_calibration: ModelCalibration | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The options as written into ``summary.json``."""
@@ -253,6 +257,9 @@ class EstimatorOptions:
             "use_mag": self.use_mag,
             "dvl_outages_s": [list(o) for o in self.dvl_outages_s],
             "output_rate_hz": self.output_rate_hz,
+            "model_calibration": (
+                None if self.model_calibration is None else self.model_calibration.to_json()
+            ),
         }
 
 
@@ -330,6 +337,15 @@ def write_trajectory(out_dir: Path, estimate: Estimate) -> None:
         write_text_atomic(out_dir / TRAJECTORY_CSV, format_trajectory_csv(estimate))
     except OSError as err:
         raise OutputError(f"cannot write the trajectory into {out_dir}: {err.strerror}") from err
+
+
+def write_estimate_files(out_dir: Path, estimate: Estimate) -> None:
+    """Write the estimator's further files (``estimate.files``) into an existing folder."""
+    for name, text in estimate.files.items():
+        try:
+            write_text_atomic(Path(out_dir) / name, text)
+        except OSError as err:
+            raise OutputError(f"cannot write {name} into {out_dir}: {err.strerror}") from err
 
 
 def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> None:

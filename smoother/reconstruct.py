@@ -11,13 +11,17 @@ Adding an estimator is one line in :data:`ESTIMATORS`;
 :func:`reconstruct_mission` is the library function behind the command (batch
 runs call it): read the bags with the configuration, run the estimator, write
 ``trajectory.tum``, ``trajectory.csv``, the estimator's further files
-(``Estimate.files``) and ``summary.json`` into a folder, and return the summary.
-The summary holds the estimator's own facts plus, for every estimator:
-``duration_s`` (s), ``distance_m`` (horizontal path length, m),
-``dvl_availability`` (fraction of 1 s bins of the mission with at least one
-valid DVL report), ``final_position_sigma_m`` (horizontal 1-sigma at the end,
-m), ``final_position_sigma_n_m`` (per NED axis), timings in ``timing_s``, the
-options and the inputs.
+(``Estimate.files``), optionally ``report.html``, and ``summary.json`` into a
+folder, and return the summary. The summary holds the estimator's own facts
+plus, for every estimator: ``duration_s`` (s), ``distance_m`` (horizontal
+path length, m), ``dvl_availability`` (fraction of 1 s bins of the mission
+with at least one valid DVL report outside the ``--dvl-outage`` windows; 0.0
+when a configured DVL gave none, ``None`` without a DVL), ``mean_current_m_s``
+(mean horizontal speed of the estimated water current, m/s; ``None`` for
+estimators without one),
+``final_position_sigma_m`` (horizontal 1-sigma at the end, m),
+``final_position_sigma_n_m`` (per NED axis), timings per stage in
+``timing_s`` (s), the options and the inputs.
 """
 
 from __future__ import annotations
@@ -32,16 +36,17 @@ import click
 import numpy as np
 
 from smoother import __version__
+from smoother.cli_options import estimator_options
 from smoother.config.model import Config
-from smoother.errors import ConfigError, OutputError
+from smoother.errors import ConfigError
 from smoother.estimate import (
     Estimate,
     Estimator,
     EstimatorOptions,
+    write_estimate_files,
     write_summary,
     write_trajectory,
 )
-from smoother.output import write_text_atomic
 from smoother.progress import Progress
 from smoother.streams import SensorData
 
@@ -55,7 +60,10 @@ ESTIMATORS: dict[str, str] = {
 }
 
 #: The estimator ``hydronav reconstruct`` uses without ``--estimator``.
-DEFAULT_ESTIMATOR = "rts-kinematic"
+DEFAULT_ESTIMATOR = "isam2"
+
+#: The estimators that start from ``EstimatorOptions.model_calibration`` (``--calibration``).
+USES_MODEL_CALIBRATION: frozenset[str] = frozenset({"isam2"})
 
 
 def get_estimator(name: str) -> Estimator:
@@ -69,24 +77,48 @@ def get_estimator(name: str) -> Estimator:
     return cast(Estimator, getattr(importlib.import_module(module_name), attribute))
 
 
-def dvl_availability(data: SensorData) -> float | None:
-    """Fraction of the mission's 1 s bins holding at least one valid DVL report (None: no DVL)."""
+def dvl_availability(
+    data: SensorData, config: Config, outages_s: Sequence[tuple[float, float]] = ()
+) -> float | None:
+    """Fraction of the mission's 1 s bins holding at least one valid DVL report outside the
+    simulated outages ``outages_s`` ((start, end) s from the mission start).
+
+    0.0 when the configuration has a DVL but no valid report arrived (an empty
+    topic included); ``None`` only when there is no DVL (no DVL topic or sensor
+    in the configuration and no DVL stream).
+    """
+    configured = config.sensors.dvl is not None or "dvl" in config.topics
     if data.dvl is None:
-        return None
+        return 0.0 if configured else None
     start, end = data.t_start_ns, data.t_end_ns
     bins = max(1, int(np.ceil((end - start) * 1e-9)))
-    valid_t = data.dvl.t_ns[data.dvl.valid]
+    kept = data.dvl.valid.copy()
+    since_start_s = (data.dvl.t_ns - start) * 1e-9
+    for outage_start, outage_end in outages_s:
+        kept &= ~((since_start_s >= outage_start) & (since_start_s <= outage_end))
+    valid_t = data.dvl.t_ns[kept]
     covered = np.unique(np.minimum((valid_t - start) // 1_000_000_000, bins - 1))
     return float(covered.shape[0] / bins)
 
 
-def mission_summary(estimate: Estimate, data: SensorData) -> dict[str, Any]:
+def mean_current_m_s(estimate: Estimate) -> float | None:
+    """Mean over the output stamps of the horizontal speed of ``c_n`` (m/s); ``None``
+    when the estimator has no current."""
+    if estimate.c_n is None or not len(estimate):
+        return None
+    return float(np.mean(np.hypot(estimate.c_n[:, 0], estimate.c_n[:, 1])))
+
+
+def mission_summary(
+    estimate: Estimate, data: SensorData, config: Config, options: EstimatorOptions
+) -> dict[str, Any]:
     """The estimator-independent part of ``summary.json``."""
     final_sigma_n = estimate.sigma_p_n[-1] if len(estimate) else np.full(3, np.nan)
     return {
         "duration_s": estimate.duration_s,
         "distance_m": estimate.distance_travelled_m(),
-        "dvl_availability": dvl_availability(data),
+        "dvl_availability": dvl_availability(data, config, options.dvl_outages_s),
+        "mean_current_m_s": mean_current_m_s(estimate),
         "final_position_sigma_m": estimate.final_horizontal_sigma_m() if len(estimate) else None,
         "final_position_sigma_n_m": final_sigma_n.tolist(),
         "outputs": len(estimate),
@@ -113,31 +145,59 @@ def reconstruct_mission(
     *,
     options: EstimatorOptions | None = None,
     progress: Progress | None = None,
+    report: bool = False,
+    command: str | None = None,
 ) -> dict[str, Any]:
     """Read ``paths`` (one mission), estimate, write the outputs into the existing folder
-    ``out_dir`` and return the summary written to ``summary.json``."""
+    ``out_dir`` and return the summary written to ``summary.json``.
+
+    With ``report``, ``out_dir/report.html`` is written too: the one estimate,
+    evaluated against the simulator's ``truth.tum`` beside the bag when there is
+    one (``command``: the command line it names as its origin).
+    """
     from smoother.bag import read_mission
+    from smoother.evaluation.reference import resolve_reference
 
     options = EstimatorOptions() if options is None else options
     estimate_fn = get_estimator(estimator)
     started = time.perf_counter()
+    reference, reference_note = resolve_reference(None, paths) if report else (None, None)
     if progress is not None:
         progress.stage("read", total=None)
     mission = read_mission([Path(p) for p in paths], config)
-    read_s = time.perf_counter() - started
+    timing = {"read": time.perf_counter() - started}
+    clock = time.perf_counter()
     estimate = estimate_fn(mission.data, config, options, progress=progress)
-    estimate_s = time.perf_counter() - started - read_s
+    timing["estimate"] = time.perf_counter() - clock
     if progress is not None:
         progress.stage("write", total=None)
+    clock = time.perf_counter()
     write_trajectory(out_dir, estimate)
-    for name, text in estimate.files.items():
-        try:
-            write_text_atomic(Path(out_dir) / name, text)
-        except OSError as err:
-            raise OutputError(f"cannot write {name} into {out_dir}: {err.strerror}") from err
+    write_estimate_files(out_dir, estimate)
+    timing["write"] = time.perf_counter() - clock
+    if report:
+        from smoother.report.content import ReportInputs
+        from smoother.report.html import write_report
+
+        if progress is not None:
+            progress.stage("report", total=None)
+        clock = time.perf_counter()
+        write_report(
+            out_dir,
+            {estimator: estimate},
+            reference=reference,
+            data=mission.data,
+            config=config,
+            inputs=ReportInputs.collect(
+                paths, config.source, reference=reference_note, command=command
+            ),
+            run_times_s={estimator: timing["estimate"]},
+        )
+        timing["report"] = time.perf_counter() - clock
+    timing["total"] = time.perf_counter() - started
     summary: dict[str, Any] = {
         **estimate.summary,
-        **mission_summary(estimate, mission.data),
+        **mission_summary(estimate, mission.data, config, options),
         "estimator": estimator,
         "options": options.to_json(),
         "inputs": {
@@ -145,28 +205,10 @@ def reconstruct_mission(
             "config": None if config.source is None else str(config.source),
             "hydronav_version": __version__,
         },
-    }
-    summary["timing_s"] = {
-        "read": read_s,
-        "estimate": estimate_s,
-        "write": time.perf_counter() - started - read_s - estimate_s,
-        "total": time.perf_counter() - started,
+        "timing_s": timing,
     }
     write_summary(out_dir, summary)
     return summary
-
-
-def _parse_outage(text: str) -> tuple[float, float]:
-    start, sep, end = text.partition(":")
-    try:
-        if not sep:
-            raise ValueError
-        window = (float(start), float(end))
-    except ValueError as err:
-        raise click.BadParameter(f"{text!r}: give START:END in seconds, e.g. 300:420") from err
-    if not window[1] > window[0] >= 0.0:
-        raise click.BadParameter(f"{text!r}: need 0 <= START < END")
-    return window
 
 
 @click.command("reconstruct")
@@ -183,32 +225,8 @@ def _parse_outage(text: str) -> tuple[float, float]:
     default=None,
     help=f"One of the registered estimators (default {DEFAULT_ESTIMATOR}).",
 )
-@click.option("--extended", is_flag=True, help="EKFs: add IMU bias states and innovation gating.")
-@click.option(
-    "--dvl/--no-dvl", "use_dvl", default=None, help="Fuse the DVL (default: the estimator's)."
-)
-@click.option("--no-mag", is_flag=True, help="Do not fuse the magnetometer.")
-@click.option(
-    "--hydro/--no-hydro",
-    "use_hydro",
-    default=None,
-    help="Use the hydrodynamic model (default: the estimator's).",
-)
-@click.option(
-    "--dvl-outage",
-    "outages",
-    multiple=True,
-    metavar="START:END",
-    help="Ignore DVL reports in this window (s from the start); repeatable.",
-)
-@click.option(
-    "--rate",
-    "output_rate_hz",
-    type=click.FloatRange(min=0.0, min_open=True),
-    default=10.0,
-    show_default=True,
-    help="Trajectory output rate, Hz.",
-)
+@estimator_options(sensor_switches=True)
+@click.option("--no-report", is_flag=True, help="Do not write report.html.")
 @click.option(
     "-o",
     "--output",
@@ -224,22 +242,22 @@ def reconstruct(
     bags: tuple[Path, ...],
     config_path: Path,
     estimator: str | None,
-    extended: bool,
-    use_dvl: bool | None,
-    no_mag: bool,
-    use_hydro: bool | None,
-    outages: tuple[str, ...],
-    output_rate_hz: float,
+    options: EstimatorOptions,
+    no_report: bool,
     output: Path,
     quiet: bool,
     as_json: bool,
 ) -> None:
     """Estimate the trajectory of the mission in BAGS and write it to OUTPUT.
 
-    OUTPUT gets trajectory.tum, trajectory.csv and summary.json, written
-    atomically (nothing is left behind if the run fails).
+    OUTPUT gets trajectory.tum, trajectory.csv, the estimator's own files (the
+    smoother's causal estimate, current, residuals, calibration), summary.json
+    and report.html, written atomically (nothing is left behind if the run
+    fails).
     """
     import json
+    import shlex
+    import sys
 
     from smoother.config.loader import load_config
     from smoother.output import atomic_output_dir
@@ -247,17 +265,20 @@ def reconstruct(
     name = estimator or DEFAULT_ESTIMATOR
     get_estimator(name)  # unknown names fail before any work
     config = load_config(config_path)
-    options = EstimatorOptions(
-        extended=extended,
-        use_dvl=use_dvl,
-        use_hydro=use_hydro,
-        use_mag=not no_mag,
-        dvl_outages_s=tuple(_parse_outage(o) for o in outages),
-        output_rate_hz=output_rate_hz,
-    )
+    if options.model_calibration is not None and name not in USES_MODEL_CALIBRATION:
+        users = ", ".join(sorted(USES_MODEL_CALIBRATION))
+        click.echo(f"note: {name} does not use --calibration (only {users} does)", err=True)
+    command = shlex.join(["hydronav", *sys.argv[1:]]) if sys.argv[1:] else None
     with Progress(enabled=not quiet) as progress, atomic_output_dir(output) as staging:
         summary = reconstruct_mission(
-            bags, config, name, staging, options=options, progress=progress
+            bags,
+            config,
+            name,
+            staging,
+            options=options,
+            progress=progress,
+            report=not no_report,
+            command=command,
         )
     if as_json:
         click.echo(json.dumps(summary, sort_keys=True, default=str))

@@ -247,6 +247,10 @@ class GraphBuilder:
             Axis.SURGE: self.options.surge_model_scales,
             Axis.SWAY: self.options.sway_model_scales,
         }
+        self.axis_scale_sigmas = {
+            Axis.SURGE: self.options.surge_model_scale_sigmas,
+            Axis.SWAY: self.options.sway_model_scale_sigmas,
+        }
         self.model_span_start = model_spans(
             self.schedule.t_ns, int(thrusters.t_ns[0]), self.options.model_interval_s
         )
@@ -315,9 +319,12 @@ class GraphBuilder:
         values.insert(keys.velocity, initial.v_n)
         values.insert(keys.bias, gtsam.imuBias.ConstantBias())
         values.insert(keys.current, np.zeros(3))
-        scale_noise = gtsam.noiseModel.Isotropic.Sigma(2, options.model_scale_prior_sigma)
         for axis, key in self.model_scales_keys().items():
             identified = np.asarray(self.axis_scales[axis], dtype=float)
+            sigmas = self.axis_scale_sigmas[axis]
+            scale_noise = gtsam.noiseModel.Diagonal.Sigmas(
+                np.full(2, options.model_scale_prior_sigma) if sigmas is None else np.array(sigmas)
+            )
             factors.append(gtsam.PriorFactorVector(key, identified, scale_noise))
             values.insert(key, identified)
         if self.dvl_scale_key is not None:

@@ -4,9 +4,11 @@
 :class:`~smoother.graph.options.SmootherOptions` (the DVL and the
 hydrodynamic model are on unless switched off; the smoother always estimates
 the IMU biases, so ``extended`` changes nothing; the output is the keyframes,
-at most ``output_rate_hz``) and returns the smoothed estimate with the run's
-summary. The smoother's other files (causal estimate, current, residuals,
-calibration) come from :func:`smoother.graph.outputs.smoother_files`.
+at most ``output_rate_hz``; ``model_calibration`` sets the model scales the
+smoother starts from, :func:`smoother.graph.options.with_model_calibration`)
+and returns the smoothed estimate with the run's summary and, as
+``Estimate.files``, the smoother's other files (causal estimate, current,
+residuals, calibration: :func:`smoother.graph.outputs.smoother_files`).
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from dataclasses import replace
 
 from smoother.config.model import Config
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.graph.options import SmootherOptions
+from smoother.graph.options import SmootherOptions, with_model_calibration
+from smoother.graph.outputs import smoother_files
 from smoother.graph.run import run_isam2
 from smoother.progress import Progress
 from smoother.streams import SensorData
@@ -23,12 +26,15 @@ from smoother.streams import SensorData
 
 def smoother_options(options: EstimatorOptions) -> SmootherOptions:
     """The smoother options that honour ``options`` (defaults elsewhere)."""
-    return SmootherOptions(
+    chosen = SmootherOptions(
         use_dvl=True if options.use_dvl is None else options.use_dvl,
         use_hydro=True if options.use_hydro is None else options.use_hydro,
         use_mag=options.use_mag,
         dvl_outages_s=options.dvl_outages_s,
     )
+    if options.model_calibration is None:
+        return chosen
+    return with_model_calibration(chosen, options.model_calibration)
 
 
 def isam2(
@@ -43,4 +49,4 @@ def isam2(
     smoothed = result.smoothed
     if options.output_rate_hz is not None:
         smoothed = smoothed.decimated(options.output_rate_hz)
-    return replace(smoothed, summary=result.summary)
+    return replace(smoothed, summary=result.summary, files=smoother_files(result))

@@ -8,12 +8,11 @@ depth sensor (docs/smoother.md explains each choice).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from enum import Enum
-from typing import Any
 
 from factors.noise import RobustSpec
+from smoother.calibration import ModelCalibration
 from smoother.errors import ConfigError
 
 
@@ -66,7 +65,10 @@ class SmootherOptions:
     surge and sway models, with ``model_scale_prior_sigma``, when DVL reports
     exist), ``surge_model_scales``, ``sway_model_scales`` (``(drag_scale,
     thrust_scale)``: the prior mean when calibrating, the values used
-    otherwise; e.g. from the ``calibration.json`` of an earlier mission),
+    otherwise; e.g. from the ``calibration.json`` of an earlier mission,
+    :func:`with_model_calibration`), ``surge_model_scale_sigmas``,
+    ``sway_model_scale_sigmas`` (the prior sigmas of those scales when
+    calibrating; ``None``: ``model_scale_prior_sigma`` for both),
     ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``).
 
     Priors at the first keyframe: ``initial_position_sigma`` (m, horizontal;
@@ -115,6 +117,8 @@ class SmootherOptions:
     calibrate_model: bool = True
     surge_model_scales: tuple[float, float] = (1.0, 1.0)
     sway_model_scales: tuple[float, float] = (1.0, 1.0)
+    surge_model_scale_sigmas: tuple[float, float] | None = None
+    sway_model_scale_sigmas: tuple[float, float] | None = None
     model_scale_prior_sigma: float = 0.3
     calibrate_dvl_scale: bool = True
     dvl_scale_prior_sigma: float = 0.003
@@ -155,12 +159,19 @@ class SmootherOptions:
             raise ConfigError(
                 "smoother options relinearize_skip and batch_max_iterations must be >= 1"
             )
-        for name in ("surge_model_scales", "sway_model_scales"):
+        for name in (
+            "surge_model_scales",
+            "sway_model_scales",
+            "surge_model_scale_sigmas",
+            "sway_model_scale_sigmas",
+        ):
             scales = getattr(self, name)
+            if scales is None and name.endswith("_sigmas"):
+                continue
             if len(scales) != 2 or not all(math.isfinite(s) and s > 0.0 for s in scales):
                 raise ConfigError(
-                    f"smoother option {name} must be (drag_scale, thrust_scale), both positive, "
-                    f"got {scales}"
+                    f"smoother option {name} must be (drag_scale, thrust_scale) values, both "
+                    f"positive, got {scales}"
                 )
         for start, end in self.dvl_outages_s:
             if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
@@ -171,29 +182,22 @@ class SmootherOptions:
 
 
 def with_model_calibration(
-    options: SmootherOptions, calibration: Mapping[str, Any]
+    options: SmootherOptions, calibration: ModelCalibration
 ) -> SmootherOptions:
-    """``options`` using the model scales of an earlier mission's ``calibration.json``.
+    """``options`` starting from the model scales of an earlier mission's ``calibration.json``.
 
-    Axes missing from ``calibration`` keep their scales; a malformed entry is a
-    ConfigError naming it.
+    Each axis in ``calibration`` sets the scales (the values used, or the prior
+    mean when the scales are calibrated) and, when the file has them, their
+    sigmas as the prior sigma; axes missing from it keep ``options``' values.
     """
+    surge = calibration.axes.get("surge")
+    sway = calibration.axes.get("sway")
     return replace(
         options,
-        surge_model_scales=_scales(calibration, "surge", options.surge_model_scales),
-        sway_model_scales=_scales(calibration, "sway", options.sway_model_scales),
+        surge_model_scales=options.surge_model_scales if surge is None else surge.scales,
+        surge_model_scale_sigmas=(
+            options.surge_model_scale_sigmas if surge is None else surge.sigmas
+        ),
+        sway_model_scales=options.sway_model_scales if sway is None else sway.scales,
+        sway_model_scale_sigmas=options.sway_model_scale_sigmas if sway is None else sway.sigmas,
     )
-
-
-def _scales(
-    calibration: Mapping[str, Any], axis: str, default: tuple[float, float]
-) -> tuple[float, float]:
-    entry = calibration.get(f"{axis}_model")
-    if entry is None:
-        return default
-    try:
-        return float(entry["drag_scale"]), float(entry["thrust_scale"])
-    except (KeyError, TypeError, ValueError) as err:
-        raise ConfigError(
-            f"calibration {axis}_model needs numeric drag_scale and thrust_scale ({err})"
-        ) from err

@@ -165,8 +165,9 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
         )
         if thrusters is not None:
             notes.append(
-                "no DVL: the model scales are not calibrated; they stay at "
-                f"surge {options.surge_model_scales}, sway {options.sway_model_scales}"
+                "no DVL: the model scales are not calibrated; they stay at (drag, thrust) "
+                f"surge {_scales_text(options.surge_model_scales)}, "
+                f"sway {_scales_text(options.sway_model_scales)}"
             )
     return SensorPlan(
         t_start_ns=t_start,
@@ -186,3 +187,7 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
         ),
         notes=tuple(notes),
     )
+
+
+def _scales_text(scales: tuple[float, float]) -> str:
+    return f"({scales[0]:.3f}, {scales[1]:.3f})"

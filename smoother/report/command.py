@@ -30,9 +30,16 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
+from smoother.cli_options import estimator_options
 from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
-from smoother.estimate import Estimate, EstimatorOptions, write_summary, write_trajectory
+from smoother.estimate import (
+    Estimate,
+    EstimatorOptions,
+    write_estimate_files,
+    write_summary,
+    write_trajectory,
+)
 from smoother.evaluation.alignment import Alignment
 from smoother.evaluation.reference import Reference, SurveyedPath, resolve_reference
 from smoother.output import write_text_atomic
@@ -189,8 +196,9 @@ def _log_outcome(outcome: RunOutcome) -> None:
     _LOG.debug("%s", outcome.traceback)
 
 
-def write_run(folder: Path, outcome: RunOutcome, data: SensorData) -> None:
-    """Write one run's files into the new folder ``folder``."""
+def write_run(folder: Path, outcome: RunOutcome, data: SensorData, config: Config) -> None:
+    """Write one run's files (trajectory, the estimator's own files, summary) into the new
+    folder ``folder``."""
     from smoother.reconstruct import mission_summary
 
     folder.mkdir()
@@ -199,9 +207,10 @@ def write_run(folder: Path, outcome: RunOutcome, data: SensorData) -> None:
         return
     estimate = outcome.estimate
     write_trajectory(folder, estimate)
+    write_estimate_files(folder, estimate)
     summary: dict[str, Any] = {
         **estimate.summary,
-        **mission_summary(estimate, data),
+        **mission_summary(estimate, data, config, outcome.options),
         "run": outcome.run.label,
         "estimator": outcome.run.estimator,
         "options": outcome.options.to_json(),
@@ -253,7 +262,7 @@ def compare_mission(
         outcomes = run_all(mission.data, config, runs, common, progress, jobs=jobs)
         progress.stage("write", total=len(outcomes) + 1)
         for outcome in outcomes:
-            write_run(staging / outcome.run.label, outcome, mission.data)
+            write_run(staging / outcome.run.label, outcome, mission.data, config)
             progress.advance()
         content = build_content(
             {o.run.label: o.estimate for o in outcomes if o.estimate is not None},
@@ -320,22 +329,7 @@ def _check_alignment(alignment: Alignment, reference: Reference | None) -> None:
     metavar="RUN",
     help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
 )
-@click.option("--extended", is_flag=True, help="EKFs: add IMU bias states and innovation gating.")
-@click.option(
-    "--dvl-outage",
-    "outages",
-    multiple=True,
-    metavar="START:END",
-    help="Ignore DVL reports in this window (s from the start) in every run; repeatable.",
-)
-@click.option(
-    "--rate",
-    "output_rate_hz",
-    type=click.FloatRange(min=0.0, min_open=True),
-    default=10.0,
-    show_default=True,
-    help="Trajectory output rate, Hz.",
-)
+@estimator_options(sensor_switches=False)
 @click.option(
     "--msg-dir",
     type=click.Path(exists=True, file_okay=False, path_type=Path),
@@ -367,9 +361,7 @@ def compare(
     reference_path: Path | None,
     align: str | None,
     labels: tuple[str, ...],
-    extended: bool,
-    outages: tuple[str, ...],
-    output_rate_hz: float,
+    options: EstimatorOptions,
     msg_dir: Path | None,
     output: Path,
     jobs: int,
@@ -385,17 +377,11 @@ def compare(
     """
     from rich.console import Console
 
-    from smoother.reconstruct import _parse_outage
     from smoother.report.tables import metric_rows, metrics_document
 
     console = Console(stderr=True)
     configure_logging(verbose, console)
     runs = select_runs(labels)
-    common = EstimatorOptions(
-        extended=extended,
-        dvl_outages_s=tuple(_parse_outage(o) for o in outages),
-        output_rate_hz=output_rate_hz,
-    )
     command = shlex.join(["hydronav", *sys.argv[1:]]) if sys.argv[1:] else None
     with Progress(enabled=not quiet, console=console) as progress:
         content = compare_mission(
@@ -403,7 +389,7 @@ def compare(
             config_path,
             output,
             runs=runs,
-            common=common,
+            common=options,
             reference_path=reference_path,
             alignment=Alignment(align) if align else Alignment.NONE,
             msg_dir=msg_dir,

@@ -84,6 +84,7 @@ def test_command_writes_outputs_and_refuses_to_overwrite(mission: Path, tmp_path
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == [
+        "report.html",
         "summary.json",
         "trajectory.csv",
         "trajectory.tum",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from smoother.calibration import ModelCalibration
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import SmootherResult, run_isam2
@@ -93,7 +94,9 @@ def test_without_dvl_error_is_below_three_percent_of_distance(lake):
     calibration = run_isam2(
         earlier.sensor_data, earlier.config, SmootherOptions(compute_marginals=False)
     ).calibration
-    options = with_model_calibration(SmootherOptions(use_dvl=False), calibration)
+    options = with_model_calibration(
+        SmootherOptions(use_dvl=False), ModelCalibration.from_mapping(calibration, source="seed 5")
+    )
     result = run_isam2(lake.sensor_data, lake.config, options)
     smoothed = result.smoothed
     assert not result.summary["sensors"]["dvl"]

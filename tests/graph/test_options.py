@@ -1,9 +1,16 @@
-"""Smoother options are validated with one-line ConfigErrors naming the option."""
+"""Smoother options and calibration files are validated with one-line ConfigErrors naming
+the option, or the file and the key."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
+from pathlib import Path
+
 import pytest
 
+from smoother.calibration import ModelCalibration, read_calibration
 from smoother.errors import ConfigError
 from smoother.graph.options import SmootherOptions, with_model_calibration
 
@@ -30,11 +37,91 @@ def test_defaults_are_valid():
 
 
 def test_model_scales_come_from_an_earlier_calibration():
-    calibration = {"surge_model": {"drag_scale": 1.1, "thrust_scale": 0.9}}
+    content = {
+        "surge_model": {
+            "drag_scale": 1.1,
+            "thrust_scale": 0.9,
+            "drag_scale_sigma": 0.02,
+            "thrust_scale_sigma": 0.03,
+        },
+        "dvl_scale_factor": {"value": 0.001, "sigma": 0.002},
+    }
+    calibration = ModelCalibration.from_mapping(content, source="cal.json")
     options = with_model_calibration(SmootherOptions(), calibration)
     assert options.surge_model_scales == (1.1, 0.9)
+    assert options.surge_model_scale_sigmas == (0.02, 0.03)
     assert options.sway_model_scales == (1.0, 1.0)
-    with pytest.raises(ConfigError, match="sway_model needs numeric"):
-        with_model_calibration(SmootherOptions(), {"sway_model": {"drag_scale": 1.0}})
+    assert options.sway_model_scale_sigmas is None
     with pytest.raises(ConfigError, match="surge_model_scales must be"):
         SmootherOptions(surge_model_scales=(1.0, -1.0))
+    with pytest.raises(ConfigError, match="sway_model_scale_sigmas must be"):
+        SmootherOptions(sway_model_scale_sigmas=(0.0, 0.1))
+
+
+def test_sigmas_not_computed_leave_the_default_prior():
+    content = {"sway_model": {"drag_scale": 1.2, "thrust_scale": 1.0, "drag_scale_sigma": None}}
+    calibration = ModelCalibration.from_mapping(content, source="cal.json")
+    nan = {"sway_model": {"drag_scale": 1.2, "thrust_scale": 1.0, "drag_scale_sigma": math.nan}}
+    assert ModelCalibration.from_mapping(nan, source="run") == dataclasses.replace(
+        calibration, source="run"
+    )
+    assert calibration.axes["sway"].sigmas is None
+    assert with_model_calibration(SmootherOptions(), calibration).sway_model_scales == (1.2, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ({"sway_model": {"drag_scale": 1.0}}, r"cal.json: sway_model.thrust_scale is missing"),
+        ({"surge_model": {"drag_scale": "x", "thrust_scale": 1}}, r"surge_model.drag_scale must"),
+        ({"surge_model": {"drag_scale": -1.0, "thrust_scale": 1}}, r"surge_model.drag_scale"),
+        ({"surge_model": [1.0, 1.0]}, r"cal.json: surge_model must be a table"),
+        ({"dvl_scale_factor": {"value": 0.0}}, r"cal.json: no surge_model or sway_model entry"),
+    ],
+)
+def test_bad_calibrations_name_the_file_and_key(content, message):
+    with pytest.raises(ConfigError, match=message):
+        ModelCalibration.from_mapping(content, source="cal.json")
+
+
+def test_calibration_files_that_cannot_be_read(tmp_path: Path):
+    broken = tmp_path / "calibration.json"
+    broken.write_text("{not json")
+    with pytest.raises(ConfigError, match=r"calibration.json: not a JSON calibration file"):
+        read_calibration(broken)
+    broken.write_text("[1, 2]")
+    with pytest.raises(ConfigError, match=r"holds one JSON object"):
+        read_calibration(broken)
+    with pytest.raises(ConfigError, match=r"cannot read the calibration"):
+        read_calibration(tmp_path / "missing.json")
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps({"surge_model": {"drag_scale": 1.0, "thrust_scale": 1.1}}))
+    assert read_calibration(good).axes["surge"].scales == (1.0, 1.1)
+    assert read_calibration(good).source == str(good)
+
+
+def test_calibration_sigmas_are_the_prior_with_the_dvl(lake_short):
+    """A tight prior from a calibration file holds the scales; a loose one lets the DVL move
+    them."""
+    from smoother.graph.run import run_isam2
+
+    def surge(sigma: float) -> dict[str, float]:
+        content = {
+            "surge_model": {
+                "drag_scale": 1.3,
+                "thrust_scale": 1.3,
+                "drag_scale_sigma": sigma,
+                "thrust_scale_sigma": sigma,
+            }
+        }
+        calibration = ModelCalibration.from_mapping(content, source="cal.json")
+        options = with_model_calibration(SmootherOptions(), calibration)
+        result = run_isam2(lake_short.sensor_data, lake_short.config, options)
+        estimated: dict[str, float] = result.calibration["surge_model"]
+        return estimated
+
+    tight = surge(1e-4)
+    assert abs(tight["drag_scale"] - 1.3) < 5e-4 and abs(tight["thrust_scale"] - 1.3) < 5e-4
+    assert tight["drag_scale_sigma"] <= 1e-4
+    loose = surge(0.3)
+    assert loose["drag_scale_sigma"] > 10 * tight["drag_scale_sigma"]

@@ -1,0 +1,144 @@
+"""The estimator options shared by ``hydronav reconstruct`` and ``hydronav compare``.
+
+:func:`estimator_options` declares them on a click command and hands the
+command one :class:`~smoother.estimate.EstimatorOptions` as its ``options``
+argument (built by :func:`build_estimator_options`):
+
+- ``--extended``: EKFs add IMU bias states and innovation gating;
+- ``--dvl/--no-dvl``, ``--hydro/--no-hydro`` (only with ``sensor_switches``; a
+  comparison sets them per run): fuse the DVL, use the hydrodynamic model;
+- ``--no-mag``: do not fuse the magnetometer;
+- ``--dvl-outage START:END`` (repeatable, seconds from the mission start,
+  :func:`parse_outage`);
+- ``--rate HZ``: trajectory output rate;
+- ``--calibration FILE``: a ``calibration.json`` of an earlier run with the DVL;
+  the smoother starts from its model scales.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+
+from smoother.calibration import read_calibration
+from smoother.estimate import EstimatorOptions
+
+CommandFunction = TypeVar("CommandFunction", bound=Callable[..., Any])
+
+
+def parse_outage(text: str) -> tuple[float, float]:
+    """``START:END`` (seconds from the mission start, 0 <= START < END) -> (start, end)."""
+    start, sep, end = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        window = (float(start), float(end))
+    except ValueError as err:
+        raise click.BadParameter(f"{text!r}: give START:END in seconds, e.g. 300:420") from err
+    if not window[1] > window[0] >= 0.0:
+        raise click.BadParameter(f"{text!r}: need 0 <= START < END")
+    return window
+
+
+def build_estimator_options(
+    *,
+    extended: bool = False,
+    use_dvl: bool | None = None,
+    use_hydro: bool | None = None,
+    no_mag: bool = False,
+    dvl_outages_s: tuple[tuple[float, float], ...] = (),
+    output_rate_hz: float | None = 10.0,
+    calibration_path: Path | None = None,
+) -> EstimatorOptions:
+    """The options the command line asked for (the calibration file read).
+
+    A bad calibration file is a one-line :class:`~smoother.errors.ConfigError`
+    naming the file and the key.
+    """
+    return EstimatorOptions(
+        extended=extended,
+        use_dvl=use_dvl,
+        use_hydro=use_hydro,
+        use_mag=not no_mag,
+        dvl_outages_s=dvl_outages_s,
+        output_rate_hz=output_rate_hz,
+        model_calibration=None if calibration_path is None else read_calibration(calibration_path),
+    )
+
+
+def _parse_outages(
+    _context: click.Context, _parameter: click.Parameter, values: tuple[str, ...]
+) -> tuple[tuple[float, float], ...]:
+    return tuple(parse_outage(v) for v in values)
+
+
+def estimator_options(
+    *, sensor_switches: bool = True
+) -> Callable[[CommandFunction], CommandFunction]:
+    """Declare the shared options on a command; it receives them as ``options``."""
+    declarations = [
+        click.option(
+            "--extended", is_flag=True, help="EKFs: add IMU bias states and innovation gating."
+        ),
+        click.option("--no-mag", is_flag=True, help="Do not fuse the magnetometer."),
+        click.option(
+            "--dvl-outage",
+            "dvl_outages_s",
+            multiple=True,
+            metavar="START:END",
+            callback=_parse_outages,
+            help="Ignore DVL reports in this window (s from the start); repeatable.",
+        ),
+        click.option(
+            "--rate",
+            "output_rate_hz",
+            type=click.FloatRange(min=0.0, min_open=True),
+            default=10.0,
+            show_default=True,
+            help="Trajectory output rate, Hz.",
+        ),
+        click.option(
+            "--calibration",
+            "calibration_path",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            default=None,
+            help="calibration.json of an earlier run with the DVL: the smoother starts from its "
+            "model scales (the EKFs do not use it).",
+        ),
+    ]
+    if sensor_switches:
+        declarations[1:1] = [
+            click.option(
+                "--dvl/--no-dvl",
+                "use_dvl",
+                default=None,
+                help="Fuse the DVL (default: the estimator's).",
+            ),
+            click.option(
+                "--hydro/--no-hydro",
+                "use_hydro",
+                default=None,
+                help="Use the hydrodynamic model (default: the estimator's).",
+            ),
+        ]
+    names = ("extended", "use_dvl", "use_hydro", "no_mag", "dvl_outages_s", "output_rate_hz")
+
+    def decorate(command: CommandFunction) -> CommandFunction:
+        @functools.wraps(command)
+        def with_options(**kwargs: Any) -> Any:
+            chosen = {name: kwargs.pop(name) for name in names if name in kwargs}
+            calibration_path = kwargs.pop("calibration_path")
+            options = build_estimator_options(calibration_path=calibration_path, **chosen)
+            return command(options=options, **kwargs)
+
+        wrapped: Any = with_options
+        for declaration in reversed(declarations):
+            wrapped = declaration(wrapped)
+        result: CommandFunction = wrapped
+        return result
+
+    return decorate
