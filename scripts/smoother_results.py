@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 
 import numpy as np
 
@@ -88,17 +87,12 @@ def growth_after(
     return growth, distance(sim, estimate.t_ns[inside])
 
 
-@contextmanager
-def constant_current_survey() -> Iterator[str]:
-    """The survey scenario with its current held at 0.2 m/s (registered for the block)."""
-    name = "survey-constant-current"
-    SCENARIOS[name] = dataclasses.replace(
-        SCENARIOS["survey"], name=name, current=Current(speed=0.2, towards_deg=60.0)
-    )
-    try:
-        yield name
-    finally:
-        del SCENARIOS[name]
+#: The survey scenario with its current held at 0.2 m/s.
+CONSTANT_CURRENT_SURVEY = dataclasses.replace(
+    SCENARIOS["survey"],
+    name="survey-constant-current",
+    current=Current(speed=0.2, towards_deg=60.0),
+)
 
 
 def ekf_rms(sim: Simulation, extended: bool) -> float:
@@ -203,9 +197,10 @@ def main() -> None:
     def lost_rows() -> Iterator[str]:
         for seed in args.seeds:
             yield lost_row("turning current", seed, run_scenario("survey", seed=seed))
-        with constant_current_survey() as name:
-            for seed in args.seeds:
-                yield lost_row("constant current", seed, run_scenario(name, seed=seed))
+        for seed in args.seeds:
+            yield lost_row(
+                "constant current", seed, run_scenario(CONSTANT_CURRENT_SURVEY, seed=seed)
+            )
 
     table(
         "| survey current | seed | path without DVL (m) | error growth (m) | % of that path |",

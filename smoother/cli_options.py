@@ -13,6 +13,8 @@ argument (built by :func:`build_estimator_options`):
 - ``--rate HZ``: trajectory output rate;
 - ``--calibration FILE``: a ``calibration.json`` of an earlier run with the DVL;
   the smoother starts from its model scales.
+
+:data:`verbose_option` is the ``-v`` of every long-running command.
 """
 
 from __future__ import annotations
@@ -28,6 +30,12 @@ from smoother.calibration import read_calibration
 from smoother.estimate import EstimatorOptions
 
 CommandFunction = TypeVar("CommandFunction", bound=Callable[..., Any])
+
+#: ``-v`` logs stages and choices made, ``-vv`` debug
+#: (:func:`smoother.progress.configure_logging`); the command receives ``verbose``.
+verbose_option = click.option(
+    "-v", "--verbose", count=True, help="Log stages and choices (-vv: debug)."
+)
 
 
 def parse_outage(text: str) -> tuple[float, float]:

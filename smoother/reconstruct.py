@@ -17,7 +17,7 @@ plus, for every estimator: ``duration_s`` (s), ``distance_m`` (horizontal
 path length, m), ``dvl_availability`` (fraction of 1 s bins of the mission
 with at least one valid DVL report outside the ``--dvl-outage`` windows; 0.0
 when a configured DVL gave none, ``None`` without a DVL), ``mean_current_m_s``
-(mean horizontal speed of the estimated water current, m/s; ``None`` for
+(magnitude of the mean horizontal water current, m/s; ``None`` for
 estimators without one),
 ``final_position_sigma_m`` (horizontal 1-sigma at the end, m),
 ``final_position_sigma_n_m`` (per NED axis), timings per stage in
@@ -36,7 +36,7 @@ import click
 import numpy as np
 
 from smoother import __version__
-from smoother.cli_options import estimator_options
+from smoother.cli_options import estimator_options, verbose_option
 from smoother.config.model import Config
 from smoother.errors import ConfigError
 from smoother.estimate import (
@@ -102,11 +102,11 @@ def dvl_availability(
 
 
 def mean_current_m_s(estimate: Estimate) -> float | None:
-    """Mean over the output stamps of the horizontal speed of ``c_n`` (m/s); ``None``
-    when the estimator has no current."""
+    """Magnitude of the mean horizontal water current, m/s: ``|mean_k c_n[k, :2]|`` over the
+    output stamps (the net drift the vehicle met); ``None`` when the estimator has no current."""
     if estimate.c_n is None or not len(estimate):
         return None
-    return float(np.mean(np.hypot(estimate.c_n[:, 0], estimate.c_n[:, 1])))
+    return float(np.hypot(*np.mean(estimate.c_n[:, :2], axis=0)))
 
 
 def mission_summary(
@@ -237,6 +237,7 @@ def reconstruct_mission(
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout.")
+@verbose_option
 def reconstruct(
     *,
     bags: tuple[Path, ...],
@@ -247,6 +248,7 @@ def reconstruct(
     output: Path,
     quiet: bool,
     as_json: bool,
+    verbose: int,
 ) -> None:
     """Estimate the trajectory of the mission in BAGS and write it to OUTPUT.
 
@@ -259,8 +261,11 @@ def reconstruct(
     import shlex
     import sys
 
+    from rich.console import Console
+
     from smoother.config.loader import load_config
     from smoother.output import atomic_output_dir
+    from smoother.progress import configure_logging
 
     name = estimator or DEFAULT_ESTIMATOR
     get_estimator(name)  # unknown names fail before any work
@@ -269,7 +274,12 @@ def reconstruct(
         users = ", ".join(sorted(USES_MODEL_CALIBRATION))
         click.echo(f"note: {name} does not use --calibration (only {users} does)", err=True)
     command = shlex.join(["hydronav", *sys.argv[1:]]) if sys.argv[1:] else None
-    with Progress(enabled=not quiet) as progress, atomic_output_dir(output) as staging:
+    console = Console(stderr=True)
+    configure_logging(verbose, console)
+    with (
+        Progress(enabled=not quiet, console=console) as progress,
+        atomic_output_dir(output) as staging,
+    ):
         summary = reconstruct_mission(
             bags,
             config,

@@ -78,12 +78,14 @@ def test_dvl_availability_is_zero_for_a_silent_dvl_and_none_without_one(config: 
     assert dvl_availability(_data(None), no_dvl) is None
 
 
-def test_mean_current_is_the_mean_horizontal_speed():
+def test_mean_current_is_the_norm_of_the_mean_horizontal_vector():
     n = 11
     c_n = np.zeros((n, 3))
     c_n[:, 0], c_n[:, 1], c_n[:, 2] = 0.3, 0.4, 0.5  # vertical does not count
     c_n[5:, :2] = 0.0
     assert mean_current_m_s(_estimate(c_n)) == pytest.approx(0.5 * 5 / 11)
+    c_n[5:, :2] = [-0.3, -0.4]  # a current that reverses half-way nets almost nothing
+    assert mean_current_m_s(_estimate(c_n)) == pytest.approx(0.5 / 11)
     assert mean_current_m_s(_estimate(None)) is None
 
 

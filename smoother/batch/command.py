@@ -24,6 +24,8 @@ from smoother.batch.executors import DaskExecutor, Executor, LocalPoolExecutor
 from smoother.batch.job import MissionOutcome, Status
 from smoother.batch.run import run_batch
 from smoother.batch.summary import SUMMARY_FILE
+from smoother.cli_options import verbose_option
+from smoother.progress import configure_logging
 
 EXIT_INTERRUPTED = 130
 
@@ -52,6 +54,11 @@ class RichBatchProgress:
         )
         self._task: TaskID | None = None
         self._failures = 0
+
+    @property
+    def console(self) -> Console:
+        """The console the bar draws on (log lines print above it)."""
+        return self._console
 
     def __enter__(self) -> RichBatchProgress:
         return self
@@ -122,7 +129,9 @@ def _executor(workers: int | None, dask_local: bool, scheduler: str | None) -> E
 @click.option("--scheduler", default=None, help="Run on the Dask scheduler at tcp://host:port.")
 @click.option("--force", is_flag=True, help="Redo every mission, also those up to date.")
 @click.option("--estimator", default=None, help="Estimator name (default: hydronav reconstruct's).")
+@click.option("--no-report", is_flag=True, help="Do not write each mission's report.html.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress display.")
+@verbose_option
 def batch(
     *,
     archives: tuple[Path, ...],
@@ -133,7 +142,9 @@ def batch(
     scheduler: str | None,
     force: bool,
     estimator: str | None,
+    no_report: bool,
     quiet: bool,
+    verbose: int,
 ) -> None:
     """Reconstruct every mission found under ARCHIVES into OUT, resumably.
 
@@ -147,6 +158,7 @@ def batch(
     name = estimator or DEFAULT_ESTIMATOR
     get_estimator(name)  # an unknown name fails before any work
     with RichBatchProgress(quiet=quiet) as progress:
+        configure_logging(verbose, progress.console)
         try:
             result = run_batch(
                 list(archives),
@@ -155,6 +167,7 @@ def batch(
                 executor=executor,
                 estimator=name,
                 force=force,
+                report=not no_report,
                 progress=progress,
             )
         except KeyboardInterrupt:

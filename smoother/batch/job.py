@@ -13,7 +13,7 @@ failed one holds only ``error.txt``; an interrupted one keeps what it had.
 
 from __future__ import annotations
 
-import csv
+import functools
 import math
 import os
 import socket
@@ -33,8 +33,6 @@ ERROR_FILE = "error.txt"
 EFFECTIVE_CONFIG_FILE = "config.toml"
 TRAJECTORY_FILE = "trajectory.tum"
 TRAJECTORY_CSV_FILE = "trajectory.csv"
-CURRENT_NORTH = "c_n_north"
-CURRENT_EAST = "c_n_east"
 
 
 class Status(Enum):
@@ -50,7 +48,7 @@ class MissionTask:
 
     ``config`` is the validated effective configuration (base merged with the
     mission's overrides); its ``raw`` document is written to the mission's
-    ``config.toml``.
+    ``config.toml``. ``report``: write the mission's ``report.html`` too.
     """
 
     mission_id: str
@@ -58,6 +56,7 @@ class MissionTask:
     config: Config
     estimator: str
     output_dir: Path
+    report: bool = True
 
 
 @dataclass(frozen=True)
@@ -164,13 +163,13 @@ def _reconstruct(task: MissionTask, reconstruct: ReconstructFunction | None) -> 
     if reconstruct is None:
         from smoother.reconstruct import reconstruct_mission
 
-        reconstruct = reconstruct_mission
+        reconstruct = functools.partial(reconstruct_mission, report=task.report)
     with atomic_output_dir(task.output_dir, overwrite=True) as staging:
         summary = reconstruct(task.paths, task.config, task.estimator, staging)
         (staging / EFFECTIVE_CONFIG_FILE).write_text(
             tomli_w.dumps(task.config.raw), encoding="utf-8"
         )
-        return metrics_from_outputs(summary, staging)
+        return metrics_from_summary(summary)
 
 
 def _failed(
@@ -210,40 +209,16 @@ def write_error_folder(output_dir: Path, message: str, trace: str | None) -> str
     return None
 
 
-def metrics_from_outputs(summary: dict[str, Any], folder: Path) -> MissionMetrics:
-    """The summary row from the estimator's summary dict and its ``trajectory.csv``."""
+def metrics_from_summary(summary: dict[str, Any]) -> MissionMetrics:
+    """The summary row from the summary dict of
+    :func:`smoother.reconstruct.reconstruct_mission`."""
     return MissionMetrics(
         duration_s=_optional_float(summary.get("duration_s")),
         distance_m=_optional_float(summary.get("distance_m")),
         dvl_availability=_optional_float(summary.get("dvl_availability")),
-        mean_current_m_s=mean_current_speed(folder / TRAJECTORY_CSV_FILE),
+        mean_current_m_s=_optional_float(summary.get("mean_current_m_s")),
         final_position_sigma_m=_optional_float(summary.get("final_position_sigma_m")),
     )
-
-
-def mean_current_speed(trajectory_csv: Path) -> float | None:
-    """|mean horizontal water current|, m/s: the norm of the means of the ``c_n_north`` and
-    ``c_n_east`` columns of a ``trajectory.csv``; None when it has no current columns."""
-    with trajectory_csv.open(encoding="utf-8", newline="") as handle:
-        reader = csv.reader(handle)
-        header = next(reader, [])
-        north, east = _column(header, CURRENT_NORTH), _column(header, CURRENT_EAST)
-        if north is None or east is None:
-            return None
-        sum_n = sum_e = 0.0
-        rows = 0
-        for row in reader:
-            sum_n += float(row[north])
-            sum_e += float(row[east])
-            rows += 1
-    return math.hypot(sum_n / rows, sum_e / rows) if rows else None
-
-
-def _column(header: list[str], name: str) -> int | None:
-    for index, label in enumerate(header):
-        if label.split(" ")[0] == name:
-            return index
-    return None
 
 
 def _optional_float(value: Any) -> float | None:

@@ -105,12 +105,14 @@ def run_batch(
     executor: Executor,
     estimator: str,
     force: bool = False,
+    report: bool = True,
     job: JobFunction = run_mission,
     progress: BatchProgress | None = None,
 ) -> BatchResult:
     """Process every mission under ``roots`` that is not up to date into ``out_dir``.
 
-    ``force`` ignores the manifest and redoes every mission. ``job`` runs one
+    ``force`` ignores the manifest and redoes every mission; ``report`` writes each
+    mission's ``report.html`` (linked from ``index.html``). ``job`` runs one
     mission (default :func:`~smoother.batch.job.run_mission`); it must be
     picklable for process pools and Dask.
     """
@@ -131,6 +133,7 @@ def run_batch(
                 config=p.config,
                 estimator=estimator,
                 output_dir=(out_dir / p.mission.folder_name).absolute(),
+                report=report,
             )
             for p in sorted(ready.values(), key=_input_size, reverse=True)
             if force

@@ -5,8 +5,10 @@ the registry in :mod:`smoother.reconstruct` with its options) estimates the
 trajectory from the same :class:`~smoother.streams.SensorData`. A run that
 fails gets its row with the error (and ``OUT/<run>/error.txt`` with the
 traceback); the others still finish. ``OUT`` receives, atomically:
-``<run>/trajectory.tum``, ``<run>/trajectory.csv``, ``<run>/summary.json``,
-``metrics.json``, ``metrics.csv`` and ``report.html``.
+``<run>/trajectory.tum``, ``<run>/trajectory.csv``, ``<run>/summary.json``, the
+estimator's own files in ``<run>/`` (``Estimate.files``: the smoother's causal
+estimate, current, residuals, calibration), ``metrics.json``, ``metrics.csv`` and
+``report.html``.
 
 Without ``--reference``, a simulator ``truth.tum`` beside the (first) bag is
 used and the report says so.
@@ -30,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from smoother.cli_options import estimator_options
+from smoother.cli_options import estimator_options, verbose_option
 from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
 from smoother.estimate import (
@@ -352,7 +354,7 @@ def _check_alignment(alignment: Alignment, reference: Reference | None) -> None:
     help="Run this many estimators at once, in worker processes (memory grows with it).",
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars and no summary table.")
-@click.option("-v", "--verbose", count=True, help="Log stages and choices (-vv: debug).")
+@verbose_option
 @click.option("--json", "as_json", is_flag=True, help="Print metrics.json on stdout.")
 def compare(
     *,

@@ -52,6 +52,7 @@ def fake_reconstruct(
         "duration_s": 0.4,
         "distance_m": float(np.sum(np.linalg.norm(np.diff(p_n[:, :2], axis=0), axis=1))),
         "dvl_availability": 0.0 if config.sensors.dvl is None else 1.0,
+        "mean_current_m_s": 0.5,
         "final_position_sigma_m": 0.5,
     }
 

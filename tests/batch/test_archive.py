@@ -139,6 +139,7 @@ def test_five_results_and_one_clear_failure(archive: Archive, pool_out: Path) ->
     assert whole == split
     index = (pool_out / "index.html").read_text()
     assert index.count("trajectory.tum</a>") == 5 and "error.txt</a>" in index
+    assert index.count("report</a>") == 5  # every finished mission has its report.html
 
 
 def test_second_run_does_no_work_and_a_new_bag_runs_alone(

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from smoother.batch.job import Status, mean_current_speed, run_mission
+from smoother.batch.job import Status, run_mission
 from tests.batch.conftest import make_task, write_bag
 from tests.batch.fakes import fake_job
 
@@ -70,11 +70,3 @@ def test_interrupted_first_attempt_leaves_nothing(tmp_path: Path) -> None:
     with pytest.raises(KeyboardInterrupt):
         functools.partial(run_mission, reconstruct=_interrupted)(task)
     assert list((tmp_path / "out").iterdir()) == []
-
-
-def test_mean_current_is_the_norm_of_the_mean_horizontal_vector(tmp_path: Path) -> None:
-    path = tmp_path / "trajectory.csv"
-    path.write_text("t_ns,c_n_north [m/s],c_n_east [m/s]\n1,0.2,0.0\n2,0.0,0.2\n")
-    assert mean_current_speed(path) == pytest.approx(0.1 * 2**0.5)
-    path.write_text("t_ns,p_n_north [m],p_n_east [m]\n1,0.2,0.0\n")
-    assert mean_current_speed(path) is None

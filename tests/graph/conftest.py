@@ -25,13 +25,9 @@ def lake() -> Simulation:
 @pytest.fixture(scope="session")
 def survey_constant_current() -> Simulation:
     """Ten minutes of the survey, realistic sensors, a constant 0.2 m/s current."""
-    name = "survey-constant-current"
     scenario = dataclasses.replace(
-        SCENARIOS["survey"], name=name, current=Current(speed=0.2, towards_deg=60.0)
+        SCENARIOS["survey"],
+        name="survey-constant-current",
+        current=Current(speed=0.2, towards_deg=60.0),
     )
-    patch = pytest.MonkeyPatch()
-    patch.setitem(SCENARIOS, name, scenario)
-    try:
-        return run_scenario(name, seed=5, duration_s=600.0)
-    finally:
-        patch.undo()
+    return run_scenario(scenario, seed=5, duration_s=600.0)
