@@ -105,3 +105,26 @@ def geodetic_to_ned(lla: FloatArray, origin: GeodeticOrigin) -> FloatArray:
     x_e = geodetic_to_ecef(np.deg2rad(lla[..., 0]), np.deg2rad(lla[..., 1]), lla[..., 2])
     result: FloatArray = (x_e - _origin_ecef(origin)) @ R_en(origin)
     return result
+
+
+#: ``trajectory_geodetic.csv``: the trajectory in WGS-84 when the config has an ``[origin]``.
+GEODETIC_CSV = "trajectory_geodetic.csv"
+
+
+def geodetic_csv(
+    t_ns: NDArray[np.int64], p_n: FloatArray, sigma_p_n: FloatArray, origin: GeodeticOrigin
+) -> str:
+    """``trajectory_geodetic.csv`` text: ``t_ns``, latitude and longitude (deg, 1e-9 deg is
+    0.1 mm), ellipsoidal height (m), and the NED 1-sigma of the position (m), one row per pose."""
+    lla = ned_to_geodetic(p_n, origin)
+    header = (
+        "t_ns,latitude [deg],longitude [deg],height [m],"
+        "sigma_north [m],sigma_east [m],sigma_down [m]\n"
+    )
+    rows = (
+        f"{t},{lat:.9f},{lon:.9f},{h:.4f},{sn:.6g},{se:.6g},{sd:.6g}\n"
+        for t, (lat, lon, h), (sn, se, sd) in zip(
+            t_ns.tolist(), lla.tolist(), np.asarray(sigma_p_n).tolist(), strict=True
+        )
+    )
+    return header + "".join(rows)

@@ -20,7 +20,9 @@ when a configured DVL gave none, ``None`` without a DVL), ``mean_current_m_s``
 (magnitude of the mean horizontal water current, m/s; ``None`` for
 estimators without one),
 ``final_position_sigma_m`` (horizontal 1-sigma at the end, m),
-``final_position_sigma_n_m`` (per NED axis), timings per stage in
+``final_position_sigma_n_m`` (per NED axis), with a geodetic ``[origin]`` in the
+config ``origin`` and ``final_position_geodetic`` (and the file
+``trajectory_geodetic.csv``), timings per stage in
 ``timing_s`` (s), the options and the inputs.
 """
 
@@ -47,6 +49,8 @@ from smoother.estimate import (
     write_summary,
     write_trajectory,
 )
+from smoother.geodetic import GEODETIC_CSV, geodetic_csv, ned_to_geodetic
+from smoother.output import write_text_atomic
 from smoother.progress import Progress
 from smoother.streams import SensorData
 
@@ -122,6 +126,23 @@ def mission_summary(
         "final_position_sigma_m": estimate.final_horizontal_sigma_m() if len(estimate) else None,
         "final_position_sigma_n_m": final_sigma_n.tolist(),
         "outputs": len(estimate),
+        **geodetic_summary(estimate, config),
+    }
+
+
+def geodetic_summary(estimate: Estimate, config: Config) -> dict[str, Any]:
+    """``origin`` and ``final_position_geodetic`` ([latitude deg, longitude deg, height m])
+    when the configuration has a geodetic ``[origin]``; nothing otherwise."""
+    if config.origin is None:
+        return {}
+    final = ned_to_geodetic(estimate.p_n[-1:], config.origin)[0] if len(estimate) else None
+    return {
+        "origin": {
+            "latitude_deg": config.origin.latitude_deg,
+            "longitude_deg": config.origin.longitude_deg,
+            "surface_height_m": config.origin.height_m,
+        },
+        "final_position_geodetic": None if final is None else final.tolist(),
     }
 
 
@@ -174,6 +195,11 @@ def reconstruct_mission(
     clock = time.perf_counter()
     write_trajectory(out_dir, estimate)
     write_estimate_files(out_dir, estimate)
+    if config.origin is not None:
+        write_text_atomic(
+            Path(out_dir) / GEODETIC_CSV,
+            geodetic_csv(estimate.t_ns, estimate.p_n, estimate.sigma_p_n, config.origin),
+        )
     timing["write"] = time.perf_counter() - clock
     if report:
         from smoother.report.content import ReportInputs

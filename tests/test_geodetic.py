@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import tomllib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import tomli_w
+from click.testing import CliRunner
 
+from smoother.cli import main
 from smoother.config import config_to_toml_dict, parse_config
 from smoother.config.model import GeodeticOrigin
 from smoother.config.packaged import packaged_vehicle_path
 from smoother.errors import ConfigError
+from smoother.estimate import read_trajectory_csv
 from smoother.geodetic import (
+    GEODETIC_CSV,
     WGS84_A,
     WGS84_F,
     ecef_to_geodetic,
@@ -21,6 +28,7 @@ from smoother.geodetic import (
     geodetic_to_ned,
     ned_to_geodetic,
 )
+from smoother.simulate.recording import write_mission
 
 #: Lake Vaettern, where the paper's field test took place.
 VAETTERN = GeodeticOrigin(latitude_deg=58.35, longitude_deg=14.55, height_m=110.0)
@@ -98,3 +106,34 @@ def test_config_origin_errors_name_the_key(origin: dict[str, Any], message: str)
         parse_config(tomli_w.dumps(_document(origin)), source="mission.toml")
     assert message in str(excinfo.value)
     assert str(excinfo.value).startswith("mission.toml")
+
+
+def test_reconstruct_writes_the_trajectory_in_wgs84(tmp_path: Path):
+    folder = tmp_path / "sim"
+    write_mission(folder, "lake-transect", seed=2, duration_s=12.0)
+    config = folder / "config.toml"
+    with_origin = tmp_path / "with-origin.toml"
+    with_origin.write_text(
+        config.read_text()
+        + "\n[origin]\nlatitude_deg = 58.35\nlongitude_deg = 14.55\nsurface_height = 110.0\n"
+    )
+    out = tmp_path / "out"
+    bag = next(p for p in folder.iterdir() if p.name.startswith("mission"))
+    args = ["reconstruct", str(bag), "--config", str(with_origin), "--estimator", "ekf-kinematic"]
+    result = CliRunner().invoke(main, [*args, "--no-report", "-q", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    with (out / GEODETIC_CSV).open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0][:4] == ["t_ns", "latitude [deg]", "longitude [deg]", "height [m]"]
+    lla = np.array(rows[1:], dtype=float)[:, 1:4]
+    estimate = read_trajectory_csv(out / "trajectory.csv")
+    np.testing.assert_array_equal([int(row[0]) for row in rows[1:]], estimate.t_ns)
+    np.testing.assert_allclose(geodetic_to_ned(lla, VAETTERN), estimate.p_n, atol=1e-3)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["origin"]["latitude_deg"] == 58.35
+    np.testing.assert_allclose(summary["final_position_geodetic"], lla[-1], rtol=0, atol=1e-4)
+    plain = tmp_path / "plain"
+    result = CliRunner().invoke(main, [*args[:3], str(config), *args[4:], "-q", "-o", str(plain)])
+    assert result.exit_code == 0, result.output
+    assert not (plain / GEODETIC_CSV).exists()
+    assert "origin" not in json.loads((plain / "summary.json").read_text())
