@@ -14,7 +14,8 @@ argument (built by :func:`build_estimator_options`):
 - ``--calibration FILE``: a ``calibration.json`` of an earlier run with the DVL;
   the smoother starts from its model scales.
 
-:data:`verbose_option` is the ``-v`` of every long-running command.
+:data:`config_option` is their ``--config``, :data:`verbose_option` the ``-v`` of every
+long-running command.
 """
 
 from __future__ import annotations
@@ -30,6 +31,15 @@ from smoother.calibration import read_calibration
 from smoother.estimate import EstimatorOptions
 
 CommandFunction = TypeVar("CommandFunction", bound=Callable[..., Any])
+
+#: ``--config CFG`` of the commands that estimate; the command receives ``config_path``.
+config_option = click.option(
+    "--config",
+    "config_path",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Vehicle, sensor and topic configuration (TOML).",
+)
 
 #: ``-v`` logs stages and choices made, ``-vv`` debug
 #: (:func:`smoother.progress.configure_logging`); the command receives ``verbose``.

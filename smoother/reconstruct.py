@@ -38,7 +38,7 @@ import click
 import numpy as np
 
 from smoother import __version__
-from smoother.cli_options import estimator_options, verbose_option
+from smoother.cli_options import config_option, estimator_options, verbose_option
 from smoother.config.model import Config
 from smoother.errors import ConfigError
 from smoother.estimate import (
@@ -239,13 +239,7 @@ def reconstruct_mission(
 
 @click.command("reconstruct")
 @click.argument("bags", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
-@click.option(
-    "--config",
-    "config_path",
-    required=True,
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="Vehicle, sensor and topic configuration (TOML).",
-)
+@config_option
 @click.option(
     "--estimator",
     default=None,

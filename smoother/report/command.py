@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from smoother.cli_options import estimator_options, verbose_option
+from smoother.cli_options import config_option, estimator_options, verbose_option
 from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
 from smoother.estimate import (
@@ -300,13 +300,7 @@ def _check_alignment(alignment: Alignment, reference: Reference | None) -> None:
 
 @click.command("compare")
 @click.argument("bags", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
-@click.option(
-    "--config",
-    "config_path",
-    required=True,
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="Vehicle, sensor and topic configuration (TOML).",
-)
+@config_option
 @click.option(
     "--reference",
     "reference_path",
