@@ -111,6 +111,14 @@ class NuDotJacobians(NamedTuple):
     D_nudot_tau: FloatArray  # (6, 6), = M_inv
 
 
+class NuDotLinearisation(NamedTuple):
+    """``nu_r_dot`` (eq. 8b) and its partial derivatives at one point, computed together."""
+
+    nu_dot: FloatArray  # (6,), m/s^2 and rad/s^2
+    D_nudot_nu: FloatArray  # (6, 6), d nu_r_dot / d nu_r
+    D_nudot_q: FloatArray  # (6, 4), d nu_r_dot / d q_nb_wxyz (un-normalised)
+
+
 class EtaDotJacobians(NamedTuple):
     """Partial derivatives of ``eta_dot = (R_nb v_b, 1/2 S(omega_b) q)`` (eq. 4)."""
 
@@ -156,6 +164,7 @@ class HydrodynamicModel:
                 "check mass, inertia_cg and added_mass"
             )
         self.M_inv: FloatArray = np.linalg.inv(self.M)
+        self._M_sym = M_sym
         self._M_top = M_sym[:3, :]  # [M11 M12]
         self._M_bottom = M_sym[3:, :]  # [M21 M22]
 
@@ -175,6 +184,13 @@ class HydrodynamicModel:
         self._G = np.vstack(
             [(weight - buoyancy) * np.eye(3), weight * skew(r_g) - buoyancy * skew(r_b)]
         )
+        self._M_inv_G = self.M_inv @ self._G
+        # constant pieces of nu_dot_and_jacobians: M^-1 d(C(nu) nu)/d nu along each unit nu_k
+        self._M_inv_coriolis_rate = np.stack(
+            [(self.M_inv @ self._coriolis_force_jacobian(e)).ravel() for e in np.eye(6)]
+        )
+        self._M_inv_linear_damping = self.M_inv @ (np.diag(self._linear) + self._coupling)
+        self._coupled = bool(np.any(self._coupling))
 
     def coriolis(self, nu_r: FloatArray) -> FloatArray:
         """``C(nu) = [[0, -S(a)], [-S(a), -S(b)]]``, ``a = M11 nu1 + M12 nu2``,
@@ -247,6 +263,64 @@ class HydrodynamicModel:
             D_nudot_nu=-self.M_inv @ (D_cor_nu + D_damp_nu),
             D_nudot_q=self.M_inv @ self._G @ D_z_q,
             D_nudot_tau=self.M_inv.copy(),
+        )
+
+    def nu_dot_and_jacobians(
+        self, nu_r: FloatArray, q_nb_wxyz: FloatArray, tau: FloatArray
+    ) -> NuDotLinearisation:
+        """:meth:`nu_dot` and the first two of :meth:`nu_dot_jacobians` in one evaluation.
+
+        The same equations with the shared terms computed once (a filter evaluates
+        both at every step). ``d(C(nu) nu)/d nu`` (see :meth:`nu_dot_jacobians`) is
+        linear in ``nu``, so ``M^-1 d(C(nu) nu)/d nu = sum_k nu_k T_k`` with constant
+        ``T_k`` built once; ``d(D(nu) nu)/d nu = diag(d_l + 2 d_q |nu| s) + D_coupling``
+        with ``s = 1 + k_s |v_r|`` (plus the speed gain's outer product);
+        ``dz_b/dq`` is the third row of ``d R(q)/d q``. Equal to the separate
+        methods up to rounding.
+        """
+        nu = np.asarray(nu_r, dtype=float)
+        ab = self._M_sym @ nu
+        v0, v1, v2, w0, w1, w2 = nu.tolist()
+        a0, a1, a2, b0, b1, b2 = ab.tolist()
+        qw, qx, qy, qz = np.asarray(q_nb_wxyz, dtype=float).tolist()
+        # C(nu) nu = [w x a; v x a + w x b]
+        coriolis = np.array(
+            [
+                w1 * a2 - w2 * a1,
+                w2 * a0 - w0 * a2,
+                w0 * a1 - w1 * a0,
+                v1 * a2 - v2 * a1 + w1 * b2 - w2 * b1,
+                v2 * a0 - v0 * a2 + w2 * b0 - w0 * b2,
+                v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0,
+            ]
+        )
+        speed = float(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
+        scale = 1.0 + self._speed_gain * speed
+        quadratic = self._quadratic * np.abs(nu)
+        down_b = np.array(
+            [2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)]
+        )
+        rhs = np.asarray(tau, dtype=float) - coriolis - (self._linear + quadratic * scale) * nu
+        if self._coupled:
+            rhs = rhs - self._coupling @ nu
+        nu_dot = self.M_inv @ rhs + self._M_inv_G @ down_b
+        # -M^-1 (d(C nu)/d nu + D_coupling + diag(d_l) + diag(2 d_q |nu| s))
+        D_nudot_nu = (nu @ self._M_inv_coriolis_rate).reshape(6, 6)
+        D_nudot_nu += self._M_inv_linear_damping
+        D_nudot_nu += self.M_inv * (2.0 * scale * quadratic)
+        if self._speed_gain > 0.0 and speed > 0.0:
+            D_scale_nu = np.zeros(6)
+            D_scale_nu[:3] = self._speed_gain * nu[:3] / speed
+            D_nudot_nu += np.outer(self.M_inv @ (quadratic * nu), D_scale_nu)
+        D_z_q = np.array(
+            [
+                [-2.0 * qy, 2.0 * qz, -2.0 * qw, 2.0 * qx],
+                [2.0 * qx, 2.0 * qw, 2.0 * qz, 2.0 * qy],
+                [0.0, -4.0 * qx, -4.0 * qy, 0.0],
+            ]
+        )
+        return NuDotLinearisation(
+            nu_dot=nu_dot, D_nudot_nu=-D_nudot_nu, D_nudot_q=self._M_inv_G @ D_z_q
         )
 
     def surge_parameters(self) -> SurgeParameters:

@@ -29,6 +29,7 @@ left out of the update. All blocks' NIS are reported either way.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from enum import Enum
 from typing import NamedTuple, Protocol
@@ -156,6 +157,7 @@ class _Structure(NamedTuple):
     sizes: tuple[int, ...]
     mask: FloatArray
     offsets: NDArray[np.intp]
+    total: int
 
 
 _STRUCTURES: dict[tuple[int, ...], _Structure] = {}
@@ -169,7 +171,7 @@ def _structure(sizes: tuple[int, ...]) -> _Structure:
         mask = np.zeros((m, m))
         for start, size in zip(offsets.tolist(), sizes, strict=True):
             mask[start : start + size, start : start + size] = 1.0
-        found = _Structure(offsets.tolist(), sizes, mask, offsets)
+        found = _Structure(offsets.tolist(), sizes, mask, offsets, m)
         _STRUCTURES[sizes] = found
     return found
 
@@ -196,6 +198,15 @@ def _solve_spd(S: FloatArray, B: FloatArray) -> FloatArray:
     return result
 
 
+def stack_noise(blocks: Sequence[MeasurementBlock]) -> FloatArray:
+    """The block-diagonal ``R`` of a stack of blocks."""
+    structure = _structure(tuple([b.y.shape[0] for b in blocks]))
+    R = np.zeros((structure.total, structure.total))
+    for start, size, b in zip(structure.starts, structure.sizes, blocks, strict=True):
+        R[start : start + size, start : start + size] = b.R
+    return R
+
+
 def measurement_update(
     x: FloatArray,
     P: FloatArray,
@@ -203,8 +214,12 @@ def measurement_update(
     layout: StateLayout,
     *,
     form: CovarianceForm,
+    R_stacked: FloatArray | None = None,
 ) -> UpdateResult:
     """Eq. 37 for the stacked blocks (same time stamp), with per-block gating.
+
+    ``R_stacked``: the block-diagonal ``R`` of ``blocks`` when the caller keeps it
+    (it is built from the blocks otherwise).
 
     After the update only ``x``'s quaternion is normalised: the update moves it
     tangentially to first order (the gain has no radial component because the
@@ -218,15 +233,14 @@ def measurement_update(
     else:
         structure = _structure(tuple([b.y.shape[0] for b in blocks]))
         H = np.concatenate([b.H for b in blocks])
-        r = np.concatenate([b.y for b in blocks]) - np.concatenate([b.h for b in blocks])
-        m = r.shape[0]
-        R = np.zeros((m, m))
-        for start, size, b in zip(structure.starts, structure.sizes, blocks, strict=True):
-            R[start : start + size, start : start + size] = b.R
+        m = structure.total
+        y_and_h = np.concatenate([b.y for b in blocks] + [b.h for b in blocks])
+        r = y_and_h[:m] - y_and_h[m:]
+        R = stack_noise(blocks) if R_stacked is None else R_stacked
     HP = H @ P
     S = HP @ H.T + R
     # the block-diagonal part of S: one solve gives every block's S_bb^-1 r_b
-    w = _solve_spd(S * structure.mask, r)
+    w = _solve_spd(S if len(blocks) == 1 else S * structure.mask, r)
     nis: list[float] = np.add.reduceat(r * w, structure.offsets).tolist()
     sigma = np.sqrt(S.diagonal())
     accepted = [b.gate is None or v <= b.gate for b, v in zip(blocks, nis, strict=True)]
@@ -252,8 +266,10 @@ def measurement_update(
         P_post = A @ P @ A.T + K @ R @ K.T
     else:
         P_post = P - K @ HP
-    P_post = 0.5 * (P_post + P_post.T)
+    P_post += P_post.T
+    P_post *= 0.5
     q = layout.q
     q_post = x_post[q]
-    x_post[q] = q_post / np.sqrt(q_post @ q_post)
+    norm = math.sqrt(float(q_post @ q_post))
+    x_post[q] = [c / norm for c in q_post.tolist()]
     return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis, accepted)

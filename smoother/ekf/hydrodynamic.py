@@ -46,6 +46,8 @@ from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
 
+_EYE6 = np.eye(6)
+
 #: The block order the scalar arithmetic of :meth:`HydrodynamicProcess.step` relies on.
 HYDRODYNAMIC_ORDER = ("p_n", "q_nb_wxyz", "v_b", "omega_b", "a_b", "alpha_b")
 
@@ -96,6 +98,8 @@ class HydrodynamicProcess:
         self._Q_inv_dt = np.zeros((lay.n, lay.n))
         self._Q_inv_dt[acc, acc] = Q_c
         self._acc = acc
+        self._last_dt = 0.0
+        self._last_Q = np.zeros((lay.n, lay.n))
         base = np.eye(lay.n)
         base[acc, acc] = 0.0
         self._F = BlockScatter(
@@ -106,6 +110,8 @@ class HydrodynamicProcess:
         self._propagated = slice(0, lay.alpha.stop)
         self._zero_tau = np.zeros(6)
         self._nu = nu
+        self._dynamic_rows = slice(nu.start, acc.stop)
+        self._dynamic_cols = slice(lay.q.start, nu.stop)
         self.noise_model = noise
 
     @property
@@ -127,8 +133,7 @@ class HydrodynamicProcess:
         tau = self._zero_tau if tau_b is None else tau_b
         nu = x[self._nu]
         q = x[lay.q]
-        nu_dot = self.model.nu_dot(nu, q, tau)
-        D_nudot_nu, D_nudot_q, _ = self.model.nu_dot_jacobians(nu, q, tau)
+        nu_dot, D_nudot_nu, D_nudot_q = self.model.nu_dot_and_jacobians(nu, q, tau)
         px, py, pz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz = x[self._kinematic].tolist()
         du, dv, dw, dp, dq, dr = nu_dot.tolist()
         R = rotation_entries(qw, qx, qy, qz)
@@ -163,17 +168,25 @@ class HydrodynamicProcess:
             + [-h * qx, -h * qy, -h * qz, h * qw, -h * qz, h * qy]
             + [h * qz, h * qw, -h * qx, -h * qy, h * qx, h * qw]
         )
-        F[self._nu, lay.q] = dt * D_nudot_q
-        F[self._nu, self._nu] += dt * D_nudot_nu
-        F[self._acc, lay.q] = D_nudot_q
-        D_a_nu = D_nudot_nu[:3].copy()
-        # d(omega x v)/dv = S(omega), d(omega x v)/domega = -S(v)
-        D_a_nu[:, :3] += ((0.0, -wz, wy), (wz, 0.0, -wx), (-wy, wx, 0.0))
-        D_a_nu[:, 3:] += ((0.0, vz, -vy), (-vz, 0.0, vx), (vy, -vx, 0.0))
-        F[lay.a, self._nu] = D_a_nu
-        F[self._acc.start + 3 : self._acc.stop, self._nu] = D_nudot_nu[3:]
+        # rows [nu, acc], columns [q, nu] (contiguous in the hydrodynamic order)
+        D = np.hstack((D_nudot_q, D_nudot_nu))
+        block = np.vstack((dt * D, D))
+        block[:6, 4:] += _EYE6
+        # d(omega x v)/dv = S(omega), d(omega x v)/domega = -S(v), in the a_b rows
+        block[6:9, 4:] += np.array(
+            [
+                [0.0, -wz, wy, 0.0, vz, -vy],
+                [wz, 0.0, -wx, -vz, 0.0, vx],
+                [-wy, wx, 0.0, vy, -vx, 0.0],
+            ]
+        )
+        F[self._dynamic_rows, self._dynamic_cols] = block
         return x_next, F
 
     def noise(self, dt: float) -> FloatArray:
-        """``Q_D`` over ``dt`` (see the module docstring)."""
-        return dt * self._Q_dt + self._Q_const + self._Q_inv_dt / dt
+        """``Q_D`` over ``dt`` (see the module docstring); the last interval's is kept."""
+        if dt != self._last_dt:
+            self._last_Q = dt * self._Q_dt + self._Q_const + self._Q_inv_dt / dt
+            self._last_Q.flags.writeable = False  # shared by the steps of this length
+            self._last_dt = dt
+        return self._last_Q

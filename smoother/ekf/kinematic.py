@@ -60,6 +60,8 @@ class KinematicModel:
             density[lay.b_g] = noise.gyro_bias_random_walk**2
             density[lay.b_a] = noise.accel_bias_random_walk**2
         self._Q_per_s = np.diag(density)
+        self._last_dt = 0.0
+        self._last_Q = np.zeros_like(self._Q_per_s)
         self._F = BlockScatter(
             np.eye(lay.n),
             [
@@ -132,6 +134,9 @@ class KinematicModel:
         return x_next, F
 
     def noise(self, dt: float) -> FloatArray:
-        """``Q_D = T Q`` (paper section IV.B)."""
-        result: FloatArray = dt * self._Q_per_s
-        return result
+        """``Q_D = T Q`` (paper section IV.B); the last interval's is kept (mostly the IMU's)."""
+        if dt != self._last_dt:
+            self._last_Q = dt * self._Q_per_s
+            self._last_Q.flags.writeable = False  # shared by the steps of this length
+            self._last_dt = dt
+        return self._last_Q

@@ -43,6 +43,7 @@ class AccelerometerModel:
         self.R_imu_b = spec.mounting.R_s_b.copy()
         self.t_b_imu = np.asarray(spec.mounting.t_b_s, dtype=float).copy()
         self.gravity = float(gravity)
+        self._aligned = bool(np.array_equal(self.R_imu_b, np.eye(3)))  # R_imu_b = I: skip it
         H = np.zeros((3, layout.n))
         H[:, layout.a] = self.R_imu_b
         if layout.alpha is not None:
@@ -76,39 +77,33 @@ class AccelerometerModel:
         # columns: f_b | d f_b / dq (4) | d f_b / domega (3), all in body axes
         M = np.array(
             [
-                [
-                    a0 - g * z0 + o0 * o_r - r0 * o_o,
-                    g2 * qy,
-                    -g2 * qz,
-                    g2 * w,
-                    -g2 * qx,
-                    o0 * r0 + o_r - 2.0 * r0 * o0,
-                    o0 * r1 - 2.0 * r0 * o1,
-                    o0 * r2 - 2.0 * r0 * o2,
-                ],
-                [
-                    a1 - g * z1 + o1 * o_r - r1 * o_o,
-                    -g2 * qx,
-                    -g2 * w,
-                    -g2 * qz,
-                    -g2 * qy,
-                    o1 * r0 - 2.0 * r1 * o0,
-                    o1 * r1 + o_r - 2.0 * r1 * o1,
-                    o1 * r2 - 2.0 * r1 * o2,
-                ],
-                [
-                    a2 - g * z2 + o2 * o_r - r2 * o_o,
-                    0.0,
-                    2.0 * g2 * qx,
-                    2.0 * g2 * qy,
-                    0.0,
-                    o2 * r0 - 2.0 * r2 * o0,
-                    o2 * r1 - 2.0 * r2 * o1,
-                    o2 * r2 + o_r - 2.0 * r2 * o2,
-                ],
+                a0 - g * z0 + o0 * o_r - r0 * o_o,
+                g2 * qy,
+                -g2 * qz,
+                g2 * w,
+                -g2 * qx,
+                o0 * r0 + o_r - 2.0 * r0 * o0,
+                o0 * r1 - 2.0 * r0 * o1,
+                o0 * r2 - 2.0 * r0 * o2,
+                a1 - g * z1 + o1 * o_r - r1 * o_o,
+                -g2 * qx,
+                -g2 * w,
+                -g2 * qz,
+                -g2 * qy,
+                o1 * r0 - 2.0 * r1 * o0,
+                o1 * r1 + o_r - 2.0 * r1 * o1,
+                o1 * r2 - 2.0 * r1 * o2,
+                a2 - g * z2 + o2 * o_r - r2 * o_o,
+                0.0,
+                2.0 * g2 * qx,
+                2.0 * g2 * qy,
+                0.0,
+                o2 * r0 - 2.0 * r2 * o0,
+                o2 * r1 - 2.0 * r2 * o1,
+                o2 * r2 + o_r - 2.0 * r2 * o2,
             ]
-        )
-        out = self.R_imu_b @ M
+        ).reshape(3, 8)
+        out = M if self._aligned else self.R_imu_b @ M
         h = out[:, 0]
         if lay.alpha is not None:
             h = h + self._H[:, lay.alpha] @ x[lay.alpha]
@@ -143,12 +138,13 @@ class GyroscopeModel:
 class MagnetometerModel:
     """Paper eq. 34 with the normalised local field: a unit vector in the magnetometer frame."""
 
-    sensor = "magnetometer"
+    sensor = "mag"
     dim = 3
 
     def __init__(self, layout: StateLayout, spec: MagSpec) -> None:
         self.layout = layout
         self.R_mag_b = spec.mounting.R_s_b.copy()
+        self._aligned = bool(np.array_equal(self.R_mag_b, np.eye(3)))  # R_mag_b = I: skip it
         field_n = np.asarray(spec.field_n, dtype=float)
         self.field_norm = float(np.linalg.norm(field_n))
         self.m_hat_n = field_n / self.field_norm
@@ -169,13 +165,14 @@ class MagnetometerModel:
         m = self._m_hat_n
         m_b = rotate_entries(q, m, -1.0)
         D = d_rotate_entries(q, m, -1.0)
-        out = self.R_mag_b @ np.array(
+        M = np.array(
             [
-                [m_b[0], D[0], D[1], D[2], D[3]],
-                [m_b[1], D[4], D[5], D[6], D[7]],
-                [m_b[2], D[8], D[9], D[10], D[11]],
+                *(m_b[0], D[0], D[1], D[2], D[3]),
+                *(m_b[1], D[4], D[5], D[6], D[7]),
+                *(m_b[2], D[8], D[9], D[10], D[11]),
             ]
-        )
+        ).reshape(3, 5)
+        out = M if self._aligned else self.R_mag_b @ M
         H = np.zeros((3, lay.n))
         H[:, lay.q] = out[:, 1:5]
         return out[:, 0], H

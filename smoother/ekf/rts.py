@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from smoother.ekf.core import normalise_quaternion
 from smoother.ekf.layout import StateLayout
@@ -48,14 +49,18 @@ def rts_step(
     P_smooth_next: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """One backward step (see the module docstring): smoothed state and covariance at k."""
-    e = np.zeros(layout.n)
-    e[layout.q] = x_pred_next[layout.q]
-    A = P_pred_next + np.outer(e, e)
-    C = np.linalg.solve(A, F_next @ P_post).T
+    q = layout.q
+    e_q = x_pred_next[q]
+    A = P_pred_next.copy()
+    A[q, q] += np.multiply.outer(e_q, e_q)
+    _, _, solution, info = lapack.dgesv(A, F_next @ P_post)
+    if info != 0:
+        raise EstimationError("RTS: a predicted covariance is singular (a diverged filter)")
+    C = solution.T
     x = x_post + C @ (x_smooth_next - x_pred_next)
     P = P_post + C @ (P_smooth_next - P_pred_next) @ C.T
     P = 0.5 * (P + P.T)
-    normalise_quaternion(x, P, layout.q)
+    normalise_quaternion(x, P, q)
     return x, P
 
 
@@ -93,7 +98,6 @@ def smooth(runner: EkfRunner, forward: ForwardRun) -> Outputs:
             if is_output[start + i]:
                 write_output_row(outputs, output_row, layout, x_s, P_s)
                 output_row -= 1
-            x_pred_next = trace.x_pred[i].copy()
-            P_pred_next = trace.P_pred[i].copy()
-            F_next = trace.F[i].copy()
+            # views: a trace is not written to after its re-run
+            x_pred_next, P_pred_next, F_next = trace.x_pred[i], trace.P_pred[i], trace.F[i]
     return outputs

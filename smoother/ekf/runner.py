@@ -40,6 +40,7 @@ from smoother.ekf.core import (
     MeasurementBlock,
     ProcessModel,
     measurement_update,
+    stack_noise,
     time_update,
 )
 from smoother.ekf.initial import FilterState
@@ -201,6 +202,22 @@ class Outputs:
         )
 
 
+_VELOCITY_ATTITUDE_INDEX: dict[tuple[int, int], tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+
+
+def _velocity_attitude_index(layout: StateLayout) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``np.ix_`` of the ``v_b`` and ``q_nb_wxyz`` components of a layout (kept per layout)."""
+    key = (layout.v.start, layout.q.start)
+    found = _VELOCITY_ATTITUDE_INDEX.get(key)
+    if found is None:
+        idx = np.r_[
+            np.arange(layout.v.start, layout.v.stop), np.arange(layout.q.start, layout.q.stop)
+        ]
+        rows, cols = np.ix_(idx, idx)
+        found = _VELOCITY_ATTITUDE_INDEX[key] = (rows, cols)
+    return found
+
+
 def write_output_row(
     out: Outputs, row: int, layout: StateLayout, x: FloatArray, P: FloatArray
 ) -> None:
@@ -212,7 +229,6 @@ def write_output_row(
     q = x[layout.q]
     v_b = x[layout.v]
     R_nb = rotation_matrix(q)
-    idx = np.r_[np.arange(layout.v.start, layout.v.stop), np.arange(layout.q.start, layout.q.stop)]
     J = np.hstack([R_nb, d_rotate_d_q(q, v_b)])
     W = quat_rate_matrix(q)
     out.p_n[row] = x[layout.p]
@@ -220,7 +236,7 @@ def write_output_row(
     out.v_b[row] = v_b
     out.v_n[row] = R_nb @ v_b
     out.cov_p_n[row] = P[layout.p, layout.p]
-    out.cov_v_n[row] = J @ P[np.ix_(idx, idx)] @ J.T
+    out.cov_v_n[row] = J @ P[_velocity_attitude_index(layout)] @ J.T
     out.cov_theta_b[row] = 4.0 * W.T @ P[layout.q, layout.q] @ W
 
 
@@ -338,7 +354,7 @@ class EkfRunner:
         self._nis_dof = {
             "accelerometer": 3,
             "gyroscope": 3,
-            "magnetometer": 2,
+            "mag": 2,
             "dvl": 3,
             "depth": 1,
         }
@@ -347,7 +363,7 @@ class EkfRunner:
             fused = None if settings.use_mag else [False] * len(data.mag)
             self._channels[_MAG] = (
                 _Channel(
-                    "magnetometer",
+                    "mag",
                     mag,
                     mag.prepare(data.mag.m_mag),
                     noise.magnetometer,
@@ -357,7 +373,7 @@ class EkfRunner:
                     fused,
                 ),
             )
-            self._log_t_ns["magnetometer"] = data.mag.t_ns
+            self._log_t_ns["mag"] = data.mag.t_ns
         if data.dvl is not None and sensors.dvl is not None and noise.dvl is not None:
             dvl = data.dvl
             has_cov = np.all(np.isfinite(dvl.cov_dvl), axis=(1, 2))
@@ -471,6 +487,8 @@ class EkfRunner:
         t_list, starts, kinds, rows, is_output = self.plan
         output_row = sum(is_output[:start])
         eye = np.eye(lay.n)
+        # the stacked R of each combination of fixed-noise channels fused at one stamp
+        stacked_noise: dict[tuple[int, ...], FloatArray] = {}
         x, P, tau_b, t_prev = state.x, state.P, state.tau_b, state.t_ns
         for e in range(start, stop):
             if checkpoints is not None and interval is not None and (e - start) % interval == 0:
@@ -491,6 +509,7 @@ class EkfRunner:
                 trace.F[i] = F
             blocks: list[MeasurementBlock] = []
             entries: list[tuple[str, int]] = []
+            fused_channels: list[_Channel] = []
             for j in range(starts[e], starts[e + 1]):
                 kind = kinds[j]
                 row = rows[j]
@@ -515,10 +534,17 @@ class EkfRunner:
                     if channel.fused is None or channel.fused[row]:
                         blocks.append(block)
                         entries.append((channel.sensor, row))
+                        fused_channels.append(channel)
                     elif logs is not None:
                         _monitor(logs[channel.sensor], row, block, P)
             if blocks:
-                result = measurement_update(x, P, blocks, lay, form=form)
+                R_stacked = None
+                if len(blocks) > 1 and not any(c.R_per_row for c in fused_channels):
+                    key = tuple([id(c) for c in fused_channels])
+                    R_stacked = stacked_noise.get(key)
+                    if R_stacked is None:
+                        R_stacked = stacked_noise[key] = stack_noise(blocks)
+                result = measurement_update(x, P, blocks, lay, form=form, R_stacked=R_stacked)
                 for k, (sensor, _) in enumerate(entries):
                     if result.accepted[k] or sensor not in last_fused:
                         last_fused[sensor] = t

@@ -99,31 +99,14 @@ def test_validation() -> None:
 
 
 def test_summary_json_is_safe(tmp_path: Path) -> None:
+    options = EstimatorOptions(dvl_outages_s=((1.0, 2.0),)).to_json()
     write_summary(
         tmp_path,
-        {
-            "a": np.float64(1.5),
-            "b": np.arange(3),
-            "c": float("nan"),
-            "d": Path("/x"),
-            "o": EstimatorOptions(dvl_outages_s=((1.0, 2.0),)).to_json(),
-        },
+        {"a": np.float64(1.5), "b": np.arange(3), "c": float("nan"), "d": Path("/x"), "o": options},
     )
     loaded = json.loads((tmp_path / "summary.json").read_text())
-    assert loaded == {
-        "a": 1.5,
-        "b": [0, 1, 2],
-        "c": None,
-        "d": "/x",
-        "o": {
-            "extended": False,
-            "use_dvl": None,
-            "use_hydro": None,
-            "use_mag": True,
-            "dvl_outages_s": [[1.0, 2.0]],
-            "output_rate_hz": 10.0,
-        },
-    }
+    assert loaded == {"a": 1.5, "b": [0, 1, 2], "c": None, "d": "/x", "o": options}
+    assert loaded["o"]["dvl_outages_s"] == [[1.0, 2.0]]
 
 
 def test_metrics_helpers() -> None:

@@ -79,3 +79,56 @@ def test_smoothing_needs_checkpoints() -> None:
     runner, forward = _run(FilterKind.KINEMATIC, 50, duration_s=1.0)
     with pytest.raises(EstimationError, match="checkpoint"):
         smooth(runner, dataclasses.replace(forward, checkpoints=[]))
+
+
+def _stored_epoch_rts(runner, forward) -> Outputs:
+    """Every epoch's filter quantities stored in one pass, then the plain backward recursion
+    ``C = P_k|k F^T P_k+1|k^+`` (numpy's pseudo-inverse), normalised as the filter."""
+    trace = runner.rerun(forward.checkpoints[0][1], 0, forward.epochs)
+    lay = runner.layout
+    x_s, P_s = trace.x_post[-1].copy(), trace.P_post[-1].copy()
+    out = Outputs.create(forward.outputs.t_ns)
+    row = len(out.t_ns) - 1
+    for i in range(forward.epochs - 1, -1, -1):
+        if i < forward.epochs - 1:
+            gain = (
+                trace.P_post[i]
+                @ trace.F[i + 1].T
+                @ np.linalg.pinv(trace.P_pred[i + 1], rcond=1e-13, hermitian=True)
+            )
+            x_s = trace.x_post[i] + gain @ (x_s - trace.x_pred[i + 1])
+            P_s = trace.P_post[i] + gain @ (P_s - trace.P_pred[i + 1]) @ gain.T
+            normalise_quaternion(x_s, P_s, lay.q)
+        if runner.plan.is_output[i]:
+            write_output_row(out, row, lay, x_s, P_s)
+            row -= 1
+    return out
+
+
+@pytest.mark.parametrize("kind", list(FilterKind))
+def test_checkpointed_rts_equals_a_stored_epoch_rts_on_a_moving_vehicle(kind: FilterKind) -> None:
+    """Paper mode on 8 s of the lake transect (realistic sensors, DVL fused): the
+    checkpoint/re-run smoother equals the stored-epoch recursion, and the predicted
+    covariance is tangent to the unit sphere with ``F^T q_pred = 0`` (what its gain needs)."""
+    from smoother.simulate import run_scenario
+
+    sim = run_scenario("lake-transect", seed=2, duration_s=8.0)
+    settings = EkfSettings(kind=kind, smooth=True, use_dvl=True, checkpoint_interval=97)
+    runner = build_runner(sim.sensor_data, sim.config, settings)
+    forward = runner.forward(initial_state(runner, sim.sensor_data, sim.config, settings))
+    smoothed = smooth(runner, forward)
+    expected = _stored_epoch_rts(runner, forward)
+    for name in ("p_n", "q_nb_wxyz", "v_n", "v_b"):
+        np.testing.assert_allclose(getattr(smoothed, name), getattr(expected, name), atol=1e-9)
+    for name in ("cov_p_n", "cov_v_n", "cov_theta_b"):
+        scale = np.max(np.abs(getattr(expected, name)))
+        np.testing.assert_allclose(
+            getattr(smoothed, name), getattr(expected, name), atol=1e-8 * scale, err_msg=name
+        )
+    trace = runner.rerun(forward.checkpoints[0][1], 0, forward.epochs)
+    q = runner.layout.q
+    for i in range(1, forward.epochs, 50):
+        e = trace.x_pred[i, q]
+        assert abs(float(e @ e) - 1.0) < 1e-12
+        assert np.max(np.abs(trace.P_pred[i][:, q] @ e)) < 1e-14 * np.max(trace.P_pred[i])
+        assert np.max(np.abs(trace.F[i][q].T @ e)) < 1e-12

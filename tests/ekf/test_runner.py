@@ -108,7 +108,7 @@ def test_vehicle_at_rest(kind: FilterKind, extended: bool) -> None:
     np.testing.assert_allclose(estimate.p_n[:, 2], START_DEPTH_M, atol=0.01)
     assert np.all(np.linalg.norm(estimate.v_n, axis=1) < 0.05)
     np.testing.assert_allclose(np.linalg.norm(estimate.q_nb_wxyz, axis=1), 1.0, atol=1e-12)
-    for sensor in ("magnetometer", "depth"):
+    for sensor in ("mag", "depth"):
         log = estimate.innovations[sensor]
         mean_nis = float(np.mean(log.nis[log.accepted]))
         assert 0.6 * log.nis_dof < mean_nis < 1.4 * log.nis_dof, sensor

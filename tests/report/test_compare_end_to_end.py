@@ -134,7 +134,9 @@ def test_compare_writes_every_file_and_sane_metrics(compared: Path) -> None:
     assert row["rms_horizontal_m"] < 1.5
     assert row["final_horizontal_pct_distance"] < 10.0
     assert row["heading_rms_deg"] < 5.0
-    assert row["velocity_rms_m_s"] < 0.2  # half the cruise speed: a wrong frame gives more
+    # paper mode: 0.11 m/s, the unmodelled accelerometer bias (docs/ekf.md); a frame error
+    # gives about the cruise speed (0.3 m/s)
+    assert row["velocity_rms_m_s"] < 0.15
     assert row["samples"] >= 10 * DURATION_S - 1  # 10 Hz output over the truth's span
     assert (compared / "metrics.csv").read_text(encoding="utf-8").startswith("estimator,status")
 
