@@ -39,25 +39,7 @@ def test_checkpoint_interval_does_not_change_the_result(kind: FilterKind) -> Non
 def test_equals_textbook_rts_with_a_pseudo_inverse() -> None:
     runner, forward = _run(FilterKind.KINEMATIC, 50)
     smoothed = smooth(runner, forward)
-    # the whole trace at once, and the recursion with numpy's pseudo-inverse
-    trace = runner.rerun(forward.checkpoints[0][1], 0, forward.epochs)
-    lay = runner.layout
-    x_s, P_s = trace.x_post[-1].copy(), trace.P_post[-1].copy()
-    expected = Outputs.create(forward.outputs.t_ns)
-    row = len(expected.t_ns) - 1
-    for i in range(forward.epochs - 1, -1, -1):
-        if i < forward.epochs - 1:
-            C = (
-                trace.P_post[i]
-                @ trace.F[i + 1].T
-                @ np.linalg.pinv(trace.P_pred[i + 1], rcond=1e-12)
-            )
-            x_s = trace.x_post[i] + C @ (x_s - trace.x_pred[i + 1])
-            P_s = trace.P_post[i] + C @ (P_s - trace.P_pred[i + 1]) @ C.T
-            normalise_quaternion(x_s, P_s, lay.q)
-        if runner.plan.is_output[i]:
-            write_output_row(expected, row, lay, x_s, P_s)
-            row -= 1
+    expected = _stored_epoch_rts(runner, forward)
     np.testing.assert_allclose(smoothed.p_n, expected.p_n, atol=1e-9)
     np.testing.assert_allclose(smoothed.v_n, expected.v_n, atol=1e-9)
     np.testing.assert_allclose(smoothed.cov_p_n, expected.cov_p_n, atol=1e-10)
