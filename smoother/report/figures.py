@@ -120,6 +120,14 @@ def top_view(
     return _finish(fig, "top-view", "Trajectories (top view)", caption)
 
 
+def _time_series_axes(ax: Axes, ylabel: str) -> None:
+    """Label a model-against-sensor axis: time in s, ``ylabel``, grid and legend."""
+    ax.set_xlabel("Time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=9)
+
+
 def surge_model_vs_dvl(
     replay: ModelReplay, dvl_v: DvlBodyVelocity, t0_ns: int, rms_m_s: float
 ) -> Figure:
@@ -128,10 +136,7 @@ def surge_model_vs_dvl(
     ax = fig.add_subplot()
     ax.plot(_seconds(dvl_v.t_ns, t0_ns), dvl_v.v_b[:, 0], ".", color=_DVL, ms=2.5, label="DVL")
     ax.plot(_seconds(replay.t_ns, t0_ns), replay.nu_r[:, 0], color=_MODEL, lw=1.3, label="model")
-    ax.set_xlabel("Time [s]")
-    ax.set_ylabel("u [m/s]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=9)
+    _time_series_axes(ax, "u [m/s]")
     caption = (
         "Surge speed predicted by the hydrodynamic model from the thruster inputs alone "
         "(open loop, through the water) against the DVL's surge over ground "
@@ -150,10 +155,7 @@ def yaw_rate_model_vs_gyro(
     keep = _thin(t_gyro_ns.shape[0])
     ax.plot(_seconds(t_gyro_ns[keep], t0_ns), r_gyro[keep], color=_DVL, lw=0.8, label="gyroscope")
     ax.plot(_seconds(replay.t_ns, t0_ns), replay.nu_r[:, 5], color=_MODEL, lw=1.3, label="model")
-    ax.set_xlabel("Time [s]")
-    ax.set_ylabel("r [rad/s]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=9)
+    _time_series_axes(ax, "r [rad/s]")
     caption = (
         "Body yaw rate predicted by the hydrodynamic model from the thruster inputs alone "
         "(open loop) against the gyroscope, rotated into the body frame."
