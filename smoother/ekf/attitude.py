@@ -120,17 +120,10 @@ def quat_rate_matrix(q_wxyz: FloatArray) -> FloatArray:
 def normalisation_jacobian(q_wxyz: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``q / |q|`` and its Jacobian ``(I - q_hat q_hat^T) / |q|`` (4, 4)."""
     n = math.sqrt(float(q_wxyz @ q_wxyz))
-    w, x, y, z = q_wxyz.tolist()
-    w, x, y, z = w / n, x / n, y / n, z / n
-    J = np.array(
-        [
-            *((1.0 - w * w) / n, -(w * x) / n, -(w * y) / n, -(w * z) / n),
-            *(-(x * w) / n, (1.0 - x * x) / n, -(x * y) / n, -(x * z) / n),
-            *(-(y * w) / n, -(y * x) / n, (1.0 - y * y) / n, -(y * z) / n),
-            *(-(z * w) / n, -(z * x) / n, -(z * y) / n, (1.0 - z * z) / n),
-        ]
-    ).reshape(4, 4)
-    return np.array([w, x, y, z]), J
+    q_hat = q_wxyz / n
+    J = _EYE4 - q_hat[:, None] * q_hat
+    J /= n
+    return q_hat, J
 
 
 def quat_covariance_from_rotvec(q_wxyz: FloatArray, cov_theta_b: FloatArray) -> FloatArray:

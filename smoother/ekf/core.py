@@ -95,8 +95,10 @@ def _euler_step(
     x_raw, F = model.step(x, tau_b, dt)
     q_hat, J = normalisation_jacobian(x_raw[q])
     x_raw[q] = q_hat
-    F[q] = J @ F[q]
-    return x_raw, F @ P @ F.T + model.noise(dt), F
+    F[q] = np.dot(J, F[q])
+    P_next = np.dot(np.dot(F, P), F.T)
+    P_next += model.noise(dt)
+    return x_raw, P_next, F
 
 
 def time_update(
@@ -186,7 +188,7 @@ def _identity(n: int) -> FloatArray:
     return eye
 
 
-def _solve_spd(S: FloatArray, B: FloatArray) -> FloatArray:
+def solve_spd(S: FloatArray, B: FloatArray) -> FloatArray:
     """``S^-1 B`` for a symmetric positive definite ``S`` (LAPACK dposv)."""
     _, solution, info = lapack.dposv(S, B)
     if info != 0:
@@ -237,10 +239,11 @@ def measurement_update(
         y_and_h = np.concatenate([b.y for b in blocks] + [b.h for b in blocks])
         r = y_and_h[:m] - y_and_h[m:]
         R = stack_noise(blocks) if R_stacked is None else R_stacked
-    HP = H @ P
-    S = HP @ H.T + R
+    HP = np.dot(H, P)
+    S = np.dot(HP, H.T)
+    S += R
     # the block-diagonal part of S: one solve gives every block's S_bb^-1 r_b
-    w = _solve_spd(S if len(blocks) == 1 else S * structure.mask, r)
+    w = solve_spd(S if len(blocks) == 1 else S * structure.mask, r)
     nis: list[float] = np.add.reduceat(r * w, structure.offsets).tolist()
     sigma = np.sqrt(S.diagonal())
     accepted = [b.gate is None or v <= b.gate for b, v in zip(blocks, nis, strict=True)]
@@ -259,17 +262,18 @@ def measurement_update(
         r_used = r[rows]
     else:
         r_used = r
-    K = _solve_spd(S, HP).T
-    x_post = x + K @ r_used
+    K_T = solve_spd(S, HP)  # K^T = S^-1 H P
+    x_post = x + np.dot(r_used, K_T)
+    K = K_T.T
     if form is CovarianceForm.JOSEPH:
-        A = _identity(layout.n) - K @ H
-        P_post = A @ P @ A.T + K @ R @ K.T
+        A = np.dot(K, H)
+        np.subtract(_identity(layout.n), A, out=A)  # A = I - K H
+        P_update = np.dot(np.dot(A, P), A.T)
+        P_update += np.dot(np.dot(K, R), K_T)
     else:
-        P_post = P - K @ HP
-    P_post += P_post.T
+        P_update = P - np.dot(K, HP)
+    P_post = P_update + P_update.T
     P_post *= 0.5
-    q = layout.q
-    q_post = x_post[q]
-    norm = math.sqrt(float(q_post @ q_post))
-    x_post[q] = [c / norm for c in q_post.tolist()]
+    q_post = x_post[layout.q]
+    q_post /= math.sqrt(float(q_post @ q_post))
     return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis, accepted)

@@ -41,12 +41,12 @@ from numpy.typing import NDArray
 
 from smoother.ekf.attitude import d_rotate_entries, rotation_entries
 from smoother.ekf.layout import StateLayout, hydrodynamic_layout
+from smoother.ekf.memo import NoiseCache
 from smoother.ekf.scatter import BlockScatter
 from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
 
-_EYE6 = np.eye(6)
 
 #: The block order the scalar arithmetic of :meth:`HydrodynamicProcess.step` relies on.
 HYDRODYNAMIC_ORDER = ("p_n", "q_nb_wxyz", "v_b", "omega_b", "a_b", "alpha_b")
@@ -98,13 +98,18 @@ class HydrodynamicProcess:
         self._Q_inv_dt = np.zeros((lay.n, lay.n))
         self._Q_inv_dt[acc, acc] = Q_c
         self._acc = acc
-        self._last_dt = 0.0
-        self._last_Q = np.zeros((lay.n, lay.n))
+        self._noise = NoiseCache(lambda dt: dt * self._Q_dt + self._Q_const + self._Q_inv_dt / dt)
         base = np.eye(lay.n)
         base[acc, acc] = 0.0
         self._F = BlockScatter(
             base,
-            [(lay.p, lay.q), (lay.p, lay.v), (lay.q, lay.q), (lay.q, lay.omega)],
+            [
+                (lay.p, lay.q),
+                (lay.p, lay.v),
+                (lay.q, lay.q),
+                (lay.q, lay.omega),
+                (lay.a, slice(lay.v.start, lay.omega.stop)),
+            ],
         )
         self._kinematic = slice(0, lay.omega.stop)
         self._propagated = slice(0, lay.alpha.stop)
@@ -167,26 +172,17 @@ class HydrodynamicProcess:
             + [1.0, -hx, -hy, -hz, hx, 1.0, hz, -hy, hy, -hz, 1.0, hx, hz, hy, -hx, 1.0]
             + [-h * qx, -h * qy, -h * qz, h * qw, -h * qz, h * qy]
             + [h * qz, h * qw, -h * qx, -h * qy, h * qx, h * qw]
+            # d(omega x v)/dv = S(omega), d(omega x v)/domega = -S(v), in the a_b rows
+            + [0.0, -wz, wy, 0.0, vz, -vy, wz, 0.0, -wx, -vz, 0.0, vx]
+            + [-wy, wx, 0.0, vy, -vx, 0.0]
         )
-        # rows [nu, acc], columns [q, nu] (contiguous in the hydrodynamic order)
-        D = np.hstack((D_nudot_q, D_nudot_nu))
-        block = np.vstack((dt * D, D))
-        block[:6, 4:] += _EYE6
-        # d(omega x v)/dv = S(omega), d(omega x v)/domega = -S(v), in the a_b rows
-        block[6:9, 4:] += np.array(
-            [
-                [0.0, -wz, wy, 0.0, vz, -vy],
-                [wz, 0.0, -wx, -vz, 0.0, vx],
-                [-wy, wx, 0.0, vy, -vx, 0.0],
-            ]
-        )
-        F[self._dynamic_rows, self._dynamic_cols] = block
+        # rows [nu, acc], columns [q, nu] (contiguous in the hydrodynamic order), on top of
+        # the identity of d nu/d nu and the omega x v block
+        D = np.concatenate((D_nudot_q, D_nudot_nu), axis=1)
+        F[self._dynamic_rows, self._dynamic_cols] += np.concatenate((dt * D, D))
         return x_next, F
 
     def noise(self, dt: float) -> FloatArray:
-        """``Q_D`` over ``dt`` (see the module docstring); the last interval's is kept."""
-        if dt != self._last_dt:
-            self._last_Q = dt * self._Q_dt + self._Q_const + self._Q_inv_dt / dt
-            self._last_Q.flags.writeable = False  # shared by the steps of this length
-            self._last_dt = dt
-        return self._last_Q
+        """``Q_D`` over ``dt`` (see the module docstring), read-only (kept for the recurring
+        ``dt``)."""
+        return self._noise(dt)

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from smoother.ekf.attitude import d_rotate_entries, rotation_entries
 from smoother.ekf.layout import StateLayout, kinematic_layout
+from smoother.ekf.memo import NoiseCache
 from smoother.ekf.scatter import BlockScatter
 
 FloatArray = NDArray[np.float64]
@@ -60,8 +61,7 @@ class KinematicModel:
             density[lay.b_g] = noise.gyro_bias_random_walk**2
             density[lay.b_a] = noise.accel_bias_random_walk**2
         self._Q_per_s = np.diag(density)
-        self._last_dt = 0.0
-        self._last_Q = np.zeros_like(self._Q_per_s)
+        self._noise = NoiseCache(lambda dt: dt * self._Q_per_s)
         self._F = BlockScatter(
             np.eye(lay.n),
             [
@@ -134,9 +134,5 @@ class KinematicModel:
         return x_next, F
 
     def noise(self, dt: float) -> FloatArray:
-        """``Q_D = T Q`` (paper section IV.B); the last interval's is kept (mostly the IMU's)."""
-        if dt != self._last_dt:
-            self._last_Q = dt * self._Q_per_s
-            self._last_Q.flags.writeable = False  # shared by the steps of this length
-            self._last_dt = dt
-        return self._last_Q
+        """``Q_D = T Q`` (paper section IV.B), read-only (kept for the recurring ``T``)."""
+        return self._noise(dt)

@@ -42,6 +42,7 @@ class AccelerometerModel:
         self.layout = layout
         self.R_imu_b = spec.mounting.R_s_b.copy()
         self.t_b_imu = np.asarray(spec.mounting.t_b_s, dtype=float).copy()
+        self._t = tuple(self.t_b_imu.tolist())
         self.gravity = float(gravity)
         self._aligned = bool(np.array_equal(self.R_imu_b, np.eye(3)))  # R_imu_b = I: skip it
         H = np.zeros((3, layout.n))
@@ -52,6 +53,10 @@ class AccelerometerModel:
         if layout.b_a is not None:
             H[:, layout.b_a] = np.eye(3)
         self._H = H
+        self._H_alpha = None if layout.alpha is None else H[:, layout.alpha].copy()
+        # the kinematic order has omega_b right after q_nb_wxyz: one write for both blocks
+        q, omega = layout.q, layout.omega
+        self._q_omega = slice(q.start, omega.stop) if q.stop == omega.start else None
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (3,) and ``H`` (3, n).
@@ -61,10 +66,11 @@ class AccelerometerModel:
         r |omega|^2`` has ``d/domega = omega r^T + (omega.r) I - 2 r omega^T``.
         """
         lay = self.layout
-        a0, a1, a2 = x[lay.a].tolist()
-        w, qx, qy, qz = x[lay.q].tolist()
-        o0, o1, o2 = x[lay.omega].tolist()
-        r0, r1, r2 = self.t_b_imu.tolist()
+        values = x.tolist()
+        a0, a1, a2 = values[lay.a]
+        w, qx, qy, qz = values[lay.q]
+        o0, o1, o2 = values[lay.omega]
+        r0, r1, r2 = self._t
         g2 = 2.0 * self.gravity
         o_r = o0 * r0 + o1 * r1 + o2 * r2
         o_o = o0 * o0 + o1 * o1 + o2 * o2
@@ -105,13 +111,16 @@ class AccelerometerModel:
         ).reshape(3, 8)
         out = M if self._aligned else self.R_imu_b @ M
         h = out[:, 0]
-        if lay.alpha is not None:
-            h = h + self._H[:, lay.alpha] @ x[lay.alpha]
+        if lay.alpha is not None and self._H_alpha is not None:
+            h = h + np.dot(self._H_alpha, x[lay.alpha])
         if lay.b_a is not None:
             h = h + x[lay.b_a]
         H = self._H.copy()
-        H[:, lay.q] = out[:, 1:5]
-        H[:, lay.omega] = out[:, 5:8]
+        if self._q_omega is not None:
+            H[:, self._q_omega] = out[:, 1:8]
+        else:
+            H[:, lay.q] = out[:, 1:5]
+            H[:, lay.omega] = out[:, 5:8]
         return h, H
 
 
@@ -132,7 +141,7 @@ class GyroscopeModel:
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (3,) and ``H`` (3, n) (constant: the model is linear)."""
-        return self._H @ x, self._H
+        return np.dot(self._H, x), self._H
 
 
 class MagnetometerModel:
@@ -196,7 +205,7 @@ class DvlModel:
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (3,) and ``H`` (3, n) (constant: the model is linear in v_b, omega_b)."""
-        return self._H @ x, self._H
+        return np.dot(self._H, x), self._H
 
 
 class DepthModel:

@@ -40,6 +40,7 @@ from smoother.ekf.core import (
     MeasurementBlock,
     ProcessModel,
     measurement_update,
+    solve_spd,
     stack_noise,
     time_update,
 )
@@ -133,14 +134,15 @@ def plan_epochs(
 
 @dataclass
 class _SensorLog:
-    """Preallocated innovation log of one sensor over the rows the plan visits."""
+    """Preallocated innovation log of one sensor over the rows the plan visits.
+
+    Row ``i`` of ``values`` is ``[innovation (dim), sigma (dim), nis]``, written at once.
+    """
 
     sensor: str
     t_ns: Int64Array
     offset: int
-    innovation: FloatArray
-    sigma: FloatArray
-    nis: FloatArray
+    values: FloatArray
     status: NDArray[np.int8]
     nis_dof: int
     dim: int
@@ -154,9 +156,7 @@ class _SensorLog:
             sensor=sensor,
             t_ns=t_ns[first_row:].copy(),
             offset=first_row,
-            innovation=np.full((m, dim), np.nan),
-            sigma=np.full((m, dim), np.nan),
-            nis=np.full(m, np.nan),
+            values=np.full((m, 2 * dim + 1), np.nan),
             status=np.full(m, int(InnovationStatus.INVALID), dtype=np.int8),
             nis_dof=nis_dof,
             dim=dim,
@@ -166,9 +166,9 @@ class _SensorLog:
         return InnovationLog(
             sensor=self.sensor,
             t_ns=self.t_ns,
-            innovation=self.innovation,
-            sigma=self.sigma,
-            nis=self.nis,
+            innovation=self.values[:, : self.dim],
+            sigma=self.values[:, self.dim : 2 * self.dim],
+            nis=self.values[:, 2 * self.dim],
             status=self.status,
             nis_dof=self.nis_dof,
         )
@@ -229,7 +229,7 @@ def write_output_row(
     q = x[layout.q]
     v_b = x[layout.v]
     R_nb = rotation_matrix(q)
-    J = np.hstack([R_nb, d_rotate_d_q(q, v_b)])
+    J = np.concatenate((R_nb, d_rotate_d_q(q, v_b)), axis=1)
     W = quat_rate_matrix(q)
     out.p_n[row] = x[layout.p]
     out.q_nb_wxyz[row] = q
@@ -283,10 +283,11 @@ class _Predictor(Protocol):
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]: ...
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Channel:
     """One sensor's model and data: measurements ``y`` (rows), noise (one R or one per row),
-    which rows are valid (``None``: all) and which are fused (``None``: all valid ones)."""
+    which rows are valid (``None``: all) and which are fused (``None``: all valid ones).
+    Compared and hashed by identity (a key of :class:`_Stack`)."""
 
     sensor: str
     model: _Predictor
@@ -296,6 +297,59 @@ class _Channel:
     gate: float | None
     valid: list[bool] | None
     fused: list[bool] | None
+
+
+class _Stack:
+    """What a combination of channels fused at one stamp shares across epochs.
+
+    ``R``: the stacked noise (``None`` when a channel's noise varies per row). With
+    ``logs``, each epoch's innovation log is one row of a preallocated buffer,
+    ``[innovation (m), sigma (m), nis (b), fused (b), log row (b)]`` for ``b`` blocks
+    of ``m`` rows in all, written into the sensors' logs a chunk of epochs at a time.
+    """
+
+    def __init__(
+        self,
+        channels: tuple[_Channel, ...],
+        blocks: list[MeasurementBlock],
+        logs: dict[str, _SensorLog] | None,
+    ) -> None:
+        self.R = None if any(c.R_per_row for c in channels) else stack_noise(blocks)
+        sizes = [b.y.shape[0] for b in blocks]
+        m, n_blocks = sum(sizes), len(sizes)
+        self._columns: list[NDArray[np.intp]] = []  # each block's [innovation, sigma, nis]
+        start = 0
+        for k, size in enumerate(sizes):
+            rows = list(range(start, start + size))
+            self._columns.append(np.asarray(rows + [m + i for i in rows] + [2 * m + k]))
+            start += size
+        self._fused_column = 2 * m + n_blocks
+        self._row_column = 2 * m + 2 * n_blocks
+        self._logs = None if logs is None else [logs[c.sensor] for c in channels]
+        self._buffer = np.empty((_LOG_CHUNK if logs is not None else 0, 2 * m + 3 * n_blocks))
+        self._count = 0
+
+    def record(self, innovation: FloatArray, sigma: FloatArray, tail: list[float]) -> None:
+        """Log one epoch: the stacked innovation and sigma, then ``nis + fused + log rows``."""
+        self._buffer[self._count] = np.concatenate((innovation, sigma, tail))
+        self._count += 1
+        if self._count == self._buffer.shape[0]:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered epochs into the sensors' logs."""
+        if self._logs is None or self._count == 0:
+            return
+        epochs = self._buffer[: self._count]
+        for k, log in enumerate(self._logs):
+            i = epochs[:, self._row_column + k].astype(np.intp) - log.offset
+            log.values[i] = epochs[:, self._columns[k]]
+            log.status[i] = np.where(epochs[:, self._fused_column + k] > 0.0, _FUSED, _GATED)
+        self._count = 0
+
+
+#: Epochs an innovation log buffer of :class:`_Stack` holds before it is written out.
+_LOG_CHUNK = 4096
 
 
 class EkfRunner:
@@ -487,8 +541,7 @@ class EkfRunner:
         t_list, starts, kinds, rows, is_output = self.plan
         output_row = sum(is_output[:start])
         eye = np.eye(lay.n)
-        # the stacked R of each combination of fixed-noise channels fused at one stamp
-        stacked_noise: dict[tuple[int, ...], FloatArray] = {}
+        stacks: dict[tuple[_Channel, ...], _Stack] = {}
         x, P, tau_b, t_prev = state.x, state.P, state.tau_b, state.t_ns
         for e in range(start, stop):
             if checkpoints is not None and interval is not None and (e - start) % interval == 0:
@@ -508,7 +561,7 @@ class EkfRunner:
                 trace.P_pred[i] = P
                 trace.F[i] = F
             blocks: list[MeasurementBlock] = []
-            entries: list[tuple[str, int]] = []
+            log_rows: list[float] = []  # integers, logged with the floats
             fused_channels: list[_Channel] = []
             for j in range(starts[e], starts[e + 1]):
                 kind = kinds[j]
@@ -533,32 +586,23 @@ class EkfRunner:
                     )
                     if channel.fused is None or channel.fused[row]:
                         blocks.append(block)
-                        entries.append((channel.sensor, row))
+                        log_rows.append(row)
                         fused_channels.append(channel)
                     elif logs is not None:
                         _monitor(logs[channel.sensor], row, block, P)
             if blocks:
-                R_stacked = None
-                if len(blocks) > 1 and not any(c.R_per_row for c in fused_channels):
-                    key = tuple([id(c) for c in fused_channels])
-                    R_stacked = stacked_noise.get(key)
-                    if R_stacked is None:
-                        R_stacked = stacked_noise[key] = stack_noise(blocks)
-                result = measurement_update(x, P, blocks, lay, form=form, R_stacked=R_stacked)
-                for k, (sensor, _) in enumerate(entries):
-                    if result.accepted[k] or sensor not in last_fused:
-                        last_fused[sensor] = t
+                key = tuple(fused_channels)
+                stack = stacks.get(key)
+                if stack is None:
+                    stack = stacks[key] = _Stack(key, blocks, logs)
+                result = measurement_update(x, P, blocks, lay, form=form, R_stacked=stack.R)
+                for k, channel in enumerate(fused_channels):
+                    if result.accepted[k] or channel.sensor not in last_fused:
+                        last_fused[channel.sensor] = t
                 if logs is not None:
-                    r, sigma = result.innovation, result.sigma
-                    for k, (sensor, row) in enumerate(entries):
-                        log = logs[sensor]
-                        i = row - log.offset
-                        a = result.starts[k]
-                        b = a + log.dim
-                        log.innovation[i] = r[a:b]
-                        log.sigma[i] = sigma[a:b]
-                        log.nis[i] = result.nis[k]
-                        log.status[i] = _FUSED if result.accepted[k] else _GATED
+                    stack.record(
+                        result.innovation, result.sigma, result.nis + result.accepted + log_rows
+                    )
                 x, P = result.x, result.P
             if trace is not None:
                 i = e - trace.start
@@ -568,6 +612,8 @@ class EkfRunner:
                 write_output_row(outputs, output_row, lay, x, P)
                 output_row += 1
             t_prev = t
+        for stack in stacks.values():
+            stack.flush()
         return FilterState(t_prev, x, P, tau_b, tuple(last_fused.items()))
 
 
@@ -578,9 +624,8 @@ _GATED = int(InnovationStatus.GATED)
 def _monitor(log: _SensorLog, row: int, block: MeasurementBlock, P_pred: FloatArray) -> None:
     """Log a measurement that is evaluated against the prediction but not fused."""
     r = block.y - block.h
-    S = block.H @ P_pred @ block.H.T + block.R
+    S = np.dot(np.dot(block.H, P_pred), block.H.T)
+    S += block.R
     i = row - log.offset
-    log.innovation[i] = r
-    log.sigma[i] = np.sqrt(np.diag(S))
-    log.nis[i] = float(r @ np.linalg.solve(S, r))
+    log.values[i] = np.concatenate((r, np.sqrt(S.diagonal()), [float(np.dot(r, solve_spd(S, r)))]))
     log.status[i] = int(InnovationStatus.MONITORED)

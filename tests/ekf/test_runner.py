@@ -121,3 +121,23 @@ def test_hydrodynamic_ekf_needs_thrusters() -> None:
 
     with pytest.raises(EstimationError, match="thruster"):
         run_ekf(data, CONFIG, EkfSettings(kind=FilterKind.HYDRODYNAMIC))
+
+
+def test_logs_do_not_depend_on_the_log_chunk(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Innovation logs buffered per epoch and written out in chunks of 7 epochs (several
+    chunks and a partial last one) equal those written out once at the end."""
+    import smoother.ekf.runner as runner_module
+
+    data = static_mission(CONFIG, duration_s=2.0)
+    settings = EkfSettings(kind=FilterKind.KINEMATIC, extended=True, gate_probability=0.9999)
+    once = run_ekf(data, CONFIG, settings)
+    monkeypatch.setattr(runner_module, "_LOG_CHUNK", 7)
+    chunked = run_ekf(data, CONFIG, settings)
+    assert set(once.innovations) == set(chunked.innovations) >= {"accelerometer", "mag", "dvl"}
+    for sensor, log in once.innovations.items():
+        other = chunked.innovations[sensor]
+        assert np.count_nonzero(log.status == InnovationStatus.FUSED) > 10, sensor
+        np.testing.assert_array_equal(log.status, other.status)
+        np.testing.assert_array_equal(log.innovation, other.innovation)
+        np.testing.assert_array_equal(log.sigma, other.sigma)
+        np.testing.assert_array_equal(log.nis, other.nis)
