@@ -253,33 +253,33 @@ def settings_from_options(kind: FilterKind, smooth: bool, options: EstimatorOpti
     )
 
 
-def ekf_kinematic(
-    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
-) -> Estimate:
-    """The kinematic EKF (paper section IV.C) with DVL by default."""
-    settings = settings_from_options(FilterKind.KINEMATIC, False, options)
-    return run_ekf(data, config, settings, progress=progress)
+@dataclass(frozen=True)
+class RegisteredEkf:
+    """An EKF of the registry (:data:`smoother.reconstruct.ESTIMATORS`): the filter
+    ``kind``, with its RTS smoother when ``smooth``; an
+    :class:`~smoother.estimate.Estimator`."""
+
+    kind: FilterKind
+    smooth: bool
+
+    def __call__(
+        self,
+        data: SensorData,
+        config: Config,
+        options: EstimatorOptions,
+        *,
+        progress: Progress | None = None,
+    ) -> Estimate:
+        """Run the filter (and smoother) with the settings ``options`` ask for."""
+        settings = settings_from_options(self.kind, self.smooth, options)
+        return run_ekf(data, config, settings, progress=progress)
 
 
-def ekf_hydro(
-    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
-) -> Estimate:
-    """The hydrodynamic EKF (paper section IV), without DVL by default."""
-    settings = settings_from_options(FilterKind.HYDRODYNAMIC, False, options)
-    return run_ekf(data, config, settings, progress=progress)
-
-
-def rts_kinematic(
-    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
-) -> Estimate:
-    """The kinematic EKF followed by its RTS smoother."""
-    settings = settings_from_options(FilterKind.KINEMATIC, True, options)
-    return run_ekf(data, config, settings, progress=progress)
-
-
-def rts_hydro(
-    data: SensorData, config: Config, options: EstimatorOptions, *, progress: Progress | None = None
-) -> Estimate:
-    """The hydrodynamic EKF followed by its RTS smoother."""
-    settings = settings_from_options(FilterKind.HYDRODYNAMIC, True, options)
-    return run_ekf(data, config, settings, progress=progress)
+#: The kinematic EKF (paper section IV.C), with the DVL by default.
+ekf_kinematic = RegisteredEkf(FilterKind.KINEMATIC, smooth=False)
+#: The hydrodynamic EKF (paper section IV), without the DVL by default.
+ekf_hydro = RegisteredEkf(FilterKind.HYDRODYNAMIC, smooth=False)
+#: The kinematic EKF followed by its RTS smoother.
+rts_kinematic = RegisteredEkf(FilterKind.KINEMATIC, smooth=True)
+#: The hydrodynamic EKF followed by its RTS smoother.
+rts_hydro = RegisteredEkf(FilterKind.HYDRODYNAMIC, smooth=True)
