@@ -7,9 +7,12 @@ which reports its CPU time, microseconds per filter epoch, the real-time factor
 and the memory the estimator added: the peak resident set during the run (Linux
 ``VmHWM``, reset after loading the data) minus the resident set before it. For
 the RTS smoothers the table also gives what storing every epoch's covariances and
-Jacobians would take instead of the checkpoints.
+Jacobians would take instead of the checkpoints. Before the timed runs every
+estimator runs once on 5 s of the survey, so that numba's cache holds the compiled
+kernels (their compilation, or loading, is reported on its own); ``--repeat N``
+runs each estimator in N fresh processes and keeps the fastest.
 
-    python scripts/bench_ekf.py --duration 3600
+    python scripts/bench_ekf.py --duration 3600 --repeat 2
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3600.0, help="survey length, s")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=1, help="processes per estimator (best)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--data", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -71,8 +75,16 @@ def main() -> None:
         worker(args.worker, args.data)
         return
 
+    from smoother.ekf.estimators import EkfSettings, FilterKind, run_ekf
     from smoother.simulate import run_scenario
 
+    short = run_scenario("survey", seed=args.seed, duration_s=5.0)
+    started = time.perf_counter()
+    for kind in FilterKind:
+        for smooth in (False, True):
+            run_ekf(short.sensor_data, short.config, EkfSettings(kind=kind, smooth=smooth))
+    warm_up_s = time.perf_counter() - started
+    print(f"kernels compiled or loaded from the cache, and a 5 s run: {warm_up_s:.1f} s")
     started = time.perf_counter()
     sim = run_scenario("survey", seed=args.seed, duration_s=args.duration)
     print(f"survey of {args.duration:.0f} s simulated in {time.perf_counter() - started:.0f} s")
@@ -83,14 +95,21 @@ def main() -> None:
         del sim
         rows = []
         for name in ESTIMATORS:
-            out = subprocess.run(
-                [sys.executable, __file__, "--worker", name, "--data", str(data_path)],
-                check=True,
-                capture_output=True,
-                text=True,
-                env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
-            )
-            rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+            runs = [
+                json.loads(
+                    subprocess.run(
+                        [sys.executable, __file__, "--worker", name, "--data", str(data_path)],
+                        check=True,
+                        capture_output=True,
+                        text=True,
+                        env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+                    )
+                    .stdout.strip()
+                    .splitlines()[-1]
+                )
+                for _ in range(args.repeat)
+            ]
+            rows.append(min(runs, key=lambda run: float(run["cpu_s"])))
     print(f"\nresident set after loading the data: {rows[0]['rss_before_mb']:.0f} MB\n")
     print(
         "| estimator | epochs | CPU time [s] | per epoch [us] | real-time factor | "

@@ -46,6 +46,7 @@ exact derivatives of what is evaluated; for a unit ``q`` it is the rotation.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -53,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from factors.surge import SurgeParameters
+from smoother.compiled import compiled
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
 from smoother.rotations import quat_omega_matrix, quat_wxyz_to_R, quat_wxyz_to_R_d_q, skew
@@ -190,7 +192,6 @@ class HydrodynamicModel:
             [(self.M_inv @ self._coriolis_force_jacobian(e)).ravel() for e in np.eye(6)]
         )
         self._M_inv_linear_damping = self.M_inv @ (np.diag(self._linear) + self._coupling)
-        self._coupled = bool(np.any(self._coupling))
 
     def coriolis(self, nu_r: FloatArray) -> FloatArray:
         """``C(nu) = [[0, -S(a)], [-S(a), -S(b)]]``, ``a = M11 nu1 + M12 nu2``,
@@ -276,52 +277,24 @@ class HydrodynamicModel:
         ``T_k`` built once; ``d(D(nu) nu)/d nu = diag(d_l + 2 d_q |nu| s) + D_coupling``
         with ``s = 1 + k_s |v_r|`` (plus the speed gain's outer product);
         ``dz_b/dq`` is the third row of ``d R(q)/d q``. Equal to the separate
-        methods up to rounding.
+        methods up to rounding. Compiled (:mod:`smoother.compiled`): a filter evaluates it
+        at every step.
         """
-        nu = np.asarray(nu_r, dtype=float)
-        ab = self._M_sym @ nu
-        v0, v1, v2, w0, w1, w2 = nu.tolist()
-        a0, a1, a2, b0, b1, b2 = ab.tolist()
-        qw, qx, qy, qz = np.asarray(q_nb_wxyz, dtype=float).tolist()
-        # C(nu) nu = [w x a; v x a + w x b]
-        coriolis = np.array(
-            [
-                w1 * a2 - w2 * a1,
-                w2 * a0 - w0 * a2,
-                w0 * a1 - w1 * a0,
-                v1 * a2 - v2 * a1 + w1 * b2 - w2 * b1,
-                v2 * a0 - v0 * a2 + w2 * b0 - w0 * b2,
-                v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0,
-            ]
+        nu_dot, D_nudot_nu, D_nudot_q = _nu_dot_linearisation(
+            np.asarray(nu_r, dtype=float),
+            np.asarray(q_nb_wxyz, dtype=float),
+            np.asarray(tau, dtype=float),
+            self._M_sym,
+            self.M_inv,
+            self._M_inv_G,
+            self._linear,
+            self._quadratic,
+            self._coupling,
+            self._speed_gain,
+            self._M_inv_coriolis_rate,
+            self._M_inv_linear_damping,
         )
-        speed = float(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
-        scale = 1.0 + self._speed_gain * speed
-        quadratic = self._quadratic * np.abs(nu)
-        down_b = np.array(
-            [2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)]
-        )
-        rhs = np.asarray(tau, dtype=float) - coriolis - (self._linear + quadratic * scale) * nu
-        if self._coupled:
-            rhs = rhs - self._coupling @ nu
-        nu_dot = self.M_inv @ rhs + self._M_inv_G @ down_b
-        # -M^-1 (d(C nu)/d nu + D_coupling + diag(d_l) + diag(2 d_q |nu| s))
-        D_nudot_nu = (nu @ self._M_inv_coriolis_rate).reshape(6, 6)
-        D_nudot_nu += self._M_inv_linear_damping
-        D_nudot_nu += self.M_inv * (2.0 * scale * quadratic)
-        if self._speed_gain > 0.0 and speed > 0.0:
-            D_scale_nu = np.zeros(6)
-            D_scale_nu[:3] = self._speed_gain * nu[:3] / speed
-            D_nudot_nu += np.outer(self.M_inv @ (quadratic * nu), D_scale_nu)
-        D_z_q = np.array(
-            [
-                [-2.0 * qy, 2.0 * qz, -2.0 * qw, 2.0 * qx],
-                [2.0 * qx, 2.0 * qw, 2.0 * qz, 2.0 * qy],
-                [0.0, -4.0 * qx, -4.0 * qy, 0.0],
-            ]
-        )
-        return NuDotLinearisation(
-            nu_dot=nu_dot, D_nudot_nu=-D_nudot_nu, D_nudot_q=self._M_inv_G @ D_z_q
-        )
+        return NuDotLinearisation(nu_dot=nu_dot, D_nudot_nu=D_nudot_nu, D_nudot_q=D_nudot_q)
 
     def surge_parameters(self) -> SurgeParameters:
         """The decoupled surge model used by the smoother's surge factor."""
@@ -474,3 +447,80 @@ def _validate_vehicle(vehicle: Vehicle) -> None:
             f"{where}: linear_damping and quadratic_damping are positive magnitudes "
             "(-X_u, -X_u|u|, ...); make every entry >= 0"
         )
+
+
+@compiled
+def _nu_dot_linearisation(  # noqa: PLR0917 (a numba kernel: positional arguments only)
+    nu: FloatArray,
+    q: FloatArray,
+    tau: FloatArray,
+    M_sym: FloatArray,
+    M_inv: FloatArray,
+    M_inv_G: FloatArray,
+    linear: FloatArray,
+    quadratic: FloatArray,
+    coupling: FloatArray,
+    speed_gain: float,
+    M_inv_coriolis_rate: FloatArray,
+    M_inv_linear_damping: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The arithmetic of :meth:`HydrodynamicModel.nu_dot_and_jacobians` (loops: the 6x6
+    products are too small for BLAS to pay)."""
+    v0, v1, v2, w0, w1, w2 = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    ab = np.zeros(6)
+    for i in range(6):
+        for j in range(6):
+            ab[i] += M_sym[i, j] * nu[j]
+    a0, a1, a2, b0, b1, b2 = ab[0], ab[1], ab[2], ab[3], ab[4], ab[5]
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    # C(nu) nu = [w x a; v x a + w x b]
+    coriolis = np.empty(6)
+    coriolis[0] = w1 * a2 - w2 * a1
+    coriolis[1] = w2 * a0 - w0 * a2
+    coriolis[2] = w0 * a1 - w1 * a0
+    coriolis[3] = v1 * a2 - v2 * a1 + w1 * b2 - w2 * b1
+    coriolis[4] = v2 * a0 - v0 * a2 + w2 * b0 - w0 * b2
+    coriolis[5] = v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0
+    speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    scale = 1.0 + speed_gain * speed
+    down_b = np.empty(3)
+    down_b[0] = 2.0 * (qx * qz - qw * qy)
+    down_b[1] = 2.0 * (qy * qz + qw * qx)
+    down_b[2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    quadratic_abs = np.empty(6)
+    rhs = np.empty(6)
+    for i in range(6):
+        quadratic_abs[i] = quadratic[i] * abs(nu[i])
+        rhs[i] = tau[i] - coriolis[i] - (linear[i] + quadratic_abs[i] * scale) * nu[i]
+        for j in range(6):
+            rhs[i] -= coupling[i, j] * nu[j]
+    nu_dot = np.zeros(6)
+    damping = np.zeros(6)  # M^-1 (d_q |nu| nu), for the speed gain
+    # -M^-1 (d(C nu)/d nu + D_coupling + diag(d_l) + diag(2 d_q |nu| s)), with
+    # M^-1 d(C nu)/d nu = sum_k nu_k T_k (the rows of M_inv_coriolis_rate)
+    D_nudot_nu = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            nu_dot[i] += M_inv[i, j] * rhs[j]
+            damping[i] += M_inv[i, j] * quadratic_abs[j] * nu[j]
+            value = M_inv_linear_damping[i, j] + M_inv[i, j] * (2.0 * scale * quadratic_abs[j])
+            for k in range(6):
+                value += nu[k] * M_inv_coriolis_rate[k, 6 * i + j]
+            D_nudot_nu[i, j] = -value
+        for j in range(3):
+            nu_dot[i] += M_inv_G[i, j] * down_b[j]
+    if speed_gain > 0.0 and speed > 0.0:
+        for i in range(6):
+            for j in range(3):
+                D_nudot_nu[i, j] -= damping[i] * speed_gain * nu[j] / speed
+    # d z_b / d q: the third row of d R(q) / d q
+    D_z_q = np.empty((3, 4))
+    D_z_q[0, 0], D_z_q[0, 1], D_z_q[0, 2], D_z_q[0, 3] = -2.0 * qy, 2.0 * qz, -2.0 * qw, 2.0 * qx
+    D_z_q[1, 0], D_z_q[1, 1], D_z_q[1, 2], D_z_q[1, 3] = 2.0 * qx, 2.0 * qw, 2.0 * qz, 2.0 * qy
+    D_z_q[2, 0], D_z_q[2, 1], D_z_q[2, 2], D_z_q[2, 3] = 0.0, -4.0 * qx, -4.0 * qy, 0.0
+    D_nudot_q = np.zeros((6, 4))
+    for i in range(6):
+        for j in range(4):
+            for k in range(3):
+                D_nudot_q[i, j] += M_inv_G[i, k] * D_z_q[k, j]
+    return nu_dot, D_nudot_nu, D_nudot_q

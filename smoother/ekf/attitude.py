@@ -19,22 +19,12 @@ Attitude errors are reported as a body-frame rotation vector ``dtheta_b``:
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.ekf import kernels
+
 FloatArray = NDArray[np.float64]
-
-_EYE4 = np.eye(4)
-
-
-def cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """``a x b`` for 3-vectors (a lean replacement for ``np.cross`` in per-step code)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def skew3(a: FloatArray) -> FloatArray:
@@ -43,87 +33,29 @@ def skew3(a: FloatArray) -> FloatArray:
     return np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
 
 
-def rotation_entries(w: float, x: float, y: float, z: float) -> list[float]:
-    """The nine entries (row-major) of the polynomial ``R(q)``."""
-    return [
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    ]
-
-
-def rotate_entries(q: Sequence[float], v: Sequence[float], sign: float) -> list[float]:
-    """``R(q) v`` (``sign = 1``) or ``R(q)^T v`` (``sign = -1``):
-    ``v + 2 sign w (u x v) + 2 u x (u x v)`` with ``q = [w, u]``, ``u = [x, y, z]``."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    ddx, ddy, ddz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
-    s = 2.0 * sign * w
-    return [vx + s * cx + 2.0 * ddx, vy + s * cy + 2.0 * ddy, vz + s * cz + 2.0 * ddz]
-
-
-def d_rotate_entries(q: Sequence[float], v: Sequence[float], sign: float) -> list[float]:
-    """``d/dq`` of :func:`rotate_entries`, (3, 4) row-major.
-
-    ``d/dw = 2 sign (u x v)``; ``d/du = -2 sign w S(v) + 2 (u v^T + (u.v) I - 2 v u^T)``.
-    """
-    w, x, y, z = q
-    vx, vy, vz = v
-    udotv = x * vx + y * vy + z * vz
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    s = 2.0 * sign * w
-    t = 2.0 * sign
-    return [
-        t * cx,
-        2.0 * (udotv - x * vx),
-        2.0 * (x * vy - 2.0 * vx * y) + s * vz,
-        2.0 * (x * vz - 2.0 * vx * z) - s * vy,
-        t * cy,
-        2.0 * (y * vx - 2.0 * vy * x) - s * vz,
-        2.0 * (udotv - y * vy),
-        2.0 * (y * vz - 2.0 * vy * z) + s * vx,
-        t * cz,
-        2.0 * (z * vx - 2.0 * vz * x) + s * vy,
-        2.0 * (z * vy - 2.0 * vz * y) - s * vx,
-        2.0 * (udotv - z * vz),
-    ]
-
-
 def rotation_matrix(q_wxyz: FloatArray) -> FloatArray:
     """``R(q) = I + 2 w S(u) + 2 S(u)^2`` without normalisation (= R_nb for unit q)."""
-    return np.array(rotation_entries(*q_wxyz.tolist())).reshape(3, 3)
+    return kernels.rotation(np.ascontiguousarray(q_wxyz, dtype=float))
 
 
 def d_rotate_d_q(q_wxyz: FloatArray, v_b: FloatArray) -> FloatArray:
     """``d (R(q) v_b) / d q_wxyz``, shape (3, 4) (body vector into NED)."""
-    return np.array(d_rotate_entries(q_wxyz.tolist(), v_b.tolist(), 1.0)).reshape(3, 4)
+    return kernels.d_rotate(
+        np.ascontiguousarray(q_wxyz, dtype=float), np.ascontiguousarray(v_b, dtype=float), 1.0
+    )
 
 
 def d_rotate_inverse_d_q(q_wxyz: FloatArray, v_n: FloatArray) -> FloatArray:
     """``d (R(q)^T v_n) / d q_wxyz``, shape (3, 4) (NED vector into body)."""
-    return np.array(d_rotate_entries(q_wxyz.tolist(), v_n.tolist(), -1.0)).reshape(3, 4)
+    return kernels.d_rotate(
+        np.ascontiguousarray(q_wxyz, dtype=float), np.ascontiguousarray(v_n, dtype=float), -1.0
+    )
 
 
 def quat_rate_matrix(q_wxyz: FloatArray) -> FloatArray:
     """``W(q)`` (4, 3) with ``S(omega) q = W(q) omega = q (x) [0, omega]`` (paper eq. 28)."""
     w, x, y, z = q_wxyz.tolist()
     return np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
-
-
-def normalisation_jacobian(q_wxyz: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``q / |q|`` and its Jacobian ``(I - q_hat q_hat^T) / |q|`` (4, 4)."""
-    n = math.sqrt(float(q_wxyz @ q_wxyz))
-    q_hat = q_wxyz / n
-    J = _EYE4 - q_hat[:, None] * q_hat
-    J /= n
-    return q_hat, J
 
 
 def quat_covariance_from_rotvec(q_wxyz: FloatArray, cov_theta_b: FloatArray) -> FloatArray:

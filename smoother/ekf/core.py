@@ -36,9 +36,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
-from smoother.ekf.attitude import normalisation_jacobian
+from smoother.ekf import kernels
 from smoother.ekf.layout import StateLayout
 from smoother.errors import EstimationError
 
@@ -81,23 +80,15 @@ class Prediction(NamedTuple):
 
 def normalise_quaternion(x: FloatArray, P: FloatArray, q: slice) -> None:
     """Normalise the quaternion of ``x`` in place and map ``P`` through the Jacobian."""
-    q_hat, J = normalisation_jacobian(x[q])
-    x[q] = q_hat
-    P[q, :] = J @ P[q, :]
-    P[:, q] = P[:, q] @ J
+    kernels.normalise(x, P, q.start)
 
 
 def _euler_step(
     model: ProcessModel, x: FloatArray, P: FloatArray, tau_b: FloatArray | None, dt: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """One normalised model step: ``(x, F P F^T + Q, F)``, ``F`` through the normalisation."""
-    q = model.layout.q
     x_raw, F = model.step(x, tau_b, dt)
-    q_hat, J = normalisation_jacobian(x_raw[q])
-    x_raw[q] = q_hat
-    F[q] = np.dot(J, F[q])
-    P_next = np.dot(np.dot(F, P), F.T)
-    P_next += model.noise(dt)
+    P_next = kernels.propagate(x_raw, F, P, model.noise(dt), model.layout.q.start)
     return x_raw, P_next, F
 
 
@@ -153,12 +144,11 @@ class UpdateResult(NamedTuple):
 
 
 class _Structure(NamedTuple):
-    """Row layout of a stack of blocks: starts, sizes and a block-diagonal mask."""
+    """Row layout of a stack of blocks: starts, sizes, bounds (starts and total) and total."""
 
     starts: list[int]
     sizes: tuple[int, ...]
-    mask: FloatArray
-    offsets: NDArray[np.intp]
+    bounds: NDArray[np.int64]
     total: int
 
 
@@ -170,34 +160,17 @@ def _structure(sizes: tuple[int, ...]) -> _Structure:
     if found is None:
         offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.intp)
         m = int(sum(sizes))
-        mask = np.zeros((m, m))
-        for start, size in zip(offsets.tolist(), sizes, strict=True):
-            mask[start : start + size, start : start + size] = 1.0
-        found = _Structure(offsets.tolist(), sizes, mask, offsets, m)
+        bounds = np.r_[offsets, m].astype(np.int64)
+        found = _Structure(offsets.tolist(), sizes, bounds, m)
         _STRUCTURES[sizes] = found
     return found
 
 
-_IDENTITIES: dict[int, FloatArray] = {}
-
-
-def _identity(n: int) -> FloatArray:
-    eye = _IDENTITIES.get(n)
-    if eye is None:
-        eye = _IDENTITIES[n] = np.eye(n)
-    return eye
-
-
-def solve_spd(S: FloatArray, B: FloatArray) -> FloatArray:
-    """``S^-1 B`` for a symmetric positive definite ``S`` (LAPACK dposv)."""
-    _, solution, info = lapack.dposv(S, B)
-    if info != 0:
-        raise EstimationError(
-            "an innovation covariance is not positive definite "
-            "(a sensor noise of zero, or a diverged filter)"
-        )
-    result: FloatArray = solution
-    return result
+#: The message of an update whose innovation covariance has no Cholesky factor.
+NOT_POSITIVE_DEFINITE = (
+    "an innovation covariance is not positive definite (a sensor noise of zero, or a diverged "
+    "filter)"
+)
 
 
 def stack_noise(blocks: Sequence[MeasurementBlock]) -> FloatArray:
@@ -221,7 +194,8 @@ def measurement_update(
     """Eq. 37 for the stacked blocks (same time stamp), with per-block gating.
 
     ``R_stacked``: the block-diagonal ``R`` of ``blocks`` when the caller keeps it
-    (it is built from the blocks otherwise).
+    (it is built from the blocks otherwise). The arithmetic is
+    :func:`smoother.ekf.kernels.stacked_update`.
 
     After the update only ``x``'s quaternion is normalised: the update moves it
     tangentially to first order (the gain has no radial component because the
@@ -232,6 +206,7 @@ def measurement_update(
         block = blocks[0]
         H, r, R = block.H, block.y - block.h, block.R
         structure = _structure((r.shape[0],))
+        gates = _gate_array([block.gate])
     else:
         structure = _structure(tuple([b.y.shape[0] for b in blocks]))
         H = np.concatenate([b.H for b in blocks])
@@ -239,41 +214,18 @@ def measurement_update(
         y_and_h = np.concatenate([b.y for b in blocks] + [b.h for b in blocks])
         r = y_and_h[:m] - y_and_h[m:]
         R = stack_noise(blocks) if R_stacked is None else R_stacked
-    HP = np.dot(H, P)
-    S = np.dot(HP, H.T)
-    S += R
-    # the block-diagonal part of S: one solve gives every block's S_bb^-1 r_b
-    w = solve_spd(S if len(blocks) == 1 else S * structure.mask, r)
-    nis: list[float] = np.add.reduceat(r * w, structure.offsets).tolist()
-    sigma = np.sqrt(S.diagonal())
-    accepted = [b.gate is None or v <= b.gate for b, v in zip(blocks, nis, strict=True)]
-    if not all(accepted):
-        if not any(accepted):
-            return UpdateResult(x, P, r, sigma, structure.starts, nis, accepted)
-        rows = np.concatenate(
-            [
-                np.arange(start, start + size)
-                for start, size, ok in zip(structure.starts, structure.sizes, accepted, strict=True)
-                if ok
-            ]
-        )
-        H, R, HP = H[rows], R[np.ix_(rows, rows)], HP[rows]
-        S = S[np.ix_(rows, rows)]
-        r_used = r[rows]
-    else:
-        r_used = r
-    K_T = solve_spd(S, HP)  # K^T = S^-1 H P
-    x_post = x + np.dot(r_used, K_T)
-    K = K_T.T
-    if form is CovarianceForm.JOSEPH:
-        A = np.dot(K, H)
-        np.subtract(_identity(layout.n), A, out=A)  # A = I - K H
-        P_update = np.dot(np.dot(A, P), A.T)
-        P_update += np.dot(np.dot(K, R), K_T)
-    else:
-        P_update = P - np.dot(K, HP)
-    P_post = P_update + P_update.T
-    P_post *= 0.5
-    q_post = x_post[layout.q]
-    q_post /= math.sqrt(float(q_post @ q_post))
-    return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis, accepted)
+        gates = _gate_array([b.gate for b in blocks])
+    x_post, P_post, sigma, nis, accepted, ok = kernels.stacked_update(
+        x, P, H, r, R, structure.bounds, gates, form is CovarianceForm.JOSEPH, layout.q.start
+    )
+    if not ok:
+        raise EstimationError(NOT_POSITIVE_DEFINITE)
+    accepted_list: list[bool] = accepted.tolist()
+    if not any(accepted_list):
+        x_post, P_post = x, P
+    return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis.tolist(), accepted_list)
+
+
+def _gate_array(gates: list[float | None]) -> FloatArray:
+    """The gates as the kernel takes them: ``inf`` for an ungated block."""
+    return np.array([math.inf if g is None else g for g in gates])

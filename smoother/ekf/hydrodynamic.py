@@ -39,16 +39,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother.ekf.attitude import d_rotate_entries, rotation_entries
+from smoother.ekf import kernels
 from smoother.ekf.layout import StateLayout, hydrodynamic_layout
 from smoother.ekf.memo import NoiseCache
-from smoother.ekf.scatter import BlockScatter
 from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
 
 
-#: The block order the scalar arithmetic of :meth:`HydrodynamicProcess.step` relies on.
+#: The block order :func:`smoother.ekf.kernels.hydrodynamic_step` relies on.
 HYDRODYNAMIC_ORDER = ("p_n", "q_nb_wxyz", "v_b", "omega_b", "a_b", "alpha_b")
 
 
@@ -97,26 +96,9 @@ class HydrodynamicProcess:
         self._Q_const[acc, nu] = Q_c
         self._Q_inv_dt = np.zeros((lay.n, lay.n))
         self._Q_inv_dt[acc, acc] = Q_c
-        self._acc = acc
         self._noise = NoiseCache(lambda dt: dt * self._Q_dt + self._Q_const + self._Q_inv_dt / dt)
-        base = np.eye(lay.n)
-        base[acc, acc] = 0.0
-        self._F = BlockScatter(
-            base,
-            [
-                (lay.p, lay.q),
-                (lay.p, lay.v),
-                (lay.q, lay.q),
-                (lay.q, lay.omega),
-                (lay.a, slice(lay.v.start, lay.omega.stop)),
-            ],
-        )
-        self._kinematic = slice(0, lay.omega.stop)
-        self._propagated = slice(0, lay.alpha.stop)
         self._zero_tau = np.zeros(6)
         self._nu = nu
-        self._dynamic_rows = slice(nu.start, acc.stop)
-        self._dynamic_cols = slice(lay.q.start, nu.stop)
         self.noise_model = noise
 
     @property
@@ -134,53 +116,11 @@ class HydrodynamicProcess:
         ``d acc/d(q, nu) = d nu_dot/d(q, nu)`` plus ``d(omega x v)/d(v, omega) =
         [S(omega), -S(v)]`` in the ``a_b`` rows; ``d acc/d acc = 0``.
         """
-        lay = self._layout
         tau = self._zero_tau if tau_b is None else tau_b
-        nu = x[self._nu]
-        q = x[lay.q]
-        nu_dot, D_nudot_nu, D_nudot_q = self.model.nu_dot_and_jacobians(nu, q, tau)
-        px, py, pz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz = x[self._kinematic].tolist()
-        du, dv, dw, dp, dq, dr = nu_dot.tolist()
-        R = rotation_entries(qw, qx, qy, qz)
-        h = 0.5 * dt
-        x_next = x.copy()
-        x_next[self._propagated] = [
-            px + dt * (R[0] * vx + R[1] * vy + R[2] * vz),
-            py + dt * (R[3] * vx + R[4] * vy + R[5] * vz),
-            pz + dt * (R[6] * vx + R[7] * vy + R[8] * vz),
-            qw + h * (-qx * wx - qy * wy - qz * wz),
-            qx + h * (qw * wx - qz * wy + qy * wz),
-            qy + h * (qz * wx + qw * wy - qx * wz),
-            qz + h * (-qy * wx + qx * wy + qw * wz),
-            vx + dt * du,
-            vy + dt * dv,
-            vz + dt * dw,
-            wx + dt * dp,
-            wy + dt * dq,
-            wz + dt * dr,
-            du + (wy * vz - wz * vy),
-            dv + (wz * vx - wx * vz),
-            dw + (wx * vy - wy * vx),
-            dp,
-            dq,
-            dr,
-        ]
-        hx, hy, hz = h * wx, h * wy, h * wz
-        F = self._F.fill(
-            [dt * d for d in d_rotate_entries((qw, qx, qy, qz), (vx, vy, vz), 1.0)]
-            + [dt * r for r in R]
-            + [1.0, -hx, -hy, -hz, hx, 1.0, hz, -hy, hy, -hz, 1.0, hx, hz, hy, -hx, 1.0]
-            + [-h * qx, -h * qy, -h * qz, h * qw, -h * qz, h * qy]
-            + [h * qz, h * qw, -h * qx, -h * qy, h * qx, h * qw]
-            # d(omega x v)/dv = S(omega), d(omega x v)/domega = -S(v), in the a_b rows
-            + [0.0, -wz, wy, 0.0, vz, -vy, wz, 0.0, -wx, -vz, 0.0, vx]
-            + [-wy, wx, 0.0, vy, -vx, 0.0]
+        nu_dot, D_nudot_nu, D_nudot_q = self.model.nu_dot_and_jacobians(
+            x[self._nu], x[self._layout.q], tau
         )
-        # rows [nu, acc], columns [q, nu] (contiguous in the hydrodynamic order), on top of
-        # the identity of d nu/d nu and the omega x v block
-        D = np.concatenate((D_nudot_q, D_nudot_nu), axis=1)
-        F[self._dynamic_rows, self._dynamic_cols] += np.concatenate((dt * D, D))
-        return x_next, F
+        return kernels.hydrodynamic_step(x, dt, nu_dot, D_nudot_nu, D_nudot_q)
 
     def noise(self, dt: float) -> FloatArray:
         """``Q_D`` over ``dt`` (see the module docstring), read-only (kept for the recurring

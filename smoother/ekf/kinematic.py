@@ -25,10 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother.ekf.attitude import d_rotate_entries, rotation_entries
+from smoother.ekf import kernels
 from smoother.ekf.layout import StateLayout, kinematic_layout
 from smoother.ekf.memo import NoiseCache
-from smoother.ekf.scatter import BlockScatter
 
 FloatArray = NDArray[np.float64]
 
@@ -49,7 +48,7 @@ class KinematicNoise:
 
 
 class KinematicModel:
-    """Eq. 29 with its analytic Jacobian (eq. 38), in scalar arithmetic for speed."""
+    """Eq. 29 with its analytic Jacobian (eq. 38), compiled (:func:`kernels.kinematic_step`)."""
 
     def __init__(self, noise: KinematicNoise, *, extended: bool) -> None:
         self._layout = kinematic_layout(extended=extended)
@@ -62,21 +61,6 @@ class KinematicModel:
             density[lay.b_a] = noise.accel_bias_random_walk**2
         self._Q_per_s = np.diag(density)
         self._noise = NoiseCache(lambda dt: dt * self._Q_per_s)
-        self._F = BlockScatter(
-            np.eye(lay.n),
-            [
-                (lay.p, lay.v),
-                (lay.p, lay.q),
-                (lay.v, lay.v),
-                (lay.v, lay.a),
-                (lay.v, lay.omega),
-                (lay.a, lay.a),
-                (lay.a, lay.omega),
-                (lay.q, lay.q),
-                (lay.q, lay.omega),
-            ],
-        )
-        self._kinematic = slice(0, lay.omega.stop)
         self.noise_model = noise
 
     @property
@@ -94,44 +78,7 @@ class KinematicModel:
         ``da/domega = T S(a)``, ``dq/dq = I + T/2 S(omega)`` (eq. 28),
         ``dq/domega = T/2 W(q)``; the rest is the identity.
         """
-        px, py, pz, vx, vy, vz, ax, ay, az, qw, qx, qy, qz, wx, wy, wz = x[self._kinematic].tolist()
-        R = rotation_entries(qw, qx, qy, qz)
-        h = 0.5 * dt
-        x_next = x.copy()
-        x_next[self._kinematic] = [
-            px + dt * (R[0] * vx + R[1] * vy + R[2] * vz),
-            py + dt * (R[3] * vx + R[4] * vy + R[5] * vz),
-            pz + dt * (R[6] * vx + R[7] * vy + R[8] * vz),
-            vx + dt * (ax - (wy * vz - wz * vy)),
-            vy + dt * (ay - (wz * vx - wx * vz)),
-            vz + dt * (az - (wx * vy - wy * vx)),
-            ax - dt * (wy * az - wz * ay),
-            ay - dt * (wz * ax - wx * az),
-            az - dt * (wx * ay - wy * ax),
-            qw + h * (-qx * wx - qy * wy - qz * wz),
-            qx + h * (qw * wx - qz * wy + qy * wz),
-            qy + h * (qz * wx + qw * wy - qx * wz),
-            qz + h * (-qy * wx + qx * wy + qw * wz),
-            wx,
-            wy,
-            wz,
-        ]
-        tx, ty, tz = dt * wx, dt * wy, dt * wz
-        i_minus_t_s_omega = [1.0, tz, -ty, -tz, 1.0, tx, ty, -tx, 1.0]
-        hx, hy, hz = h * wx, h * wy, h * wz
-        F = self._F.fill(
-            [dt * r for r in R]
-            + [dt * d for d in d_rotate_entries((qw, qx, qy, qz), (vx, vy, vz), 1.0)]
-            + i_minus_t_s_omega
-            + [dt, 0.0, 0.0, 0.0, dt, 0.0, 0.0, 0.0, dt]
-            + [0.0, -dt * vz, dt * vy, dt * vz, 0.0, -dt * vx, -dt * vy, dt * vx, 0.0]
-            + i_minus_t_s_omega
-            + [0.0, -dt * az, dt * ay, dt * az, 0.0, -dt * ax, -dt * ay, dt * ax, 0.0]
-            + [1.0, -hx, -hy, -hz, hx, 1.0, hz, -hy, hy, -hz, 1.0, hx, hz, hy, -hx, 1.0]
-            + [-h * qx, -h * qy, -h * qz, h * qw, -h * qz, h * qy]
-            + [h * qz, h * qw, -h * qx, -h * qy, h * qx, h * qw]
-        )
-        return x_next, F
+        return kernels.kinematic_step(x, dt)
 
     def noise(self, dt: float) -> FloatArray:
         """``Q_D = T Q`` (paper section IV.B), read-only (kept for the recurring ``T``)."""

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
-from smoother.ekf.attitude import d_rotate_entries, rotate_entries, skew3
+from smoother.ekf import kernels
+from smoother.ekf.attitude import skew3
 from smoother.ekf.layout import StateLayout
 
 FloatArray = NDArray[np.float64]
@@ -42,9 +43,7 @@ class AccelerometerModel:
         self.layout = layout
         self.R_imu_b = spec.mounting.R_s_b.copy()
         self.t_b_imu = np.asarray(spec.mounting.t_b_s, dtype=float).copy()
-        self._t = tuple(self.t_b_imu.tolist())
         self.gravity = float(gravity)
-        self._aligned = bool(np.array_equal(self.R_imu_b, np.eye(3)))  # R_imu_b = I: skip it
         H = np.zeros((3, layout.n))
         H[:, layout.a] = self.R_imu_b
         if layout.alpha is not None:
@@ -53,10 +52,16 @@ class AccelerometerModel:
         if layout.b_a is not None:
             H[:, layout.b_a] = np.eye(3)
         self._H = H
-        self._H_alpha = None if layout.alpha is None else H[:, layout.alpha].copy()
-        # the kinematic order has omega_b right after q_nb_wxyz: one write for both blocks
-        q, omega = layout.q, layout.omega
-        self._q_omega = slice(q.start, omega.stop) if q.stop == omega.start else None
+        self._slots = np.array(
+            [
+                layout.a.start,
+                layout.q.start,
+                layout.omega.start,
+                -1 if layout.alpha is None else layout.alpha.start,
+                -1 if layout.b_a is None else layout.b_a.start,
+            ],
+            dtype=np.int64,
+        )
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (3,) and ``H`` (3, n).
@@ -65,63 +70,9 @@ class AccelerometerModel:
         ``-g z_b``; the centripetal term ``omega x (omega x r) = omega (omega.r) -
         r |omega|^2`` has ``d/domega = omega r^T + (omega.r) I - 2 r omega^T``.
         """
-        lay = self.layout
-        values = x.tolist()
-        a0, a1, a2 = values[lay.a]
-        w, qx, qy, qz = values[lay.q]
-        o0, o1, o2 = values[lay.omega]
-        r0, r1, r2 = self._t
-        g2 = 2.0 * self.gravity
-        o_r = o0 * r0 + o1 * r1 + o2 * r2
-        o_o = o0 * o0 + o1 * o1 + o2 * o2
-        z0, z1, z2 = (
-            2.0 * (qx * qz - w * qy),
-            2.0 * (qy * qz + w * qx),
-            1.0 - 2.0 * (qx * qx + qy * qy),
+        return kernels.accelerometer_prediction(
+            x, self._H, self.R_imu_b, self.t_b_imu, self.gravity, self._slots
         )
-        g = self.gravity
-        # columns: f_b | d f_b / dq (4) | d f_b / domega (3), all in body axes
-        M = np.array(
-            [
-                a0 - g * z0 + o0 * o_r - r0 * o_o,
-                g2 * qy,
-                -g2 * qz,
-                g2 * w,
-                -g2 * qx,
-                o0 * r0 + o_r - 2.0 * r0 * o0,
-                o0 * r1 - 2.0 * r0 * o1,
-                o0 * r2 - 2.0 * r0 * o2,
-                a1 - g * z1 + o1 * o_r - r1 * o_o,
-                -g2 * qx,
-                -g2 * w,
-                -g2 * qz,
-                -g2 * qy,
-                o1 * r0 - 2.0 * r1 * o0,
-                o1 * r1 + o_r - 2.0 * r1 * o1,
-                o1 * r2 - 2.0 * r1 * o2,
-                a2 - g * z2 + o2 * o_r - r2 * o_o,
-                0.0,
-                2.0 * g2 * qx,
-                2.0 * g2 * qy,
-                0.0,
-                o2 * r0 - 2.0 * r2 * o0,
-                o2 * r1 - 2.0 * r2 * o1,
-                o2 * r2 + o_r - 2.0 * r2 * o2,
-            ]
-        ).reshape(3, 8)
-        out = M if self._aligned else self.R_imu_b @ M
-        h = out[:, 0]
-        if lay.alpha is not None and self._H_alpha is not None:
-            h = h + np.dot(self._H_alpha, x[lay.alpha])
-        if lay.b_a is not None:
-            h = h + x[lay.b_a]
-        H = self._H.copy()
-        if self._q_omega is not None:
-            H[:, self._q_omega] = out[:, 1:8]
-        else:
-            H[:, lay.q] = out[:, 1:5]
-            H[:, lay.omega] = out[:, 5:8]
-        return h, H
 
 
 class GyroscopeModel:
@@ -153,11 +104,9 @@ class MagnetometerModel:
     def __init__(self, layout: StateLayout, spec: MagSpec) -> None:
         self.layout = layout
         self.R_mag_b = spec.mounting.R_s_b.copy()
-        self._aligned = bool(np.array_equal(self.R_mag_b, np.eye(3)))  # R_mag_b = I: skip it
         field_n = np.asarray(spec.field_n, dtype=float)
         self.field_norm = float(np.linalg.norm(field_n))
         self.m_hat_n = field_n / self.field_norm
-        self._m_hat_n = tuple(self.m_hat_n.tolist())
         self._soft_iron_inv = np.linalg.inv(np.asarray(spec.soft_iron, dtype=float))
         self._hard_iron = np.asarray(spec.hard_iron, dtype=float)
 
@@ -169,22 +118,7 @@ class MagnetometerModel:
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (3,) and ``H`` (3, n)."""
-        lay = self.layout
-        q = x[lay.q].tolist()
-        m = self._m_hat_n
-        m_b = rotate_entries(q, m, -1.0)
-        D = d_rotate_entries(q, m, -1.0)
-        M = np.array(
-            [
-                *(m_b[0], D[0], D[1], D[2], D[3]),
-                *(m_b[1], D[4], D[5], D[6], D[7]),
-                *(m_b[2], D[8], D[9], D[10], D[11]),
-            ]
-        ).reshape(3, 5)
-        out = M if self._aligned else self.R_mag_b @ M
-        H = np.zeros((3, lay.n))
-        H[:, lay.q] = out[:, 1:5]
-        return out[:, 0], H
+        return kernels.magnetometer_prediction(x, self.R_mag_b, self.m_hat_n, self.layout.q.start)
 
 
 class DvlModel:
@@ -217,27 +151,7 @@ class DepthModel:
     def __init__(self, layout: StateLayout, spec: DepthSpec) -> None:
         self.layout = layout
         self.t_b_depth = np.asarray(spec.mounting.t_b_s, dtype=float).copy()
-        self._t = tuple(self.t_b_depth.tolist())
-        H = np.zeros((1, layout.n))
-        H[0, layout.p.start + 2] = 1.0
-        self._H = H
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``h(x)`` (1,) and ``H`` (1, n): ``p_z + R[2] . t`` and its derivative."""
-        lay = self.layout
-        w, qx, qy, qz = x[lay.q].tolist()
-        t0, t1, t2 = self._t
-        # third row of R(q): [2(xz - wy), 2(yz + wx), 1 - 2(x^2 + y^2)]
-        h = x[lay.p.start + 2] + (
-            2.0 * (qx * qz - w * qy) * t0
-            + 2.0 * (qy * qz + w * qx) * t1
-            + (1.0 - 2.0 * (qx * qx + qy * qy)) * t2
-        )
-        H = self._H.copy()
-        H[0, lay.q] = [
-            2.0 * (-qy * t0 + qx * t1),
-            2.0 * (qz * t0 + w * t1 - 2.0 * qx * t2),
-            2.0 * (-w * t0 + qz * t1 - 2.0 * qy * t2),
-            2.0 * (qx * t0 + qy * t1),
-        ]
-        return np.array([h]), H
+        return kernels.depth_prediction(x, self.t_b_depth, self.layout.p.start, self.layout.q.start)

@@ -27,41 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
-from smoother.ekf.core import normalise_quaternion
-from smoother.ekf.layout import StateLayout
+from smoother.ekf import kernels
 from smoother.ekf.runner import EkfRunner, ForwardRun, Outputs, write_output_row
 from smoother.errors import EstimationError
 
 FloatArray = NDArray[np.float64]
-
-
-def rts_step(
-    layout: StateLayout,
-    *,
-    x_post: FloatArray,
-    P_post: FloatArray,
-    x_pred_next: FloatArray,
-    P_pred_next: FloatArray,
-    F_next: FloatArray,
-    x_smooth_next: FloatArray,
-    P_smooth_next: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """One backward step (see the module docstring): smoothed state and covariance at k."""
-    q = layout.q
-    e_q = x_pred_next[q]
-    A = P_pred_next.copy()
-    A[q, q] += np.multiply.outer(e_q, e_q)
-    _, _, solution, info = lapack.dgesv(A, F_next @ P_post)
-    if info != 0:
-        raise EstimationError("RTS: a predicted covariance is singular (a diverged filter)")
-    C = solution.T
-    x = x_post + C @ (x_smooth_next - x_pred_next)
-    P = P_post + C @ (P_smooth_next - P_pred_next) @ C.T
-    P = 0.5 * (P + P.T)
-    normalise_quaternion(x, P, q)
-    return x, P
 
 
 def smooth(runner: EkfRunner, forward: ForwardRun) -> Outputs:
@@ -85,16 +56,21 @@ def smooth(runner: EkfRunner, forward: ForwardRun) -> Outputs:
             if x_s is None or P_s is None:
                 x_s, P_s = trace.x_post[i].copy(), trace.P_post[i].copy()
             else:
-                x_s, P_s = rts_step(
-                    layout,
-                    x_post=trace.x_post[i],
-                    P_post=trace.P_post[i],
-                    x_pred_next=x_pred_next,
-                    P_pred_next=P_pred_next,
-                    F_next=F_next,
-                    x_smooth_next=x_s,
-                    P_smooth_next=P_s,
-                )
+                try:  # the backward step of the module docstring
+                    x_s, P_s = kernels.rts_step(
+                        trace.x_post[i],
+                        trace.P_post[i],
+                        x_pred_next,
+                        P_pred_next,
+                        F_next,
+                        x_s,
+                        P_s,
+                        layout.q.start,
+                    )
+                except np.linalg.LinAlgError:
+                    raise EstimationError(
+                        "RTS: a predicted covariance is singular (a diverged filter)"
+                    ) from None
             if is_output[start + i]:
                 write_output_row(outputs, output_row, layout, x_s, P_s)
                 output_row -= 1

@@ -34,13 +34,13 @@ from numpy.typing import NDArray
 from scipy.stats import chi2
 
 from smoother.config.model import Config
-from smoother.ekf.attitude import d_rotate_d_q, quat_rate_matrix, rotation_matrix
+from smoother.ekf import kernels
 from smoother.ekf.core import (
+    NOT_POSITIVE_DEFINITE,
     CovarianceForm,
     MeasurementBlock,
     ProcessModel,
     measurement_update,
-    solve_spd,
     stack_noise,
     time_update,
 )
@@ -202,42 +202,19 @@ class Outputs:
         )
 
 
-_VELOCITY_ATTITUDE_INDEX: dict[tuple[int, int], tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
-
-
-def _velocity_attitude_index(layout: StateLayout) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """``np.ix_`` of the ``v_b`` and ``q_nb_wxyz`` components of a layout (kept per layout)."""
-    key = (layout.v.start, layout.q.start)
-    found = _VELOCITY_ATTITUDE_INDEX.get(key)
-    if found is None:
-        idx = np.r_[
-            np.arange(layout.v.start, layout.v.stop), np.arange(layout.q.start, layout.q.stop)
-        ]
-        rows, cols = np.ix_(idx, idx)
-        found = _VELOCITY_ATTITUDE_INDEX[key] = (rows, cols)
-    return found
-
-
 def write_output_row(
     out: Outputs, row: int, layout: StateLayout, x: FloatArray, P: FloatArray
 ) -> None:
-    """Fill output ``row`` from a state and covariance: NED velocity and body attitude error.
-
-    ``v_n = R_nb v_b`` with ``d v_n = R_nb d v_b + d(R v_b)/dq d q``;
-    ``dtheta_b = 2 W(q)^T d q`` (see :mod:`smoother.ekf.attitude`).
-    """
-    q = x[layout.q]
-    v_b = x[layout.v]
-    R_nb = rotation_matrix(q)
-    J = np.concatenate((R_nb, d_rotate_d_q(q, v_b)), axis=1)
-    W = quat_rate_matrix(q)
+    """Fill output ``row`` from a state and covariance: NED velocity and body attitude error
+    (:func:`smoother.ekf.kernels.output_moments`)."""
+    v_n, cov_v_n, cov_theta_b = kernels.output_moments(x, P, layout.v.start, layout.q.start)
     out.p_n[row] = x[layout.p]
-    out.q_nb_wxyz[row] = q
-    out.v_b[row] = v_b
-    out.v_n[row] = R_nb @ v_b
+    out.q_nb_wxyz[row] = x[layout.q]
+    out.v_b[row] = x[layout.v]
+    out.v_n[row] = v_n
     out.cov_p_n[row] = P[layout.p, layout.p]
-    out.cov_v_n[row] = J @ P[_velocity_attitude_index(layout)] @ J.T
-    out.cov_theta_b[row] = 4.0 * W.T @ P[layout.q, layout.q] @ W
+    out.cov_v_n[row] = cov_v_n
+    out.cov_theta_b[row] = cov_theta_b
 
 
 @dataclass
@@ -589,7 +566,7 @@ class EkfRunner:
                         log_rows.append(row)
                         fused_channels.append(channel)
                     elif logs is not None:
-                        _monitor(logs[channel.sensor], row, block, P)
+                        _monitor(logs[channel.sensor], row, block, x, P)
             if blocks:
                 key = tuple(fused_channels)
                 stack = stacks.get(key)
@@ -621,11 +598,23 @@ _FUSED = int(InnovationStatus.FUSED)
 _GATED = int(InnovationStatus.GATED)
 
 
-def _monitor(log: _SensorLog, row: int, block: MeasurementBlock, P_pred: FloatArray) -> None:
-    """Log a measurement that is evaluated against the prediction but not fused."""
+def _monitor(
+    log: _SensorLog, row: int, block: MeasurementBlock, x_pred: FloatArray, P_pred: FloatArray
+) -> None:
+    """Log a measurement that is evaluated against the prediction but not fused: the update
+    kernel with a gate nothing passes gives its innovation's sigma and NIS (and leaves the
+    state as it is)."""
     r = block.y - block.h
-    S = np.dot(np.dot(block.H, P_pred), block.H.T)
-    S += block.R
+    _, _, sigma, nis, _, ok = kernels.stacked_update(
+        x_pred, P_pred, block.H, r, block.R, _ONE_BLOCK[r.shape[0]], _GATE_NOTHING, True, 0
+    )
+    if not ok:
+        raise EstimationError(NOT_POSITIVE_DEFINITE)
     i = row - log.offset
-    log.values[i] = np.concatenate((r, np.sqrt(S.diagonal()), [float(np.dot(r, solve_spd(S, r)))]))
+    log.values[i] = np.concatenate((r, sigma, nis))
     log.status[i] = int(InnovationStatus.MONITORED)
+
+
+#: Row bounds of a single block of 1-3 rows, and a gate that rejects it.
+_ONE_BLOCK = {m: np.array([0, m], dtype=np.int64) for m in (1, 2, 3)}
+_GATE_NOTHING = np.array([-np.inf])

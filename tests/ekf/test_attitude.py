@@ -6,10 +6,8 @@ import numpy as np
 import pytest
 
 from smoother.ekf.attitude import (
-    cross,
     d_rotate_d_q,
     d_rotate_inverse_d_q,
-    normalisation_jacobian,
     quat_covariance_from_rotvec,
     quat_rate_matrix,
     rotation_matrix,
@@ -17,6 +15,9 @@ from smoother.ekf.attitude import (
     rotvec_error_b,
     skew3,
 )
+from smoother.ekf.core import normalise_quaternion
+from smoother.ekf.kernels import output_moments
+from smoother.ekf.layout import hydrodynamic_layout
 from smoother.rotations import (
     R_to_quat_wxyz,
     quat_multiply_wxyz,
@@ -36,7 +37,6 @@ def test_rotation_matches_shared_rotations(seed: int) -> None:
     q = random_quaternion(rng)
     np.testing.assert_allclose(rotation_matrix(q), quat_wxyz_to_R(q), atol=1e-14)
     a, b = rng.standard_normal(3), rng.standard_normal(3)
-    np.testing.assert_allclose(cross(a, b), np.cross(a, b), atol=1e-14)
     np.testing.assert_allclose(skew3(a) @ b, np.cross(a, b), atol=1e-14)
 
 
@@ -67,12 +67,19 @@ def test_quat_rate_matrix_is_eq_28(seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_normalisation_jacobian(seed: int) -> None:
-    q = random_quaternion(np.random.default_rng(seed)) * 1.3
-    q_hat, J = normalisation_jacobian(q)
-    np.testing.assert_allclose(np.linalg.norm(q_hat), 1.0)
-    fd = central_difference(lambda qq: qq / np.linalg.norm(qq), q)
-    np.testing.assert_allclose(J, fd, atol=1e-8)
+def test_normalisation_maps_the_covariance_through_its_jacobian(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    q = random_quaternion(rng) * 1.3
+    x = np.r_[rng.standard_normal(2), q, rng.standard_normal(3)]
+    A = rng.standard_normal((x.shape[0], x.shape[0]))
+    P = A @ A.T
+    J = np.eye(x.shape[0])
+    J[2:6, 2:6] = central_difference(lambda qq: qq / np.linalg.norm(qq), q)
+    x_n, P_n = x.copy(), P.copy()
+    normalise_quaternion(x_n, P_n, slice(2, 6))
+    np.testing.assert_allclose(x_n[2:6], q / np.linalg.norm(q), atol=1e-15)
+    np.testing.assert_allclose(np.delete(x_n, range(2, 6)), np.delete(x, range(2, 6)))
+    np.testing.assert_allclose(P_n, J @ P @ J.T, atol=1e-8)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -94,3 +101,27 @@ def test_rotvec_error_and_covariance_maps(seed: int) -> None:
     np.testing.assert_allclose(rotvec_covariance_from_quat(q, cov_q), cov, atol=1e-12)
     batch = rotvec_error_b(np.stack([q, q]), np.stack([q_true, -q_true]))
     np.testing.assert_allclose(batch, np.stack([dtheta, dtheta]), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_output_moments_against_central_differences(seed: int) -> None:
+    """``v_n = R(q) v_b`` with ``J P J^T`` by differences of ``(v_b, q)``; attitude error
+    covariance ``4 W^T P_qq W``."""
+    rng = np.random.default_rng(seed)
+    lay = hydrodynamic_layout(extended=False)
+    x = rng.standard_normal(lay.n)
+    x[lay.q] = random_quaternion(rng)
+    A = rng.standard_normal((lay.n, lay.n))
+    P = A @ A.T
+    v_n, cov_v_n, cov_theta_b = output_moments(x, P, lay.v.start, lay.q.start)
+    vq = np.r_[np.arange(lay.v.start, lay.v.stop), np.arange(lay.q.start, lay.q.stop)]
+    J = central_difference(lambda z: quat_wxyz_to_R(z[3:] / np.linalg.norm(z[3:])) @ z[:3], x[vq])
+    J_poly = central_difference(lambda z: rotation_matrix(z[3:]) @ z[:3], x[vq])
+    np.testing.assert_allclose(v_n, quat_wxyz_to_R(x[lay.q]) @ x[lay.v], atol=1e-14)
+    # the polynomial rotation's Jacobian: equal to the normalised one on the tangent space
+    np.testing.assert_allclose(cov_v_n, J_poly @ P[np.ix_(vq, vq)] @ J_poly.T, atol=1e-7)
+    tangent = np.eye(7)
+    tangent[3:, 3:] -= np.outer(x[lay.q], x[lay.q])
+    np.testing.assert_allclose(J_poly @ tangent, J @ tangent, atol=1e-7)
+    expected = rotvec_covariance_from_quat(x[lay.q], P[lay.q, lay.q])
+    np.testing.assert_allclose(cov_theta_b, expected, atol=1e-12)

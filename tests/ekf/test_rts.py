@@ -100,12 +100,22 @@ def test_checkpointed_rts_equals_a_stored_epoch_rts_on_a_moving_vehicle(kind: Fi
     forward = runner.forward(initial_state(runner, sim.sensor_data, sim.config, settings))
     smoothed = smooth(runner, forward)
     expected = _stored_epoch_rts(runner, forward)
+    # the hydrodynamic P_k+1|k has condition numbers up to ~7e8 (the acceleration states'
+    # Q_c / T): the LU solve with the rank-one fix and the pseudo-inverse agree to ~3e-9
+    # (states) and ~3e-7 relative (covariances) there
+    loose = 1.0 if kind is FilterKind.KINEMATIC else 10.0
     for name in ("p_n", "q_nb_wxyz", "v_n", "v_b"):
-        np.testing.assert_allclose(getattr(smoothed, name), getattr(expected, name), atol=1e-9)
+        np.testing.assert_allclose(
+            getattr(smoothed, name), getattr(expected, name), atol=1e-9 * loose
+        )
     for name in ("cov_p_n", "cov_v_n", "cov_theta_b"):
         scale = np.max(np.abs(getattr(expected, name)))
         np.testing.assert_allclose(
-            getattr(smoothed, name), getattr(expected, name), atol=1e-8 * scale, err_msg=name
+            getattr(smoothed, name),
+            getattr(expected, name),
+            rtol=1e-7 * loose,
+            atol=1e-8 * scale,
+            err_msg=name,
         )
     trace = runner.rerun(forward.checkpoints[0][1], 0, forward.epochs)
     q = runner.layout.q

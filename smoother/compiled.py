@@ -1,0 +1,29 @@
+"""Compiled numeric kernels: numba's ``njit``, cached on disk, with the function's type kept.
+
+The EKF baselines run about 120 epochs per second of data (a 1 h mission is
+~450 000 epochs), each a few products of 16-25 dimensional matrices. As numpy
+calls those cost their call overhead (0.3-1 us each), not their arithmetic; the
+per-epoch arithmetic is therefore compiled with numba (no Python objects, the
+BLAS of scipy for the products).
+
+Kernels compile on first use and are cached (numba's cache: ``__pycache__``
+next to the module, or the user's cache directory when that is read-only), so
+later processes load them in milliseconds. A kernel may call only kernels of
+its own module: numba invalidates a cached kernel when its own source file
+changes, not when a callee's file does. ``NUMBA_DISABLE_JIT=1`` runs every
+kernel as plain Python (for debugging; much slower).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+
+Function = TypeVar("Function", bound=Callable[..., Any])
+
+
+def compiled(function: Function) -> Function:
+    """``numba.njit(cache=True, nogil=True)``: compiled in nopython mode, without the GIL."""
+    return cast(Function, numba.njit(cache=True, nogil=True)(function))
