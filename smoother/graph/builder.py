@@ -243,13 +243,9 @@ class GraphBuilder:
             Axis.SWAY: self.options.sway_process_noise,
         }
         self.masses_b = np.diag(model.M)[:3].copy()
-        self.axis_scales = {
-            Axis.SURGE: self.options.surge_model_scales,
-            Axis.SWAY: self.options.sway_model_scales,
-        }
-        self.axis_scale_sigmas = {
-            Axis.SURGE: self.options.surge_model_scale_sigmas,
-            Axis.SWAY: self.options.sway_model_scale_sigmas,
+        self.axis_models = {
+            Axis.SURGE: self.options.surge_model,
+            Axis.SWAY: self.options.sway_model,
         }
         self.model_span_start = model_spans(
             self.schedule.t_ns, int(thrusters.t_ns[0]), self.options.model_interval_s
@@ -320,8 +316,8 @@ class GraphBuilder:
         values.insert(keys.bias, gtsam.imuBias.ConstantBias())
         values.insert(keys.current, np.zeros(3))
         for axis, key in self.model_scales_keys().items():
-            identified = np.asarray(self.axis_scales[axis], dtype=float)
-            sigmas = self.axis_scale_sigmas[axis]
+            identified = np.asarray(self.axis_models[axis].scales, dtype=float)
+            sigmas = self.axis_models[axis].sigmas
             scale_noise = gtsam.noiseModel.Diagonal.Sigmas(
                 np.full(2, options.model_scale_prior_sigma) if sigmas is None else np.array(sigmas)
             )
@@ -454,8 +450,8 @@ class GraphBuilder:
                 sigma=self.axis_noise[axis] * math.sqrt(dt_s),
                 axis=axis,
                 scales_key=scales.get(axis),
-                drag_scale=self.axis_scales[axis][0],
-                thrust_scale=self.axis_scales[axis][1],
+                drag_scale=self.axis_models[axis].scales[0],
+                thrust_scale=self.axis_models[axis].scales[1],
                 coriolis=coupling,
                 max_step_s=self.options.model_step_s,
             )

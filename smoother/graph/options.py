@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 
 from factors.noise import RobustSpec
-from smoother.calibration import ModelCalibration
+from smoother.calibration import AxisScales, ModelCalibration
 from smoother.errors import ConfigError
 
 
@@ -21,6 +21,10 @@ class MagFactor(Enum):
 
     DIRECTION = "direction"  # the 3-D field direction: yaw, and roll/pitch through the dip
     YAW = "yaw"  # tilt-compensated yaw only (for a magnetometer whose dip is disturbed)
+
+
+#: The identified model as it is: scales 1, prior sigmas ``model_scale_prior_sigma``.
+IDENTIFIED_MODEL = AxisScales(scales=(1.0, 1.0), sigmas=None)
 
 
 @dataclass(frozen=True)
@@ -63,12 +67,11 @@ class SmootherOptions:
 
     Calibration: ``calibrate_model`` (estimate the drag and thrust scales of the
     surge and sway models, with ``model_scale_prior_sigma``, when DVL reports
-    exist), ``surge_model_scales``, ``sway_model_scales`` (``(drag_scale,
-    thrust_scale)``: the prior mean when calibrating, the values used
-    otherwise; e.g. from the ``calibration.json`` of an earlier mission,
-    :func:`with_model_calibration`), ``surge_model_scale_sigmas``,
-    ``sway_model_scale_sigmas`` (the prior sigmas of those scales when
-    calibrating; ``None``: ``model_scale_prior_sigma`` for both),
+    exist), ``surge_model``, ``sway_model`` (:class:`AxisScales`: ``scales =
+    (drag_scale, thrust_scale)``, the prior mean when calibrating and the values
+    used otherwise, and ``sigmas``, their prior sigmas when calibrating, ``None``
+    for ``model_scale_prior_sigma``; e.g. from the ``calibration.json`` of an
+    earlier mission, :func:`with_model_calibration`),
     ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``).
 
     Priors at the first keyframe: ``initial_position_sigma`` (m, horizontal;
@@ -115,10 +118,8 @@ class SmootherOptions:
     heading_robust: RobustSpec = field(default_factory=RobustSpec.none)
 
     calibrate_model: bool = True
-    surge_model_scales: tuple[float, float] = (1.0, 1.0)
-    sway_model_scales: tuple[float, float] = (1.0, 1.0)
-    surge_model_scale_sigmas: tuple[float, float] | None = None
-    sway_model_scale_sigmas: tuple[float, float] | None = None
+    surge_model: AxisScales = IDENTIFIED_MODEL
+    sway_model: AxisScales = IDENTIFIED_MODEL
     model_scale_prior_sigma: float = 0.3
     calibrate_dvl_scale: bool = True
     dvl_scale_prior_sigma: float = 0.003
@@ -159,20 +160,16 @@ class SmootherOptions:
             raise ConfigError(
                 "smoother options relinearize_skip and batch_max_iterations must be >= 1"
             )
-        for name in (
-            "surge_model_scales",
-            "sway_model_scales",
-            "surge_model_scale_sigmas",
-            "sway_model_scale_sigmas",
-        ):
-            scales = getattr(self, name)
-            if scales is None and name.endswith("_sigmas"):
-                continue
-            if len(scales) != 2 or not all(math.isfinite(s) and s > 0.0 for s in scales):
-                raise ConfigError(
-                    f"smoother option {name} must be (drag_scale, thrust_scale) values, both "
-                    f"positive, got {scales}"
-                )
+        for name in ("surge_model", "sway_model"):
+            model: AxisScales = getattr(self, name)
+            for part, values in (("scales", model.scales), ("sigmas", model.sigmas)):
+                if values is None:
+                    continue
+                if len(values) != 2 or not all(math.isfinite(v) and v > 0.0 for v in values):
+                    raise ConfigError(
+                        f"smoother option {name}.{part} must be (drag_scale, thrust_scale) "
+                        f"values, both positive, got {values}"
+                    )
         for start, end in self.dvl_outages_s:
             if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
                 raise ConfigError(
@@ -190,14 +187,8 @@ def with_model_calibration(
     mean when the scales are calibrated) and, when the file has them, their
     sigmas as the prior sigma; axes missing from it keep ``options``' values.
     """
-    surge = calibration.axes.get("surge")
-    sway = calibration.axes.get("sway")
     return replace(
         options,
-        surge_model_scales=options.surge_model_scales if surge is None else surge.scales,
-        surge_model_scale_sigmas=(
-            options.surge_model_scale_sigmas if surge is None else surge.sigmas
-        ),
-        sway_model_scales=options.sway_model_scales if sway is None else sway.scales,
-        sway_model_scale_sigmas=options.sway_model_scale_sigmas if sway is None else sway.sigmas,
+        surge_model=calibration.axes.get("surge", options.surge_model),
+        sway_model=calibration.axes.get("sway", options.sway_model),
     )

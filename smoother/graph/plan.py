@@ -24,7 +24,7 @@ Decisions (each one recorded as a note in the summary):
   well-posed), i.e. dead reckoning through the water.
 - Model calibration (``calibrate_model``) needs DVL reports: the DVL observes
   the scales directly. Without any, the scales stay at the configured values
-  (``surge_model_scales``, ``sway_model_scales``, e.g. from an earlier
+  (``surge_model.scales``, ``sway_model.scales``, e.g. from an earlier
   mission's calibration): the IMU alone sees the accelerations they produce
   too weakly, and estimating them from it was measured to degrade the
   navigation (0.1 % of the distance with the true model held, 0.5-2.5 % with
@@ -166,8 +166,8 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
         if thrusters is not None:
             notes.append(
                 "no DVL: the model scales are not calibrated; they stay at (drag, thrust) "
-                f"surge {_scales_text(options.surge_model_scales)}, "
-                f"sway {_scales_text(options.sway_model_scales)}"
+                f"surge {_scales_text(options.surge_model.scales)}, "
+                f"sway {_scales_text(options.sway_model.scales)}"
             )
     return SensorPlan(
         t_start_ns=t_start,

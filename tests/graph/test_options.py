@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from smoother.calibration import ModelCalibration, read_calibration
+from smoother.calibration import AxisScales, ModelCalibration, read_calibration
 from smoother.errors import ConfigError
 from smoother.graph.options import SmootherOptions, with_model_calibration
 
@@ -48,14 +48,12 @@ def test_model_scales_come_from_an_earlier_calibration():
     }
     calibration = ModelCalibration.from_mapping(content, source="cal.json")
     options = with_model_calibration(SmootherOptions(), calibration)
-    assert options.surge_model_scales == (1.1, 0.9)
-    assert options.surge_model_scale_sigmas == (0.02, 0.03)
-    assert options.sway_model_scales == (1.0, 1.0)
-    assert options.sway_model_scale_sigmas is None
-    with pytest.raises(ConfigError, match="surge_model_scales must be"):
-        SmootherOptions(surge_model_scales=(1.0, -1.0))
-    with pytest.raises(ConfigError, match="sway_model_scale_sigmas must be"):
-        SmootherOptions(sway_model_scale_sigmas=(0.0, 0.1))
+    assert options.surge_model == AxisScales(scales=(1.1, 0.9), sigmas=(0.02, 0.03))
+    assert options.sway_model == AxisScales(scales=(1.0, 1.0), sigmas=None)
+    with pytest.raises(ConfigError, match=r"surge_model\.scales must be"):
+        SmootherOptions(surge_model=AxisScales(scales=(1.0, -1.0), sigmas=None))
+    with pytest.raises(ConfigError, match=r"sway_model\.sigmas must be"):
+        SmootherOptions(sway_model=AxisScales(scales=(1.0, 1.0), sigmas=(0.0, 0.1)))
 
 
 def test_sigmas_not_computed_leave_the_default_prior():
@@ -66,7 +64,7 @@ def test_sigmas_not_computed_leave_the_default_prior():
         calibration, source="run"
     )
     assert calibration.axes["sway"].sigmas is None
-    assert with_model_calibration(SmootherOptions(), calibration).sway_model_scales == (1.2, 1.0)
+    assert with_model_calibration(SmootherOptions(), calibration).sway_model.scales == (1.2, 1.0)
 
 
 @pytest.mark.parametrize(
