@@ -5,12 +5,14 @@ them: the model steps of :mod:`smoother.ekf.kinematic` (eq. 29) and
 :mod:`smoother.ekf.hydrodynamic` (eq. 24), the measurement predictions of
 :mod:`smoother.ekf.measurements` (eqs. 32, 34, depth), the normalised covariance
 propagation and the stacked, gated measurement update of :mod:`smoother.ekf.core`
-(eqs. 36-37). Quaternions are ``q_nb_wxyz``; rotations use the polynomial
-``R(q) = I + 2 w S(u) + 2 S(u)^2`` of :mod:`smoother.ekf.attitude`, exact for unit
-``q`` and differentiated as a polynomial (so that Jacobians can be checked by
-perturbing the four components).
+(eqs. 36-37), the backward step of :mod:`smoother.ekf.rts` and the output moments of
+:func:`smoother.ekf.runner.write_output_row`. Quaternions are ``q_nb_wxyz``;
+rotations use the polynomial ``R(q) = I + 2 w S(u) + 2 S(u)^2`` of
+:mod:`smoother.ekf.attitude`, exact for unit ``q`` and differentiated as a polynomial
+(so that Jacobians can be checked by perturbing the four components).
 
-State orders, as :mod:`smoother.ekf.layout` builds them (the models check them):
+State orders, as :mod:`smoother.ekf.layout` builds them (the kinematic model builds
+its own layout; the hydrodynamic process checks the order of its):
 kinematic ``[p_n 0:3, v_b 3:6, a_b 6:9, q 9:13, omega_b 13:16, biases]``,
 hydrodynamic ``[p_n 0:3, q 3:7, v_b 7:10, omega_b 10:13, a_b 13:16, alpha_b 16:19,
 biases]``.
