@@ -11,12 +11,13 @@ from rich.table import Table as RichTable
 
 from smoother.config.loader import load_config
 from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
+from smoother.config.tuning import TUNING_TABLES
 
 
 @click.command("check-config")
 @click.argument("config_path", type=click.Path(path_type=Path))
 def check_config(config_path: Path) -> None:
-    """Validate CONFIG_PATH and print the vehicle, sensors and topics it defines."""
+    """Validate CONFIG_PATH and print the vehicle, sensors, topics and tuning it defines."""
     config = load_config(config_path)
     console = Console()
     v = config.vehicle
@@ -48,4 +49,7 @@ def check_config(config_path: Path) -> None:
         console.print(
             f"topic {role}: {spec.topic} ({spec.msgtype or 'any type'}, {spec.convention.value})"
         )
+    for name in TUNING_TABLES:
+        for key, value in config.tuning.of(name).items():
+            console.print(f"tuning [{name}] {key} = {value}", markup=False, highlight=False)
     console.print(f"[green]{config_path}: valid[/]")

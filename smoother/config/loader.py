@@ -28,6 +28,7 @@ from smoother.config.model import (
 )
 from smoother.config.tables import FloatArray, Table
 from smoother.config.topics import parse_topics, topics_to_toml
+from smoother.config.tuning import parse_tuning, tuning_to_toml
 from smoother.config.units import Quantity
 from smoother.errors import ConfigError
 from smoother.rotations import R_to_rpy, rpy_to_R
@@ -65,9 +66,16 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
     topics = {} if topics_table is None else parse_topics(data["topics"], source)
     origin_table = root.optional_table("origin")
     origin = None if origin_table is None else _origin(origin_table)
+    tuning = parse_tuning(root)
     root.finish()
     return Config(
-        vehicle=vehicle, sensors=sensors, topics=topics, origin=origin, source=path, raw=data
+        vehicle=vehicle,
+        sensors=sensors,
+        topics=topics,
+        origin=origin,
+        tuning=tuning,
+        source=path,
+        raw=data,
     )
 
 
@@ -374,6 +382,7 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             "longitude_deg": config.origin.longitude_deg,
             "surface_height": config.origin.height_m,
         }
+    document.update(tuning_to_toml(config.tuning))
     return document
 
 

@@ -12,9 +12,11 @@ vehicle's reference point; the CG and CB are given relative to it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -226,6 +228,19 @@ class GeodeticOrigin:
 
 
 @dataclass(frozen=True)
+class Tuning:
+    """Overrides of the estimators' defaults from the ``[ekf]`` and ``[smoother]`` tables:
+    setting name -> value, SI units (:mod:`smoother.config.tuning`)."""
+
+    ekf: Mapping[str, Any] = field(default_factory=dict)
+    smoother: Mapping[str, Any] = field(default_factory=dict)
+
+    def of(self, table: str) -> Mapping[str, Any]:
+        """The overrides of ``table`` (``"ekf"`` or ``"smoother"``)."""
+        return self.ekf if table == "ekf" else self.smoother
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole hydronav configuration, as loaded from one TOML file."""
 
@@ -233,5 +248,6 @@ class Config:
     sensors: Sensors
     topics: dict[str, TopicSpec]
     origin: GeodeticOrigin | None = None
+    tuning: Tuning = field(default_factory=Tuning)
     source: Path | None = None
     raw: dict[str, object] = field(default_factory=dict, repr=False, compare=False)

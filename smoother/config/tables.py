@@ -48,6 +48,10 @@ class Table:
         """Whether the key is present."""
         return name in self._data
 
+    def names(self) -> list[str]:
+        """The keys present, in file order."""
+        return list(self._data)
+
     def raw(self, name: str, default: Any = _MISSING) -> Any:
         """The value as parsed by TOML; missing keys without default are errors."""
         self._used.add(name)

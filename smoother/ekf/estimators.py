@@ -233,8 +233,11 @@ def _mean_or_none(values: np.ndarray) -> float | None:
     return float(np.mean(values)) if values.size else None
 
 
-def settings_from_options(kind: FilterKind, smooth: bool, options: EstimatorOptions) -> EkfSettings:
-    """The EKF settings behind a registry name and the common estimator options."""
+def settings_from_options(
+    kind: FilterKind, smooth: bool, options: EstimatorOptions, config: Config
+) -> EkfSettings:
+    """The EKF settings behind a registry name and the common estimator options, with the
+    configuration's ``[ekf]`` tuning."""
     if options.use_hydro is not None and options.use_hydro != (kind is FilterKind.HYDRODYNAMIC):
         other = "ekf-hydro" if options.use_hydro else "ekf-kinematic"
         raise ConfigError(
@@ -250,6 +253,7 @@ def settings_from_options(kind: FilterKind, smooth: bool, options: EstimatorOpti
         dvl_outages_s=options.dvl_outages_s,
         gate_probability=EXTENDED_GATE_PROBABILITY if options.extended else None,
         output_rate_hz=options.output_rate_hz,
+        tuning=EkfTuning(**config.tuning.ekf),
     )
 
 
@@ -271,7 +275,7 @@ class RegisteredEkf:
         progress: Progress | None = None,
     ) -> Estimate:
         """Run the filter (and smoother) with the settings ``options`` ask for."""
-        settings = settings_from_options(self.kind, self.smooth, options)
+        settings = settings_from_options(self.kind, self.smooth, options, config)
         return run_ekf(data, config, settings, progress=progress)
 
 

@@ -24,9 +24,11 @@ from smoother.progress import Progress
 from smoother.streams import SensorData
 
 
-def smoother_options(options: EstimatorOptions) -> SmootherOptions:
-    """The smoother options that honour ``options`` (defaults elsewhere)."""
+def smoother_options(options: EstimatorOptions, config: Config) -> SmootherOptions:
+    """The smoother options that honour ``options``, on top of the configuration's
+    ``[smoother]`` tuning (defaults elsewhere)."""
     chosen = SmootherOptions(
+        **config.tuning.smoother,
         use_dvl=True if options.use_dvl is None else options.use_dvl,
         use_hydro=True if options.use_hydro is None else options.use_hydro,
         use_mag=options.use_mag,
@@ -45,7 +47,7 @@ def isam2(
     progress: Progress | None = None,
 ) -> Estimate:
     """Smooth the mission with :func:`smoother.graph.run.run_isam2` (module docstring)."""
-    result = run_isam2(data, config, smoother_options(options), progress=progress)
+    result = run_isam2(data, config, smoother_options(options, config), progress=progress)
     smoothed = result.smoothed
     if options.output_rate_hz is not None:
         smoothed = smoothed.decimated(options.output_rate_hz)

@@ -17,6 +17,7 @@ from smoother.estimate import EstimatorOptions, read_trajectory_csv
 from smoother.reconstruct import ESTIMATORS, get_estimator, reconstruct_mission
 from smoother.simulate.recording import write_mission
 from smoother.tum import read_tum
+from tests.ekf.fixtures import falcon_config
 
 
 @pytest.fixture(scope="module")
@@ -36,9 +37,11 @@ def test_registry() -> None:
 
 def test_options_the_ekfs_cannot_honour() -> None:
     with pytest.raises(ConfigError, match="ekf-kinematic"):
-        settings_from_options(FilterKind.HYDRODYNAMIC, False, EstimatorOptions(use_hydro=False))
+        settings_from_options(
+            FilterKind.HYDRODYNAMIC, False, EstimatorOptions(use_hydro=False), falcon_config()
+        )
     settings = settings_from_options(
-        FilterKind.KINEMATIC, True, EstimatorOptions(extended=True, use_dvl=False)
+        FilterKind.KINEMATIC, True, EstimatorOptions(extended=True, use_dvl=False), falcon_config()
     )
     assert settings.extended and settings.smooth and not settings.dvl_fused
     assert settings.gate_probability is not None

@@ -68,7 +68,7 @@ def test_residual_files_flag_the_outliers(result: SmootherResult):
 
 def test_registered_estimator_honours_the_shared_options(lake_short: Simulation):
     options = EstimatorOptions(use_dvl=False, use_mag=True, output_rate_hz=1.0)
-    assert not smoother_options(options).use_dvl
+    assert not smoother_options(options, lake_short.config).use_dvl
     estimate = isam2(lake_short.sensor_data, lake_short.config, options)
     assert estimate.estimator == "isam2"
     assert not estimate.summary["sensors"]["dvl"]
