@@ -40,6 +40,7 @@ import numpy as np
 from smoother import __version__
 from smoother.cli_options import config_option, estimator_options, verbose_option
 from smoother.config.model import Config
+from smoother.config.tuning import tuning_to_toml
 from smoother.errors import ConfigError
 from smoother.estimate import (
     Estimate,
@@ -226,6 +227,7 @@ def reconstruct_mission(
         **mission_summary(estimate, mission.data, config, options),
         "estimator": estimator,
         "options": options.to_json(),
+        "tuning": tuning_to_toml(config.tuning),
         "inputs": {
             "bags": [str(p) for p in paths],
             "config": None if config.source is None else str(config.source),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from click.testing import CliRunner
 
 from smoother.cli import main
 from smoother.config.loader import load_config
+from smoother.config.model import Tuning
 from smoother.ekf.estimators import FilterKind, settings_from_options
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions, read_trajectory_csv
@@ -48,10 +50,12 @@ def test_options_the_ekfs_cannot_honour() -> None:
 
 
 def test_reconstruct_mission_library_call(mission: Path, tmp_path: Path) -> None:
-    config = load_config(mission / "config.toml")
+    tuning = Tuning(ekf={"model_linear_density": (0.03, 0.05, 0.05)})
+    config = dataclasses.replace(load_config(mission / "config.toml"), tuning=tuning)
     summary = reconstruct_mission(
         [mission / "mission"], config, "ekf-kinematic", tmp_path, options=EstimatorOptions()
     )
+    assert summary["tuning"] == {"ekf": {"model_linear_density": [0.03, 0.05, 0.05]}}
     for key in ("duration_s", "distance_m", "dvl_availability", "final_position_sigma_m"):
         assert summary[key] is not None
     assert 20.0 < summary["duration_s"] <= 25.0
