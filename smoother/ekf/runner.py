@@ -566,7 +566,7 @@ class EkfRunner:
                         log_rows.append(row)
                         fused_channels.append(channel)
                     elif logs is not None:
-                        _monitor(logs[channel.sensor], row, block, x, P)
+                        _monitor(logs[channel.sensor], row, block, x, P, q=lay.q.start)
             if blocks:
                 key = tuple(fused_channels)
                 stack = stacks.get(key)
@@ -599,14 +599,20 @@ _GATED = int(InnovationStatus.GATED)
 
 
 def _monitor(
-    log: _SensorLog, row: int, block: MeasurementBlock, x_pred: FloatArray, P_pred: FloatArray
+    log: _SensorLog,
+    row: int,
+    block: MeasurementBlock,
+    x_pred: FloatArray,
+    P_pred: FloatArray,
+    *,
+    q: int,
 ) -> None:
     """Log a measurement that is evaluated against the prediction but not fused: the update
     kernel with a gate nothing passes gives its innovation's sigma and NIS (and leaves the
     state as it is)."""
     r = block.y - block.h
     _, _, sigma, nis, _, ok = kernels.stacked_update(
-        x_pred, P_pred, block.H, r, block.R, _ONE_BLOCK[r.shape[0]], _GATE_NOTHING, True, 0
+        x_pred, P_pred, block.H, r, block.R, _ONE_BLOCK[r.shape[0]], _GATE_NOTHING, True, q
     )
     if not ok:
         raise EstimationError(NOT_POSITIVE_DEFINITE)
