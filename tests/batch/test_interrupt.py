@@ -40,7 +40,7 @@ def _records(manifest: Path) -> dict[str, dict[str, object]]:
 
 def test_sigint_stops_cleanly(tmp_path: Path, config_path: Path) -> None:
     root, out = tmp_path / "archive", tmp_path / "out"
-    names = [f"m{i}" for i in range(6)]
+    names = [f"m{i}" for i in range(20)]  # 8 s of work: stopped well before the end
     for name in names:
         write_bag(root / f"{name}.bag", b"SLOW " + name.encode())
     child = subprocess.Popen(
