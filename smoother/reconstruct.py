@@ -97,11 +97,7 @@ def dvl_availability(
         return 0.0 if configured else None
     start, end = data.t_start_ns, data.t_end_ns
     bins = max(1, int(np.ceil((end - start) * 1e-9)))
-    kept = data.dvl.valid.copy()
-    since_start_s = (data.dvl.t_ns - start) * 1e-9
-    for outage_start, outage_end in outages_s:
-        kept &= ~((since_start_s >= outage_start) & (since_start_s <= outage_end))
-    valid_t = data.dvl.t_ns[kept]
+    valid_t = data.dvl.t_ns[data.dvl.valid & ~data.dvl.in_outages(start, outages_s)]
     covered = np.unique(np.minimum((valid_t - start) // 1_000_000_000, bins - 1))
     return float(covered.shape[0] / bins)
 

@@ -15,7 +15,7 @@ input held over the interval before ``t``.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -75,6 +75,15 @@ class DvlSamples:
 
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
+
+    def in_outages(self, origin_ns: int, outages_s: Sequence[tuple[float, float]]) -> BoolArray:
+        """Which reports lie in one of the windows ``(start, end)``, seconds from
+        ``origin_ns``, both ends included (simulated DVL outages, ``--dvl-outage``)."""
+        since_origin_s = (self.t_ns - origin_ns) * 1e-9
+        inside = np.zeros(len(self), dtype=bool)
+        for start_s, end_s in outages_s:
+            inside |= (since_origin_s >= start_s) & (since_origin_s <= end_s)
+        return inside
 
 
 @dataclass(frozen=True)

@@ -42,21 +42,21 @@ def settings_class(table: str) -> type:
     return SmootherOptions
 
 
-def tunable_settings(table: str) -> dict[str, type]:
-    """The settings ``table`` accepts and the scalar type of each (``float``, ``int``,
-    ``bool``; a tuple of floats is ``tuple``): the numeric and boolean fields of its
-    dataclass, without the sensor switches ``use_*``."""
+def tunable_settings(table: str) -> dict[str, Any]:
+    """The settings ``table`` accepts and the type of each (``float``, ``int``, ``bool``, or a
+    ``tuple[float, ...]`` of fixed length): the numeric and boolean fields of its dataclass,
+    without the sensor switches ``use_*``."""
     cls = settings_class(table)
     hints = typing.get_type_hints(cls)
-    accepted: dict[str, type] = {}
+    accepted: dict[str, Any] = {}
     for f in fields(cls):
         hint = hints[f.name]
         if f.name.startswith("use_"):
             continue
-        if hint in (float, int, bool):
+        if hint in (float, int, bool) or (
+            typing.get_origin(hint) is tuple and all(a is float for a in typing.get_args(hint))
+        ):
             accepted[f.name] = hint
-        elif typing.get_origin(hint) is tuple and all(a is float for a in typing.get_args(hint)):
-            accepted[f.name] = tuple
     return accepted
 
 
@@ -80,11 +80,11 @@ def _parse_table(t: Table, name: str) -> dict[str, Any]:
             overrides[key] = t.boolean(key, default=False)
         elif kind is int:
             overrides[key] = t.integer(key, minimum=1)
-        elif kind is tuple:
-            size = len(getattr(settings_class(name)(), key))
-            overrides[key] = tuple(t.vector(key, size, unit=_UNIT).tolist())
-        else:
+        elif kind is float:
             overrides[key] = t.number(key, unit=_UNIT)
+        else:  # tuple[float, ...] of one value per axis
+            size = len(typing.get_args(kind))
+            overrides[key] = tuple(t.vector(key, size, unit=_UNIT).tolist())
     for key in t.names():
         if key.startswith("use_"):
             raise t.error(

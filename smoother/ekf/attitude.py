@@ -8,8 +8,8 @@ measurement and process models use the polynomial rotation
 
 which equals :func:`smoother.rotations.quat_wxyz_to_R` on unit quaternions and
 whose derivative is :func:`smoother.rotations.quat_wxyz_to_R_d_q`; the
-Jacobians below are of this polynomial, so they can be checked by perturbing
-the four quaternion components directly.
+models' Jacobians (:mod:`smoother.ekf.kernels`) are of this polynomial, so they
+can be checked by perturbing the four quaternion components directly.
 
 Attitude errors are reported as a body-frame rotation vector ``dtheta_b``:
 ``q_true = q_est (x) [1, dtheta_b / 2]``, i.e. ``R_nb_true = R_nb_est Exp(dtheta_b)``
@@ -27,47 +27,15 @@ from smoother.ekf import kernels
 FloatArray = NDArray[np.float64]
 
 
-def skew3(a: FloatArray) -> FloatArray:
-    """``S(a)`` with ``S(a) b = a x b`` (paper eq. 12)."""
-    a0, a1, a2 = a.tolist()
-    return np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
-
-
-def rotation_matrix(q_wxyz: FloatArray) -> FloatArray:
-    """``R(q) = I + 2 w S(u) + 2 S(u)^2`` without normalisation (= R_nb for unit q)."""
-    return kernels.rotation(np.ascontiguousarray(q_wxyz, dtype=float))
-
-
-def d_rotate_d_q(q_wxyz: FloatArray, v_b: FloatArray) -> FloatArray:
-    """``d (R(q) v_b) / d q_wxyz``, shape (3, 4) (body vector into NED)."""
-    return kernels.d_rotate(
-        np.ascontiguousarray(q_wxyz, dtype=float), np.ascontiguousarray(v_b, dtype=float), 1.0
-    )
-
-
-def d_rotate_inverse_d_q(q_wxyz: FloatArray, v_n: FloatArray) -> FloatArray:
-    """``d (R(q)^T v_n) / d q_wxyz``, shape (3, 4) (NED vector into body)."""
-    return kernels.d_rotate(
-        np.ascontiguousarray(q_wxyz, dtype=float), np.ascontiguousarray(v_n, dtype=float), -1.0
-    )
-
-
 def quat_rate_matrix(q_wxyz: FloatArray) -> FloatArray:
     """``W(q)`` (4, 3) with ``S(omega) q = W(q) omega = q (x) [0, omega]`` (paper eq. 28)."""
-    w, x, y, z = q_wxyz.tolist()
-    return np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
+    return kernels.quat_rate(np.ascontiguousarray(q_wxyz, dtype=float))
 
 
 def quat_covariance_from_rotvec(q_wxyz: FloatArray, cov_theta_b: FloatArray) -> FloatArray:
     """Quaternion-component covariance (4, 4, rank 3) of a body rotation-vector covariance."""
     W = quat_rate_matrix(q_wxyz)
     return 0.25 * W @ cov_theta_b @ W.T
-
-
-def rotvec_covariance_from_quat(q_wxyz: FloatArray, cov_q: FloatArray) -> FloatArray:
-    """Body rotation-vector covariance (3, 3), rad^2, of a quaternion-component covariance."""
-    W = quat_rate_matrix(q_wxyz)
-    return 4.0 * W.T @ cov_q @ W
 
 
 def rotvec_error_b(q_est_wxyz: FloatArray, q_true_wxyz: FloatArray) -> FloatArray:

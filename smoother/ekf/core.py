@@ -206,7 +206,7 @@ def measurement_update(
         block = blocks[0]
         H, r, R = block.H, block.y - block.h, block.R
         structure = _structure((r.shape[0],))
-        gates = _gate_array([block.gate])
+        gates = _gate_array((block.gate,))
     else:
         structure = _structure(tuple([b.y.shape[0] for b in blocks]))
         H = np.concatenate([b.H for b in blocks])
@@ -214,7 +214,7 @@ def measurement_update(
         y_and_h = np.concatenate([b.y for b in blocks] + [b.h for b in blocks])
         r = y_and_h[:m] - y_and_h[m:]
         R = stack_noise(blocks) if R_stacked is None else R_stacked
-        gates = _gate_array([b.gate for b in blocks])
+        gates = _gate_array(tuple([b.gate for b in blocks]))
     x_post, P_post, sigma, nis, accepted, ok = kernels.stacked_update(
         x, P, H, r, R, structure.bounds, gates, form is CovarianceForm.JOSEPH, layout.q.start
     )
@@ -226,6 +226,13 @@ def measurement_update(
     return UpdateResult(x_post, P_post, r, sigma, structure.starts, nis.tolist(), accepted_list)
 
 
-def _gate_array(gates: list[float | None]) -> FloatArray:
-    """The gates as the kernel takes them: ``inf`` for an ungated block."""
-    return np.array([math.inf if g is None else g for g in gates])
+_GATE_ARRAYS: dict[tuple[float | None, ...], FloatArray] = {}
+
+
+def _gate_array(gates: tuple[float | None, ...]) -> FloatArray:
+    """The gates as the kernel takes them, ``inf`` for an ungated block (kept per combination:
+    a filter uses a few, the chi-square thresholds of its sensors' dimensions or none)."""
+    found = _GATE_ARRAYS.get(gates)
+    if found is None:
+        found = _GATE_ARRAYS[gates] = np.array([math.inf if g is None else g for g in gates])
+    return found

@@ -94,6 +94,18 @@ def d_rotate(q: FloatArray, v: FloatArray, sign: float) -> FloatArray:
     return D
 
 
+@compiled
+def quat_rate(q: FloatArray) -> FloatArray:
+    """``W(q)`` (4, 3) with ``S(omega) q = W(q) omega = q (x) [0, omega]`` (paper eq. 28)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    W = np.empty((4, 3))
+    W[0, 0], W[0, 1], W[0, 2] = -x, -y, -z
+    W[1, 0], W[1, 1], W[1, 2] = w, -z, y
+    W[2, 0], W[2, 1], W[2, 2] = z, w, -x
+    W[3, 0], W[3, 1], W[3, 2] = -y, x, w
+    return W
+
+
 # --- Jacobian blocks --------------------------------------------------------------------------
 
 
@@ -412,7 +424,7 @@ def output_moments(
     ``dtheta_b`` (3, 3), from ``v_b`` at ``x[v:v+3]`` and ``q_nb_wxyz`` at ``x[q:q+4]``.
 
     ``d v_n = R_nb d v_b + d(R v_b)/dq d q`` and ``dtheta_b = 2 W(q)^T d q`` with ``W(q)``
-    of :func:`smoother.ekf.attitude.quat_rate_matrix`.
+    of :func:`quat_rate`.
     """
     q_nb = x[q : q + 4]
     v_b = x[v : v + 3]
@@ -426,12 +438,7 @@ def output_moments(
     for i in range(4):
         index[3 + i] = q + i
     P_vq = P[index][:, index]
-    w, x1, y1, z1 = q_nb[0], q_nb[1], q_nb[2], q_nb[3]
-    W = np.empty((4, 3))
-    W[0, 0], W[0, 1], W[0, 2] = -x1, -y1, -z1
-    W[1, 0], W[1, 1], W[1, 2] = w, -z1, y1
-    W[2, 0], W[2, 1], W[2, 2] = z1, w, -x1
-    W[3, 0], W[3, 1], W[3, 2] = -y1, x1, w
+    W = quat_rate(q_nb)
     cov_v_n = np.dot(np.dot(J, P_vq), J.T)
     cov_theta_b = 4.0 * np.dot(np.dot(W.T, P_vq[3:7, 3:7].copy()), W)
     return np.dot(R, v_b.copy()), cov_v_n, cov_theta_b

@@ -27,8 +27,8 @@ from numpy.typing import NDArray
 
 from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
 from smoother.ekf import kernels
-from smoother.ekf.attitude import skew3
 from smoother.ekf.layout import StateLayout
+from smoother.rotations import skew
 
 FloatArray = NDArray[np.float64]
 
@@ -48,7 +48,7 @@ class AccelerometerModel:
         H[:, layout.a] = self.R_imu_b
         if layout.alpha is not None:
             # alpha x t = -S(t) alpha
-            H[:, layout.alpha] = -self.R_imu_b @ skew3(self.t_b_imu)
+            H[:, layout.alpha] = -self.R_imu_b @ skew(self.t_b_imu)
         if layout.b_a is not None:
             H[:, layout.b_a] = np.eye(3)
         self._H = H
@@ -134,7 +134,7 @@ class DvlModel:
         H = np.zeros((3, layout.n))
         H[:, layout.v] = self.R_dvl_b
         # omega x t = -S(t) omega
-        H[:, layout.omega] = -self.R_dvl_b @ skew3(self.t_b_dvl)
+        H[:, layout.omega] = -self.R_dvl_b @ skew(self.t_b_dvl)
         self._H = H
 
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -409,10 +409,7 @@ class EkfRunner:
             dvl = data.dvl
             has_cov = np.all(np.isfinite(dvl.cov_dvl), axis=(1, 2))
             R_dvl = np.where(has_cov[:, None, None], np.nan_to_num(dvl.cov_dvl), noise.dvl)
-            t_rel_s = (dvl.t_ns - t0_ns) * 1e-9
-            in_outage = np.zeros(len(dvl), dtype=bool)
-            for start_s, end_s in settings.dvl_outages_s:
-                in_outage |= (t_rel_s >= start_s) & (t_rel_s <= end_s)
+            in_outage = dvl.in_outages(t0_ns, settings.dvl_outages_s)
             self._channels[_DVL] = (
                 _Channel(
                     "dvl",

@@ -5,18 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smoother.ekf.attitude import (
-    d_rotate_d_q,
-    d_rotate_inverse_d_q,
-    quat_covariance_from_rotvec,
-    quat_rate_matrix,
-    rotation_matrix,
-    rotvec_covariance_from_quat,
-    rotvec_error_b,
-    skew3,
-)
+from smoother.ekf.attitude import quat_covariance_from_rotvec, quat_rate_matrix, rotvec_error_b
 from smoother.ekf.core import normalise_quaternion
-from smoother.ekf.kernels import output_moments
+from smoother.ekf.kernels import d_rotate, output_moments, rotation
 from smoother.ekf.layout import hydrodynamic_layout
 from smoother.rotations import (
     R_to_quat_wxyz,
@@ -24,6 +15,7 @@ from smoother.rotations import (
     quat_omega_matrix,
     quat_wxyz_to_R,
     quat_wxyz_to_R_d_q,
+    skew,
     so3_exp,
 )
 from tests.ekf.fixtures import central_difference, random_quaternion
@@ -31,13 +23,20 @@ from tests.ekf.fixtures import central_difference, random_quaternion
 SEEDS = range(5)
 
 
+def _rotvec_covariance(q: np.ndarray, cov_q: np.ndarray) -> np.ndarray:
+    """``4 W^T cov_q W``: body rotation-vector covariance of a quaternion-component one."""
+    W = quat_rate_matrix(q)
+    cov_theta_b: np.ndarray = 4.0 * W.T @ cov_q @ W
+    return cov_theta_b
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_rotation_matches_shared_rotations(seed: int) -> None:
     rng = np.random.default_rng(seed)
     q = random_quaternion(rng)
-    np.testing.assert_allclose(rotation_matrix(q), quat_wxyz_to_R(q), atol=1e-14)
+    np.testing.assert_allclose(rotation(q), quat_wxyz_to_R(q), atol=1e-14)
     a, b = rng.standard_normal(3), rng.standard_normal(3)
-    np.testing.assert_allclose(skew3(a) @ b, np.cross(a, b), atol=1e-14)
+    np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-14)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -46,13 +45,13 @@ def test_rotation_jacobians(seed: int) -> None:
     # a non-unit quaternion: the polynomial map's derivative holds everywhere
     q = random_quaternion(rng) * 1.1
     v = rng.standard_normal(3)
-    fd = central_difference(lambda qq: rotation_matrix(qq) @ v, q)
-    np.testing.assert_allclose(d_rotate_d_q(q, v), fd, atol=1e-8)
+    fd = central_difference(lambda qq: rotation(qq) @ v, q)
+    np.testing.assert_allclose(d_rotate(q, v, 1.0), fd, atol=1e-8)
     np.testing.assert_allclose(
-        d_rotate_d_q(q, v), np.einsum("ijk,j->ik", quat_wxyz_to_R_d_q(q), v), atol=1e-12
+        d_rotate(q, v, 1.0), np.einsum("ijk,j->ik", quat_wxyz_to_R_d_q(q), v), atol=1e-12
     )
-    fd_inv = central_difference(lambda qq: rotation_matrix(qq).T @ v, q)
-    np.testing.assert_allclose(d_rotate_inverse_d_q(q, v), fd_inv, atol=1e-8)
+    fd_inv = central_difference(lambda qq: rotation(qq).T @ v, q)
+    np.testing.assert_allclose(d_rotate(q, v, -1.0), fd_inv, atol=1e-8)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -98,7 +97,7 @@ def test_rotvec_error_and_covariance_maps(seed: int) -> None:
     cov = A @ A.T
     cov_q = quat_covariance_from_rotvec(q, cov)
     np.testing.assert_allclose(cov_q @ q, np.zeros(4), atol=1e-14)
-    np.testing.assert_allclose(rotvec_covariance_from_quat(q, cov_q), cov, atol=1e-12)
+    np.testing.assert_allclose(_rotvec_covariance(q, cov_q), cov, atol=1e-12)
     batch = rotvec_error_b(np.stack([q, q]), np.stack([q_true, -q_true]))
     np.testing.assert_allclose(batch, np.stack([dtheta, dtheta]), atol=1e-12)
 
@@ -116,12 +115,12 @@ def test_output_moments_against_central_differences(seed: int) -> None:
     v_n, cov_v_n, cov_theta_b = output_moments(x, P, lay.v.start, lay.q.start)
     vq = np.r_[np.arange(lay.v.start, lay.v.stop), np.arange(lay.q.start, lay.q.stop)]
     J = central_difference(lambda z: quat_wxyz_to_R(z[3:] / np.linalg.norm(z[3:])) @ z[:3], x[vq])
-    J_poly = central_difference(lambda z: rotation_matrix(z[3:]) @ z[:3], x[vq])
+    J_poly = central_difference(lambda z: rotation(z[3:]) @ z[:3], x[vq])
     np.testing.assert_allclose(v_n, quat_wxyz_to_R(x[lay.q]) @ x[lay.v], atol=1e-14)
     # the polynomial rotation's Jacobian: equal to the normalised one on the tangent space
     np.testing.assert_allclose(cov_v_n, J_poly @ P[np.ix_(vq, vq)] @ J_poly.T, atol=1e-7)
     tangent = np.eye(7)
     tangent[3:, 3:] -= np.outer(x[lay.q], x[lay.q])
     np.testing.assert_allclose(J_poly @ tangent, J @ tangent, atol=1e-7)
-    expected = rotvec_covariance_from_quat(x[lay.q], P[lay.q, lay.q])
+    expected = _rotvec_covariance(x[lay.q], P[lay.q, lay.q])
     np.testing.assert_allclose(cov_theta_b, expected, atol=1e-12)
