@@ -34,7 +34,7 @@ from pathlib import Path
 from smoother.batch.executors import DaskExecutor, Executor, LocalPoolExecutor
 from smoother.batch.fingerprint import EDGE_BYTES, edge_digest
 from smoother.batch.run import run_batch
-from smoother.reconstruct import DEFAULT_ESTIMATOR
+from smoother.pipeline.registry import DEFAULT_ESTIMATOR
 from smoother.simulate.bagwriter import BagFormat
 from smoother.simulate.recording import write_mission
 

@@ -32,8 +32,9 @@ def _is_earlier_demo(out: Path) -> bool:
 def run_demo(out: Path, *, runs: list[str], jobs: int, quiet: bool) -> Path:
     """Compare the sample mission's estimators into ``out``; returns the report's path."""
     from smoother.output import atomic_output_dir
+    from smoother.pipeline.runs import select_runs
     from smoother.progress import Progress
-    from smoother.report.command import compare_mission, select_runs
+    from smoother.report.compare import compare_mission
     from smoother.simulate.recording import write_mission
 
     with (

@@ -16,7 +16,7 @@ measurement time of the input data):
 - ``summary``: free-form, JSON-serialisable facts about the run.
 - ``files``: further text outputs of the estimator (file name -> content, e.g. a
   smoother's ``current.csv``), written beside the trajectory by
-  :func:`smoother.reconstruct.reconstruct_mission`.
+  :func:`smoother.pipeline.reconstruct.reconstruct_mission`.
 
 Files (:func:`write_trajectory`): ``trajectory.tum`` through :mod:`smoother.tum`
 (same conventions as the simulator's ``truth.tum``: header-stamp seconds, NED
@@ -264,7 +264,7 @@ class EstimatorOptions:
 
 
 class Estimator(Protocol):
-    """What the registry of :mod:`smoother.reconstruct` holds: data + config -> estimate."""
+    """What the registry of :mod:`smoother.pipeline.registry` holds: data + config -> estimate."""
 
     def __call__(
         self,

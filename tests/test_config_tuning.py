@@ -20,7 +20,7 @@ from smoother.ekf.estimators import FilterKind, settings_from_options
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions
 from smoother.graph.estimator import smoother_options
-from smoother.reconstruct import get_estimator
+from smoother.pipeline.registry import get_estimator
 from tests.ekf.synthetic import static_mission
 from tests.test_config import falcon_document, parse
 

@@ -13,8 +13,8 @@ import pytest
 from smoother.config.loader import load_config
 from smoother.config.model import Config
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.reconstruct import dvl_availability, mean_current_m_s, mission_summary
-from smoother.report.command import ComparedRun, RunOutcome, write_run
+from smoother.pipeline.runs import ComparedRun, RunOutcome, write_run
+from smoother.pipeline.summary import dvl_availability, mean_current_m_s, mission_summary
 from smoother.streams import DvlSamples, ImuSamples, SensorData
 
 REPO = Path(__file__).resolve().parents[1]

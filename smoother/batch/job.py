@@ -116,12 +116,25 @@ estimator's files into the (existing, empty) output folder."""
 JobFunction = Callable[[MissionTask], MissionOutcome]
 
 
+def reconstruct_folder(
+    paths: tuple[Path, ...], config: Config, estimator: str, out_dir: Path, *, report: bool
+) -> dict[str, Any]:
+    """The product's :data:`ReconstructFunction`:
+    :func:`smoother.pipeline.reconstruct.reconstruct_mission`, with the mission's
+    ``report.html`` when ``report``."""
+    from smoother.pipeline.reconstruct import reconstruct_mission
+    from smoother.report.mission import MissionReport
+
+    writer = MissionReport() if report else None
+    return reconstruct_mission(paths, config, estimator, out_dir, report=writer).summary
+
+
 def run_mission(
     task: MissionTask, *, reconstruct: ReconstructFunction | None = None
 ) -> MissionOutcome:
     """Reconstruct one mission into ``task.output_dir`` and report how it went.
 
-    ``reconstruct`` defaults to :func:`smoother.reconstruct.reconstruct_mission`.
+    ``reconstruct`` defaults to :func:`reconstruct_folder`.
     """
     started = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
@@ -161,9 +174,7 @@ def _reconstruct(task: MissionTask, reconstruct: ReconstructFunction | None) -> 
     import tomli_w
 
     if reconstruct is None:
-        from smoother.reconstruct import reconstruct_mission
-
-        reconstruct = functools.partial(reconstruct_mission, report=task.report)
+        reconstruct = functools.partial(reconstruct_folder, report=task.report)
     with atomic_output_dir(task.output_dir, overwrite=True) as staging:
         summary = reconstruct(task.paths, task.config, task.estimator, staging)
         (staging / EFFECTIVE_CONFIG_FILE).write_text(
@@ -211,7 +222,7 @@ def write_error_folder(output_dir: Path, message: str, trace: str | None) -> str
 
 def metrics_from_summary(summary: dict[str, Any]) -> MissionMetrics:
     """The summary row from the summary dict of
-    :func:`smoother.reconstruct.reconstruct_mission`."""
+    :func:`smoother.pipeline.reconstruct.reconstruct_mission`."""
     return MissionMetrics(
         duration_s=_optional_float(summary.get("duration_s")),
         distance_m=_optional_float(summary.get("distance_m")),

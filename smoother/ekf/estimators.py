@@ -259,7 +259,7 @@ def settings_from_options(
 
 @dataclass(frozen=True)
 class RegisteredEkf:
-    """An EKF of the registry (:data:`smoother.reconstruct.ESTIMATORS`): the filter
+    """An EKF of the registry (:data:`smoother.pipeline.registry.ESTIMATORS`): the filter
     ``kind``, with its RTS smoother when ``smooth``; an
     :class:`~smoother.estimate.Estimator`."""
 

@@ -1,4 +1,4 @@
-"""The smoother as a registered estimator (:data:`smoother.reconstruct.ESTIMATORS`).
+"""The smoother as a registered estimator (:data:`smoother.pipeline.registry.ESTIMATORS`).
 
 ``isam2`` maps the shared :class:`~smoother.estimate.EstimatorOptions` onto
 :class:`~smoother.graph.options.SmootherOptions` (the DVL and the

@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from smoother.batch.command import RichBatchProgress
 from smoother.batch.job import MissionOutcome, Status
 from smoother.cli import main
+from smoother.cli.batch import RichBatchProgress
 from tests.batch.conftest import write_bag
 
 

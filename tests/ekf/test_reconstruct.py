@@ -16,7 +16,8 @@ from smoother.config.model import Tuning
 from smoother.ekf.estimators import FilterKind, settings_from_options
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions, read_trajectory_csv
-from smoother.reconstruct import ESTIMATORS, get_estimator, reconstruct_mission
+from smoother.pipeline.reconstruct import reconstruct_mission
+from smoother.pipeline.registry import ESTIMATORS, get_estimator
 from smoother.simulate.recording import write_mission
 from smoother.tum import read_tum
 from tests.ekf.fixtures import falcon_config
@@ -54,7 +55,7 @@ def test_reconstruct_mission_library_call(mission: Path, tmp_path: Path) -> None
     config = dataclasses.replace(load_config(mission / "config.toml"), tuning=tuning)
     summary = reconstruct_mission(
         [mission / "mission"], config, "ekf-kinematic", tmp_path, options=EstimatorOptions()
-    )
+    ).summary
     assert summary["tuning"] == {"ekf": {"model_linear_density": [0.03, 0.05, 0.05]}}
     for key in ("duration_s", "distance_m", "dvl_availability", "final_position_sigma_m"):
         assert summary[key] is not None
@@ -116,7 +117,7 @@ def test_command_rejects_bad_options(mission: Path, tmp_path: Path) -> None:
 def test_estimator_files_are_written(mission: Path, tmp_path: Path, monkeypatch) -> None:
     import dataclasses
 
-    from smoother import reconstruct
+    from smoother.pipeline import reconstruct
 
     ekf = get_estimator("ekf-kinematic")
 

@@ -16,7 +16,7 @@ from smoother.calibration import ModelCalibration
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import SmootherResult, run_isam2
-from smoother.reconstruct import run_estimator
+from smoother.pipeline.registry import run_estimator
 from smoother.simulate import Simulation, run_scenario
 
 pytestmark = pytest.mark.slow

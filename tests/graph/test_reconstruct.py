@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from smoother import reconstruct
 from smoother.calibration import read_calibration
 from smoother.cli import main
 from smoother.estimate import CSV_COLUMNS, read_trajectory_csv
@@ -28,6 +27,7 @@ from smoother.graph.outputs import (
     DVL_RESIDUALS_CSV,
     MAG_RESIDUALS_CSV,
 )
+from smoother.pipeline import registry as reconstruct
 from smoother.simulate.recording import write_mission
 from smoother.tum import read_tum
 

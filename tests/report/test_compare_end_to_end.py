@@ -18,7 +18,7 @@ from smoother.cli import main
 from smoother.errors import EstimationError
 from smoother.evaluation.metrics import trajectory_metrics
 from smoother.evaluation.reference import TimedReference, load_reference
-from smoother.report.command import ComparedRun
+from smoother.pipeline.runs import ComparedRun
 from smoother.tum import read_tum
 from tests.report.test_report_synthetic import parse_report, png_size
 
@@ -57,15 +57,12 @@ def simulated(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def compared(simulated: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """``hydronav compare`` with the kinematic EKF and an estimator that always fails,
     in two worker processes (forked: they see the registry patched here)."""
-    from smoother import reconstruct
-    from smoother.report import command
+    from smoother.pipeline import registry, runs
 
     out = tmp_path_factory.mktemp("cmp") / "out"
     with pytest.MonkeyPatch.context() as patch:
-        patch.setitem(reconstruct.ESTIMATORS, "broken", f"{__name__}:{broken_estimator.__name__}")
-        patch.setattr(
-            command, "COMPARE_RUNS", (*command.COMPARE_RUNS, ComparedRun("broken", "broken"))
-        )
+        patch.setitem(registry.ESTIMATORS, "broken", f"{__name__}:{broken_estimator.__name__}")
+        patch.setattr(runs, "COMPARE_RUNS", (*runs.COMPARE_RUNS, ComparedRun("broken", "broken")))
         result = CliRunner().invoke(
             main,
             [

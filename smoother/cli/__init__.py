@@ -35,12 +35,12 @@ def main() -> None:
 
 def _register() -> None:
     """Attach the subcommands (each lives with the code it drives)."""
-    from smoother.bag.command import inspect_command
-    from smoother.batch.command import batch
-    from smoother.config.command import check_config
-    from smoother.reconstruct import reconstruct
-    from smoother.report.command import compare
-    from smoother.simulate.command import simulate
+    from smoother.cli.batch import batch
+    from smoother.cli.check_config import check_config
+    from smoother.cli.compare import compare
+    from smoother.cli.inspect import inspect_command
+    from smoother.cli.reconstruct import reconstruct
+    from smoother.cli.simulate import simulate
 
     main.add_command(batch)
     main.add_command(check_config)

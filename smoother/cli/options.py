@@ -1,4 +1,5 @@
-"""The estimator options shared by ``hydronav reconstruct`` and ``hydronav compare``.
+"""Options and helpers shared by the commands; the estimator options of ``hydronav
+reconstruct`` and ``hydronav compare``.
 
 :func:`estimator_options` declares them on a click command and hands the
 command one :class:`~smoother.estimate.EstimatorOptions` as its ``options``
@@ -15,20 +16,26 @@ argument (built by :func:`build_estimator_options`):
   the smoother starts from its model scales.
 
 :data:`config_option` is their ``--config``, :data:`verbose_option` the ``-v`` of every
-long-running command.
+long-running command; :func:`stderr_console` the console its progress and logs go to, and
+:func:`command_line` the command line a report names as its origin.
 """
 
 from __future__ import annotations
 
 import functools
+import shlex
+import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
 from smoother.calibration import read_calibration
 from smoother.estimate import EstimatorOptions
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 CommandFunction = TypeVar("CommandFunction", bound=Callable[..., Any])
 
@@ -46,6 +53,22 @@ config_option = click.option(
 verbose_option = click.option(
     "-v", "--verbose", count=True, help="Log stages and choices (-vv: debug)."
 )
+
+
+def stderr_console(verbose: int) -> Console:
+    """A console on stderr, with logging configured for ``-v`` counted ``verbose`` times."""
+    from rich.console import Console
+
+    from smoother.progress import configure_logging
+
+    console = Console(stderr=True)
+    configure_logging(verbose, console)
+    return console
+
+
+def command_line() -> str | None:
+    """``hydronav`` and this process's arguments, shell-quoted (``None`` without arguments)."""
+    return shlex.join(["hydronav", *sys.argv[1:]]) if sys.argv[1:] else None
 
 
 def parse_outage(text: str) -> tuple[float, float]:

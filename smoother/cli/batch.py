@@ -24,7 +24,7 @@ from smoother.batch.executors import DaskExecutor, Executor, LocalPoolExecutor
 from smoother.batch.job import MissionOutcome, Status
 from smoother.batch.run import run_batch
 from smoother.batch.summary import SUMMARY_FILE
-from smoother.cli_options import verbose_option
+from smoother.cli.options import verbose_option
 from smoother.progress import configure_logging
 
 EXIT_INTERRUPTED = 130
@@ -152,7 +152,7 @@ def batch(
     ROS 2 bag folders. Finished, unchanged missions are skipped on a re-run;
     failed ones are retried. See docs/batch.md.
     """
-    from smoother.reconstruct import DEFAULT_ESTIMATOR, get_estimator
+    from smoother.pipeline.registry import DEFAULT_ESTIMATOR, get_estimator
 
     executor = _executor(workers, dask_local, scheduler)
     name = estimator or DEFAULT_ESTIMATOR

@@ -1,0 +1,96 @@
+"""``hydronav reconstruct``: one mission's bags -> a trajectory with uncertainty
+(:func:`smoother.pipeline.reconstruct.reconstruct_mission`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from smoother.cli.options import (
+    command_line,
+    config_option,
+    estimator_options,
+    stderr_console,
+    verbose_option,
+)
+from smoother.estimate import EstimatorOptions
+from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION, get_estimator
+
+
+@click.command("reconstruct")
+@click.argument("bags", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@config_option
+@click.option(
+    "--estimator",
+    default=None,
+    help=f"One of the registered estimators (default {DEFAULT_ESTIMATOR}).",
+)
+@estimator_options(sensor_switches=True)
+@click.option("--no-report", is_flag=True, help="Do not write report.html.")
+@click.option(
+    "-o",
+    "--output",
+    "output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output folder (must not exist).",
+)
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout.")
+@verbose_option
+def reconstruct(
+    *,
+    bags: tuple[Path, ...],
+    config_path: Path,
+    estimator: str | None,
+    options: EstimatorOptions,
+    no_report: bool,
+    output: Path,
+    quiet: bool,
+    as_json: bool,
+    verbose: int,
+) -> None:
+    """Estimate the trajectory of the mission in BAGS and write it to OUTPUT.
+
+    OUTPUT gets trajectory.tum, trajectory.csv, the estimator's own files (the
+    smoother's causal estimate, current, residuals, calibration), summary.json
+    and report.html, written atomically (nothing is left behind if the run
+    fails).
+    """
+    from smoother.config.loader import load_config
+    from smoother.output import atomic_output_dir
+    from smoother.pipeline.reconstruct import reconstruct_mission
+    from smoother.progress import Progress
+    from smoother.report.mission import MissionReport
+
+    name = estimator or DEFAULT_ESTIMATOR
+    get_estimator(name)  # unknown names fail before any work
+    config = load_config(config_path)
+    if options.model_calibration is not None and name not in USES_MODEL_CALIBRATION:
+        users = ", ".join(sorted(USES_MODEL_CALIBRATION))
+        click.echo(f"note: {name} does not use --calibration (only {users} does)", err=True)
+    console = stderr_console(verbose)
+    with (
+        Progress(enabled=not quiet, console=console) as progress,
+        atomic_output_dir(output) as staging,
+    ):
+        result = reconstruct_mission(
+            bags,
+            config,
+            name,
+            staging,
+            options=options,
+            progress=progress,
+            report=None if no_report else MissionReport(command=command_line()),
+        )
+    summary = result.summary
+    if as_json:
+        click.echo(json.dumps(summary, sort_keys=True, default=str))
+    elif not quiet:
+        sigma = summary.get("final_position_sigma_m")
+        click.echo(
+            f"{name}: {summary['duration_s']:.1f} s, {summary['distance_m']:.1f} m travelled, "
+            f"final horizontal sigma {'n/a' if sigma is None else f'{sigma:.2f} m'} -> {output}"
+        )

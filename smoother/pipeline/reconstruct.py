@@ -1,0 +1,107 @@
+"""One mission's bags -> an estimator's output folder: the library behind ``hydronav
+reconstruct`` and every mission of ``hydronav batch``.
+
+:func:`reconstruct_mission` reads the bags with the configuration, runs the
+registered estimator, optionally has a report written
+(:data:`ReportWriter`: the report layer provides one, the pipeline does not
+import it), writes the folder (:func:`smoother.pipeline.folder.write_estimator_folder`)
+and returns a :class:`Reconstruction`. Its summary adds to the folder's common facts
+the tuning the run used (``tuning``), the inputs (``inputs``: bags, config,
+hydronav version) and the time per stage (``timing_s``: read, estimate, report,
+write, total; s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from smoother import __version__
+from smoother.config.model import Config
+from smoother.config.tuning import tuning_to_toml
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.pipeline.folder import write_estimator_folder
+from smoother.pipeline.registry import get_estimator
+from smoother.pipeline.timing import StageClock
+from smoother.progress import Progress
+from smoother.streams import SensorData
+
+
+@dataclass(frozen=True)
+class ReportJob:
+    """What a report of one reconstruction is made from: the estimate of ``estimator``
+    (run in ``run_time_s``), the mission's data and configuration, and the bags read."""
+
+    estimator: str
+    estimate: Estimate
+    data: SensorData
+    config: Config
+    paths: tuple[Path, ...]
+    run_time_s: float
+
+
+#: Writes ``report.html`` of a :class:`ReportJob` into the given folder
+#: (:func:`smoother.report.html.write_mission_report` is the product's).
+ReportWriter = Callable[[Path, ReportJob], None]
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    """A finished reconstruction: the estimate and the summary written to ``summary.json``."""
+
+    estimate: Estimate
+    summary: dict[str, Any]
+
+
+def reconstruct_mission(
+    paths: Sequence[Path],
+    config: Config,
+    estimator: str,
+    out_dir: Path,
+    *,
+    options: EstimatorOptions | None = None,
+    progress: Progress | None = None,
+    report: ReportWriter | None = None,
+) -> Reconstruction:
+    """Read ``paths`` (one mission), estimate with ``estimator``, write the outputs into the
+    existing folder ``out_dir`` (with ``report``, ``report.html`` too) and return them."""
+    from smoother.bag import read_mission
+
+    options = EstimatorOptions() if options is None else options
+    estimate_fn = get_estimator(estimator)
+    clock = StageClock()
+    bags = tuple(Path(p) for p in paths)
+    if progress is not None:
+        progress.stage("read", total=None)
+    with clock.stage("read"):
+        mission = read_mission(list(bags), config)
+    with clock.stage("estimate"):
+        estimate = estimate_fn(mission.data, config, options, progress=progress)
+    if report is not None:
+        if progress is not None:
+            progress.stage("report", total=None)
+        job = ReportJob(estimator, estimate, mission.data, config, bags, clock.seconds("estimate"))
+        with clock.stage("report"):
+            report(out_dir, job)
+    if progress is not None:
+        progress.stage("write", total=None)
+    summary = write_estimator_folder(
+        out_dir,
+        estimate,
+        estimator=estimator,
+        data=mission.data,
+        config=config,
+        options=options,
+        fields={
+            "tuning": tuning_to_toml(config.tuning),
+            "inputs": {
+                "bags": [str(p) for p in bags],
+                "config": None if config.source is None else str(config.source),
+                "hydronav_version": __version__,
+            },
+        },
+        clock=clock,
+    )
+    return Reconstruction(estimate=estimate, summary=summary)
