@@ -5,9 +5,10 @@
 Used to show that a change of structure changed no result: both trees must hold the
 same files, and every file must be byte-identical except what measures the run rather
 than the mission: in JSON the keys of :data:`VOLATILE_KEYS` and those ending in
-``_time_s`` (stage times, per-update times, the version), in CSV the ``run_time_s`` column, in ``report.html`` the run-time
-column of the metrics table (and which cell of it is marked best), the creation time
-and the command line. Prints one line per difference; exit status 1 if there is any.
+``_time_s`` (stage times, per-update times, the version, the creation time, the command
+line), in CSV the ``run_time_s`` column, in ``report.html`` the run-time column of the
+metrics table (and which cell of it is marked best), the creation time and the command
+line. Prints one line per difference; exit status 1 if there is any.
 """
 
 from __future__ import annotations
