@@ -90,7 +90,7 @@ def differs(before: Path, after: Path) -> bool:
         return False
     suffix = before.suffix
     if suffix == ".json":
-        return _without_volatile(json.loads(a)) != _without_volatile(json.loads(b))
+        return bool(_without_volatile(json.loads(a)) != _without_volatile(json.loads(b)))
     if suffix == ".csv":
         return _csv_rows(a.decode()) != _csv_rows(b.decode())
     if suffix == ".html":

@@ -67,7 +67,8 @@ class MissionMetrics:
     travelled, m; ``dvl_availability`` fraction (0-1) of the mission's 1 s bins
     with a valid DVL report (None: no DVL data); ``mean_current_m_s`` magnitude
     of the mean horizontal water current c_n, m/s; ``final_position_sigma_m``
-    horizontal 1-sigma position uncertainty at the end, m.
+    horizontal 1-sigma position uncertainty at the end, m; ``verdict`` the result's
+    verdict against its own inputs (``ok``, ``suspect``, ``failed``; None if not judged).
     """
 
     duration_s: float | None
@@ -75,8 +76,9 @@ class MissionMetrics:
     dvl_availability: float | None
     mean_current_m_s: float | None
     final_position_sigma_m: float | None
+    verdict: str | None = None
 
-    def to_json(self) -> dict[str, float | None]:
+    def to_json(self) -> dict[str, float | str | None]:
         """The manifest's record of these metrics."""
         return {
             "duration_s": self.duration_s,
@@ -84,12 +86,19 @@ class MissionMetrics:
             "dvl_availability": self.dvl_availability,
             "mean_current_m_s": self.mean_current_m_s,
             "final_position_sigma_m": self.final_position_sigma_m,
+            "verdict": self.verdict,
         }
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> MissionMetrics:
         """Inverse of :meth:`to_json`."""
-        return cls(**{key: _optional_float(data.get(key)) for key in cls.__dataclass_fields__})
+        numbers = {
+            key: _optional_float(data.get(key))
+            for key in cls.__dataclass_fields__
+            if key != "verdict"
+        }
+        verdict = data.get("verdict")
+        return cls(**numbers, verdict=verdict if isinstance(verdict, str) else None)
 
 
 @dataclass(frozen=True)
@@ -229,7 +238,13 @@ def metrics_from_summary(summary: dict[str, Any]) -> MissionMetrics:
         dvl_availability=_optional_float(summary.get("dvl_availability")),
         mean_current_m_s=_optional_float(summary.get("mean_current_m_s")),
         final_position_sigma_m=_optional_float(summary.get("final_position_sigma_m")),
+        verdict=_verdict_status(summary.get("verdict")),
     )
+
+
+def _verdict_status(verdict: Any) -> str | None:
+    status = verdict.get("status") if isinstance(verdict, dict) else None
+    return status if isinstance(status, str) else None
 
 
 def _optional_float(value: Any) -> float | None:

@@ -130,6 +130,8 @@ def _summary_line(row: dict[str, Any]) -> str:
     name = f"{row['estimator']:<16}"
     if row["status"] != "ok":
         return f"{name} {row['status']}: {row['error']}"
+    if row.get("verdict", "ok") != "ok":
+        name = f"{name} [{row['verdict']}]"
     if "rms_horizontal_m" in row:
         return (
             f"{name} horizontal RMS {row['rms_horizontal_m']:.2f} m, final "

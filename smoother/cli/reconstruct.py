@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import click
@@ -16,6 +17,7 @@ from smoother.cli.options import (
     verbose_option,
 )
 from smoother.estimate import EstimatorOptions
+from smoother.evaluation.verdict import Status
 from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION, get_estimator
 
 
@@ -39,6 +41,11 @@ from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout.")
+@click.option(
+    "--strict",
+    is_flag=True,
+    help="Exit with status 1 when the verdict is suspect or failed (the outputs are kept).",
+)
 @verbose_option
 def reconstruct(
     *,
@@ -50,6 +57,7 @@ def reconstruct(
     output: Path,
     quiet: bool,
     as_json: bool,
+    strict: bool,
     verbose: int,
 ) -> None:
     """Estimate the trajectory of the mission in BAGS and write it to OUTPUT.
@@ -57,7 +65,8 @@ def reconstruct(
     OUTPUT gets trajectory.tum, trajectory.csv, the estimator's own files (the
     smoother's causal estimate, current, residuals, calibration), summary.json
     and report.html, written atomically (nothing is left behind if the run
-    fails).
+    fails). A result that disagrees with its own sensors prints one line per
+    reason on stderr (summary.json: verdict); --strict makes that exit status 1.
     """
     from smoother.config.loader import load_config
     from smoother.output import atomic_output_dir
@@ -94,3 +103,13 @@ def reconstruct(
             f"{name}: {summary['duration_s']:.1f} s, {summary['distance_m']:.1f} m travelled, "
             f"final horizontal sigma {'n/a' if sigma is None else f'{sigma:.2f} m'} -> {output}"
         )
+    for reason in result.verdict.reasons:
+        click.echo(f"hydronav: {reason.line()}", err=True)
+    if result.verdict.status is not Status.OK:
+        click.echo(
+            f"hydronav: verdict {result.verdict.status.value}: the result disagrees with its own "
+            f"sensors (reasons above; {output / 'summary.json'})",
+            err=True,
+        )
+        if strict:
+            sys.exit(1)

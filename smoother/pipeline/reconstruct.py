@@ -7,8 +7,8 @@ registered estimator, optionally has a report written
 import it), writes the folder (:func:`smoother.pipeline.folder.write_estimator_folder`)
 and returns a :class:`Reconstruction`. Its summary adds to the folder's common facts
 the tuning the run used (``tuning``), the inputs (``inputs``: bags, config,
-hydronav version) and the time per stage (``timing_s``: read, estimate, report,
-write, total; s).
+hydronav version) and the time per stage (``timing_s``: read, estimate, verdict,
+report, write, total; s).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from smoother import __version__
 from smoother.config.model import Config
 from smoother.config.tuning import tuning_to_toml
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.evaluation.verdict import Verdict, judge
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
 from smoother.pipeline.timing import StageClock
@@ -32,10 +33,12 @@ from smoother.streams import SensorData
 @dataclass(frozen=True)
 class ReportJob:
     """What a report of one reconstruction is made from: the estimate of ``estimator``
-    (run in ``run_time_s``), the mission's data and configuration, and the bags read."""
+    (run in ``run_time_s``) and its verdict, the mission's data and configuration, and the
+    bags read."""
 
     estimator: str
     estimate: Estimate
+    verdict: Verdict
     data: SensorData
     config: Config
     paths: tuple[Path, ...]
@@ -49,9 +52,11 @@ ReportWriter = Callable[[Path, ReportJob], None]
 
 @dataclass(frozen=True)
 class Reconstruction:
-    """A finished reconstruction: the estimate and the summary written to ``summary.json``."""
+    """A finished reconstruction: the estimate, its verdict and the summary written to
+    ``summary.json``."""
 
     estimate: Estimate
+    verdict: Verdict
     summary: dict[str, Any]
 
 
@@ -79,10 +84,14 @@ def reconstruct_mission(
         mission = read_mission(list(bags), config)
     with clock.stage("estimate"):
         estimate = estimate_fn(mission.data, config, options, progress=progress)
+    with clock.stage("verdict"):
+        verdict = judge(estimate, mission.data, config, options)
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)
-        job = ReportJob(estimator, estimate, mission.data, config, bags, clock.seconds("estimate"))
+        job = ReportJob(
+            estimator, estimate, verdict, mission.data, config, bags, clock.seconds("estimate")
+        )
         with clock.stage("report"):
             report(out_dir, job)
     if progress is not None:
@@ -103,5 +112,6 @@ def reconstruct_mission(
             },
         },
         clock=clock,
+        verdict=verdict,
     )
-    return Reconstruction(estimate=estimate, summary=summary)
+    return Reconstruction(estimate=estimate, verdict=verdict, summary=summary)

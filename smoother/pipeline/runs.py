@@ -21,6 +21,7 @@ from pathlib import Path
 from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.evaluation.verdict import Verdict, judge
 from smoother.output import write_text_atomic
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
@@ -68,7 +69,8 @@ COMPARE_RUNS: tuple[ComparedRun, ...] = (
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """What one run gave: an estimate, or the error (one line) and its traceback."""
+    """What one run gave: an estimate and its verdict, or the error (one line) and its
+    traceback."""
 
     run: ComparedRun
     options: EstimatorOptions
@@ -76,6 +78,7 @@ class RunOutcome:
     error: str | None
     traceback: str | None
     run_time_s: float
+    verdict: Verdict | None = None
 
 
 def select_runs(labels: Sequence[str]) -> tuple[ComparedRun, ...]:
@@ -104,9 +107,11 @@ def run_one(
     estimate: Estimate | None = None
     error: str | None = None
     trace: str | None = None
+    verdict: Verdict | None = None
     try:
         estimator = get_estimator(run.estimator)
         estimate = estimator(data, config, options, progress=progress)
+        verdict = judge(estimate, data, config, options)
     except HydronavError as err:
         error, trace = str(err), traceback.format_exc()
     except Exception as err:  # a failing estimator must not stop the comparison
@@ -118,6 +123,7 @@ def run_one(
         error=error,
         traceback=trace,
         run_time_s=time.perf_counter() - started,
+        verdict=verdict,
     )
 
 
@@ -189,4 +195,5 @@ def write_run(folder: Path, outcome: RunOutcome, data: SensorData, config: Confi
         config=config,
         options=outcome.options,
         fields={"run": outcome.run.label, "timing_s": {"total": outcome.run_time_s}},
+        verdict=outcome.verdict,
     )

@@ -89,6 +89,7 @@ def compare_mission(
             alignment=alignment,
             failures={o.run.label: o.error for o in outcomes if o.error is not None},
             run_times_s={o.run.label: o.run_time_s for o in outcomes},
+            verdicts={o.run.label: o.verdict for o in outcomes if o.verdict is not None},
         )
         write_metrics(staging, content)
         write_report_html(staging, content)

@@ -28,6 +28,7 @@ from smoother.evaluation.model_replay import (
     surge_rms_difference,
 )
 from smoother.evaluation.reference import Reference
+from smoother.evaluation.verdict import Verdict
 from smoother.report import figures
 from smoother.streams import SensorData
 
@@ -106,6 +107,7 @@ class ReportContent:
     inputs: ReportInputs
     figures: tuple[figures.Figure, ...]
     notes: tuple[str, ...] = field(default=())
+    verdicts: Mapping[str, Verdict] = field(default_factory=dict)
 
 
 def evaluate_all(
@@ -134,11 +136,14 @@ def build_content(
     alignment: Alignment = Alignment.NONE,
     failures: Mapping[str, str] | None = None,
     run_times_s: Mapping[str, float] | None = None,
+    verdicts: Mapping[str, Verdict] | None = None,
 ) -> ReportContent:
     """Evaluate ``estimates`` against ``reference`` and draw the report's figures.
 
     ``failures`` are estimators that did not produce an estimate (name -> error);
-    ``run_times_s`` their wall times, for the metrics table.
+    ``run_times_s`` their wall times, for the metrics table; ``verdicts`` the verdict on
+    each estimate against its own inputs (:func:`smoother.evaluation.verdict.judge`),
+    shown at the top and per row.
     """
     notes: list[str] = []
     failed = dict(failures or {})
@@ -170,6 +175,7 @@ def build_content(
         unevaluated=problems,
         failures=failed,
         run_times_s=dict(run_times_s or {}),
+        verdicts=dict(verdicts or {}),
         reference=reference,
         alignment=alignment,
         inputs=inputs,

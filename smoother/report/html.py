@@ -21,6 +21,7 @@ from smoother.errors import OutputError
 from smoother.estimate import Estimate
 from smoother.evaluation.alignment import Alignment
 from smoother.evaluation.reference import Reference, SurveyedPath, TimedReference
+from smoother.evaluation.verdict import Verdict
 from smoother.output import write_text_atomic
 from smoother.report.content import ReportContent, ReportInputs, build_content
 from smoother.report.figures import Figure
@@ -77,6 +78,7 @@ def write_report(
     alignment: Alignment = Alignment.NONE,
     failures: Mapping[str, str] | None = None,
     run_times_s: Mapping[str, float] | None = None,
+    verdicts: Mapping[str, Verdict] | None = None,
 ) -> Path:
     """Evaluate, draw and write ``out_dir/report.html`` (atomically); returns its path."""
     content = build_content(
@@ -88,6 +90,7 @@ def write_report(
         alignment=alignment,
         failures=failures,
         run_times_s=run_times_s,
+        verdicts=verdicts,
     )
     return write_report_html(out_dir, content)
 
@@ -117,6 +120,7 @@ def render_report(content: ReportContent) -> str:
         "<main>",
         f"<h1>{escape(content.title)}</h1>",
         _lede(content),
+        _verdicts(content),
         _contents(content),
         '<section id="metrics">',
         "<h2>Metrics</h2>",
@@ -148,6 +152,26 @@ def _lede(content: ReportContent) -> str:
     )
 
 
+def _verdicts(content: ReportContent) -> str:
+    """The verdict on each estimate against its own inputs, with every reason not ``ok``."""
+    if not content.verdicts:
+        return ""
+    items = []
+    for name, verdict in content.verdicts.items():
+        status = verdict.status.value
+        reasons = "".join(f"<li>{escape(r.line())}</li>" for r in verdict.reasons)
+        items.append(
+            f'<li><strong>{escape(name)}</strong>: <span class="verdict-{status}">{status}</span>'
+            + (f"<ul>{reasons}</ul>" if reasons else "")
+            + "</li>"
+        )
+    return (
+        '<section id="verdict"><h2>Verdict</h2>'
+        "<p>Each estimate against its own inputs (no reference needed).</p>"
+        f'<ul class="verdicts">{"".join(items)}</ul></section>'
+    )
+
+
 def _contents(content: ReportContent) -> str:
     items = ['<li><a href="#metrics">Metrics</a></li>']
     items.extend(
@@ -171,7 +195,10 @@ def _metrics_table(content: ReportContent) -> str:
     if any("run_time_s" in row for row in rows):
         columns = (*columns, _RUN_TIME)
     best = {c.key: _best(rows, c) for c in columns if c.lower_is_better}
-    head = "".join(f"<th>{escape(c.label)}</th>" for c in columns)
+    judged = any("verdict" in row for row in rows)
+    head = ("<th>verdict</th>" if judged else "") + "".join(
+        f"<th>{escape(c.label)}</th>" for c in columns
+    )
     lines = [
         '<div class="scroll"><table class="metrics">',
         f"<thead><tr><th>estimator</th>{head}</tr></thead>",
@@ -181,11 +208,14 @@ def _metrics_table(content: ReportContent) -> str:
         name = escape(str(row["estimator"]))
         if row["status"] != "ok":
             lines.append(
-                f'<tr class="failed"><th>{name}</th><td colspan="{len(columns)}">'
+                f'<tr class="failed"><th>{name}</th><td colspan="{len(columns) + judged}">'
                 f"{escape(str(row['status']))}: {escape(str(row['error']))}</td></tr>"
             )
             continue
         cells = "".join(_cell(row.get(c.key), c, best.get(c.key)) for c in columns)
+        if judged:
+            status = escape(str(row.get("verdict", "")))
+            cells = f'<td class="verdict-{status}">{status}</td>{cells}'
         lines.append(f"<tr><th>{name}</th>{cells}</tr>")
     lines.append("</tbody></table></div>")
     if isinstance(content.reference, TimedReference):
@@ -269,6 +299,10 @@ table.metrics thead th { background: #eef1f4; font-weight: 600; vertical-align: 
 table.metrics tbody th { text-align: left; white-space: nowrap; background: #fafbfc; }
 table.metrics td { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 table.metrics td.best { font-weight: 700; }
+.verdict-ok { color: #1e7b34; font-weight: 600; }
+.verdict-suspect { color: #a86400; font-weight: 600; }
+.verdict-failed { color: #a4262c; font-weight: 700; }
+ul.verdicts { padding-left: 20px; font-size: 14px; }
 table.metrics td.na { color: #9aa3ab; }
 table.metrics tr.failed td { text-align: left; color: #a4262c; white-space: normal; }
 table.inputs th { text-align: left; padding: 4px 16px 4px 0; vertical-align: top;

@@ -33,4 +33,5 @@ class MissionReport:
                 job.paths, job.config.source, reference=reference_note, command=self.command
             ),
             run_times_s={job.estimator: job.run_time_s},
+            verdicts={job.estimator: job.verdict},
         )

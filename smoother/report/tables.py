@@ -45,6 +45,8 @@ def metric_rows(content: ReportContent) -> list[dict[str, Any]]:
                 row.update(metrics)
                 if isinstance(transform, dict):
                     row.update({f"alignment_{k}": v for k, v in transform.items()})
+        if name in content.verdicts:
+            row["verdict"] = content.verdicts[name].status.value
         if name in content.run_times_s:
             row["run_time_s"] = content.run_times_s[name]
         rows.append(row)

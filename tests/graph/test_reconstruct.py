@@ -128,7 +128,8 @@ def test_summary_has_the_mission_facts(default_run: Path):
     assert 0.0 <= summary["mean_current_m_s"] < 0.02  # the lake has no current
     assert 0.0 < summary["final_position_sigma_m"] < 0.5
     assert summary["keyframes"] > 40
-    assert set(summary["timing_s"]) == {"read", "estimate", "write", "report", "total"}
+    assert set(summary["timing_s"]) == {"read", "estimate", "verdict", "write", "report", "total"}
+    assert summary["verdict"]["status"] == "ok", summary["verdict"]
     assert set(summary["stage_seconds"]) == {"plan", "forward", "batch", "marginals"}
 
 
