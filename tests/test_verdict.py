@@ -40,14 +40,16 @@ def _verdict(data: SensorData, config: Config, estimator: str):
 
 @pytest.mark.parametrize("estimator", ["isam2", "ekf-hydro"])
 def test_clean_mission_is_ok(sample, estimator: str) -> None:
-    verdict = _verdict(*sample, estimator)
+    data, config = sample
+    verdict = _verdict(data, config, estimator)
     assert verdict.status is Status.OK, [r.line() for r in verdict.reasons]
     assert 0.95 < verdict.checks.get("speed_ratio", 1.0) < 1.05
 
 
 def test_paper_mode_filter_is_suspect_with_its_cause(sample) -> None:
     """The paper's kinematic EKF has no bias states: its DVL residuals are ~30x their NIS."""
-    verdict = _verdict(*sample, "ekf-kinematic")
+    data, config = sample
+    verdict = _verdict(data, config, "ekf-kinematic")
     assert verdict.status is Status.SUSPECT
     assert any("--extended" in r.cause for r in verdict.reasons)
 
