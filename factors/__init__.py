@@ -8,8 +8,10 @@ application package. One module per measurement or process model:
 - :mod:`factors.heading`: magnetometer yaw (tilt compensated), and the 3-D field
   direction as a built-in ``AttitudeFactorPose3``.
 - :mod:`factors.depth`: pressure-sensor depth with lever arm (built-in ``GPSFactorArm``).
-- :mod:`factors.surge`: thruster-driven through-water speed prediction (surge, and
-  optionally sway and heave).
+- :mod:`factors.hydrodynamic_speed`: thruster-driven through-water speed prediction
+  (surge, and optionally sway and heave), on
+  :mod:`factors.axis_parameters` (mass and drag of one body axis) and
+  :mod:`factors.axis_integration` (RK4 with forward sensitivities).
 - :mod:`factors.current`: water-current random walk and prior (built-in factors).
 - :mod:`factors.zoh`: zero-order-hold windows of sampled signals between keyframes.
 - :mod:`factors.noise`: Gaussian and robust noise models.

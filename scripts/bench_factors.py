@@ -39,13 +39,15 @@ from functools import partial
 import gtsam
 import numpy as np
 
+from factors.axis_integration import ThrustSegments
+from factors.axis_parameters import AxisParameters
 from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
 from factors.heading import field_declination, field_direction_factor, heading_factor
+from factors.hydrodynamic_speed import hydrodynamic_speed_factor
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import KeyframeKeys
-from factors.surge import SurgeParameters, ThrustSegments, hydrodynamic_speed_factor
 
 GRAVITY = 9.81
 KEYFRAME_DT_S = 0.5
@@ -57,7 +59,7 @@ DEPTH_M = 10.0
 FIELD_N = np.array([15661e-9, 1103e-9, 47978e-9])  # T, Lake Vaettern
 T_B_DVL = np.array([0.2, 0.0, 0.3])
 T_B_DEPTH = np.array([-0.3, 0.0, -0.1])
-SURGE = SurgeParameters(mass_x=113.0, linear_drag=30.0, quadratic_drag=80.0)
+SURGE = AxisParameters(mass=113.0, linear_drag=30.0, quadratic_drag=80.0)
 TIMED_UPDATES = 100
 
 

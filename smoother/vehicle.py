@@ -53,7 +53,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from factors.surge import SurgeParameters
+from factors.axis_parameters import AxisParameters
 from smoother.compiled import compiled
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
@@ -296,10 +296,10 @@ class HydrodynamicModel:
         )
         return NuDotLinearisation(nu_dot=nu_dot, D_nudot_nu=D_nudot_nu, D_nudot_q=D_nudot_q)
 
-    def surge_parameters(self) -> SurgeParameters:
+    def surge_parameters(self) -> AxisParameters:
         """The decoupled surge model used by the smoother's surge factor."""
-        return SurgeParameters(
-            mass_x=float(self.M[0, 0]),
+        return AxisParameters(
+            mass=float(self.M[0, 0]),
             linear_drag=float(self._linear[0]),
             quadratic_drag=float(self._quadratic[0]),
         )

@@ -3,7 +3,7 @@
 For a level vehicle moving in pure surge with a pure surge force, the 6-DOF
 model ``nu_dot = M^-1 (tau - C nu - D nu - g)`` (smoother.vehicle) stays in
 surge, and its surge component is the decoupled ODE that
-``factors.surge.predict_axis_speed`` integrates. Both must give the same
+``factors.axis_integration.predict_axis_speed`` integrates. Both must give the same
 numbers over the same held-thrust profile.
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from factors.surge import ThrustSegments, predict_axis_speed
+from factors.axis_integration import ThrustSegments, predict_axis_speed
 from smoother.vehicle import HydrodynamicModel
 from tests.vehicle_fixtures import falcon_vehicle
 

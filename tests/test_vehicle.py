@@ -335,7 +335,7 @@ def test_surge_decay_without_thrust_matches_the_closed_form() -> None:
     nu0 = np.array([u0, 0, 0, 0, 0, 0])
     _, _, nu = _simulate(model, nu0, np.eye(3), np.zeros(6), dt=dt, steps=steps)
     t = dt * np.arange(steps + 1)
-    d_l, d_q, m_x = surge.linear_drag, surge.quadratic_drag, surge.mass_x
+    d_l, d_q, m_x = surge.linear_drag, surge.quadratic_drag, surge.mass
     expected = d_l * u0 / ((d_l + d_q * u0) * np.exp(d_l * t / m_x) - d_q * u0)
     np.testing.assert_allclose(nu[:, 0], expected, rtol=1e-7)
     assert np.all(np.diff(nu[:, 0]) < 0.0)
@@ -462,7 +462,7 @@ def test_mismatch_time_constant_overrides_the_thrusters() -> None:
 
 def test_surge_parameters_are_the_diagonal_surge_terms() -> None:
     surge = MODELS["falcon"].surge_parameters()
-    assert (surge.mass_x, surge.linear_drag, surge.quadratic_drag) == (108.0, 30.0, 140.0)
+    assert (surge.mass, surge.linear_drag, surge.quadratic_drag) == (108.0, 30.0, 140.0)
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,7 @@ Per keyframe interval ``(k-1, k)``:
 Per model span (consecutive keyframes covering at least ``model_interval_s``,
 see :func:`model_spans`): the through-water speed prediction along surge (and
 sway) from the thruster inputs held over the span
-(:func:`factors.surge.hydrodynamic_speed_factor`), sigma ``q sqrt(dt)``, with
+(:func:`factors.hydrodynamic_speed.hydrodynamic_speed_factor`), sigma ``q sqrt(dt)``, with
 the Coriolis coupling of the measured body rates; none before the first
 thruster input. Spans longer than one keyframe interval cost fewer Python
 callbacks where the DVL makes keyframes dense; the model's information (the
@@ -38,6 +38,8 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
+from factors.axis_integration import ThrustSegments
+from factors.axis_parameters import Axis, AxisParameters
 from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
@@ -47,15 +49,9 @@ from factors.heading import (
     heading_factor,
     heading_sigma,
 )
+from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_factor
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
-from factors.surge import (
-    Axis,
-    CoriolisCoupling,
-    SurgeParameters,
-    ThrustSegments,
-    hydrodynamic_speed_factor,
-)
 from smoother.config.model import Config
 from smoother.graph.initial import InitialState, calibrated_field
 from smoother.graph.keyframes import KeyframeSchedule
@@ -231,8 +227,8 @@ class GraphBuilder:
         self.thrust = HeldSignal(thrusters.t_ns, tau[:, [int(axis) for axis in self.axes]])
         vehicle = self.config.vehicle
         self.axis_params = {
-            axis: SurgeParameters(
-                mass_x=float(model.M[int(axis), int(axis)]),
+            axis: AxisParameters(
+                mass=float(model.M[int(axis), int(axis)]),
                 linear_drag=float(vehicle.linear_damping[int(axis)]),
                 quadratic_drag=float(vehicle.quadratic_damping[int(axis)]),
             )

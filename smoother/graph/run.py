@@ -22,8 +22,8 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
+from factors.axis_parameters import Axis
 from factors.keys import DVL_SCALE_KEY, KeyframeKeys
-from factors.surge import Axis
 from smoother.config.model import Config
 from smoother.estimate import Estimate, InnovationLog
 from smoother.graph.batch import BatchResult, gauss_newton, keyframe_ordering

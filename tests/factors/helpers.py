@@ -7,6 +7,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import chi2
 
+from factors.axis_integration import ThrustSegments
+from factors.axis_parameters import AxisParameters
+
 FloatArray = NDArray[np.float64]
 
 
@@ -62,3 +65,12 @@ def solve_and_nees(
     joint = marginals.jointMarginalCovariance(keys)
     covariance = np.block([[joint.at(row, col) for col in keys] for row in keys])
     return float(error @ np.linalg.solve(covariance, error))
+
+
+#: Mass and drag of the speed-prediction tests (kg, N s/m, N s^2/m^2).
+AXIS_PARAMS = AxisParameters(mass=113.0, linear_drag=30.0, quadratic_drag=80.0)
+#: Segments shorter and longer than the 50 ms RK4 step, and a thrust reversal.
+THRUST_SEGMENTS = ThrustSegments(
+    durations_s=np.array([0.013, 0.05, 0.12, 0.5, 0.002, 0.3, 0.0501]),
+    force_n=np.array([150.0, -200.0, 300.0, -250.0, 0.0, 120.0, 60.0]),
+)

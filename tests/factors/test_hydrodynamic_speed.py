@@ -1,130 +1,23 @@
-"""Hydrodynamic speed factor: integrator vs a reference ODE solve, sensitivities, Jacobians,
-the coupling terms, and NEES."""
+"""Hydrodynamic speed factor: zero residual on the model, Jacobians of every key against
+central differences, the coupling terms, input checks, and NEES."""
 
 from __future__ import annotations
 
 import gtsam
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
+from factors.axis_integration import ThrustSegments, predict_axis_speed
+from factors.axis_parameters import Axis, AxisParameters
+from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_factor
 from factors.keys import KeyframeKeys, model_scales_key
-from factors.surge import (
-    Axis,
-    CoriolisCoupling,
-    SurgeParameters,
-    ThrustSegments,
-    hydrodynamic_speed_factor,
-    integrate_axis_speed,
-    predict_axis_speed,
-)
 from factors.testing import check_factor_jacobians
+from tests.factors.helpers import AXIS_PARAMS as PARAMS
+from tests.factors.helpers import THRUST_SEGMENTS as SEGMENTS
 from tests.factors.helpers import key_names, mean_nees_band, perturbed_pose, solve_and_nees
 
-PARAMS = SurgeParameters(mass_x=113.0, linear_drag=30.0, quadratic_drag=80.0)
-#: Segments shorter and longer than the 50 ms RK4 step, and a thrust reversal.
-SEGMENTS = ThrustSegments(
-    durations_s=np.array([0.013, 0.05, 0.12, 0.5, 0.002, 0.3, 0.0501]),
-    force_n=np.array([150.0, -200.0, 300.0, -250.0, 0.0, 120.0, 60.0]),
-)
 K0, K1 = KeyframeKeys.at(0), KeyframeKeys.at(1)
 SCALES_KEY = model_scales_key(0)
-
-
-def _reference_speed(
-    u0: float, durations: np.ndarray, forcing: np.ndarray, scales: np.ndarray, drag_scale: float
-) -> float:
-    """The same ODE solved segment by segment with solve_ivp (rtol 1e-10)."""
-    u = u0
-    for duration, force in zip(durations, forcing @ scales, strict=True):
-
-        def rhs(_: float, y: np.ndarray, force: float = force) -> np.ndarray:
-            drag = PARAMS.linear_drag * y + PARAMS.quadratic_drag * np.abs(y) * y
-            return np.asarray((force - drag_scale * drag) / PARAMS.mass_x, dtype=np.float64)
-
-        u = float(
-            solve_ivp(rhs, (0.0, duration), [u], method="DOP853", rtol=1e-10, atol=1e-12).y[0, -1]
-        )
-    return u
-
-
-@pytest.mark.parametrize(("u0", "drag_scale", "thrust_scale"), [(0.3, 1.0, 1.0), (-0.8, 1.2, 0.85)])
-def test_prediction_matches_reference_integration(
-    u0: float, drag_scale: float, thrust_scale: float
-) -> None:
-    predicted = predict_axis_speed(PARAMS, u0, SEGMENTS, drag_scale, thrust_scale)
-    reference = _reference_speed(
-        u0,
-        SEGMENTS.durations_s,
-        SEGMENTS.force_n.reshape(-1, 1),
-        np.array([thrust_scale]),
-        drag_scale,
-    )
-    assert abs(predicted.speed - reference) < 1e-6
-
-
-def test_general_forcing_matches_reference_integration() -> None:
-    rng = np.random.default_rng(0)
-    forcing = np.column_stack(
-        [SEGMENTS.force_n, 40.0 * rng.normal(size=(SEGMENTS.force_n.size, 2))]
-    )
-    scales = np.array([0.9, 0.4, -0.2])
-    result = integrate_axis_speed(
-        PARAMS, 0.5, SEGMENTS.durations_s, forcing, forcing_scales=scales, drag_scale=1.1
-    )
-    reference = _reference_speed(0.5, SEGMENTS.durations_s, forcing, scales, 1.1)
-    assert abs(result.speed - reference) < 1e-6
-
-
-def test_sensitivities_equal_central_differences() -> None:
-    rng = np.random.default_rng(1)
-    forcing = np.column_stack(
-        [SEGMENTS.force_n, 40.0 * rng.normal(size=(SEGMENTS.force_n.size, 2))]
-    )
-    u0, drag_scale, scales = 0.2, 1.1, np.array([0.9, 0.4, -0.2])
-
-    def speed(u: float, drag: float, forcing_scales: np.ndarray) -> float:
-        return integrate_axis_speed(
-            PARAMS, u, SEGMENTS.durations_s, forcing, forcing_scales=forcing_scales, drag_scale=drag
-        ).speed
-
-    h = 1e-6
-    result = integrate_axis_speed(
-        PARAMS, u0, SEGMENTS.durations_s, forcing, forcing_scales=scales, drag_scale=drag_scale
-    )
-    d_u0 = (speed(u0 + h, drag_scale, scales) - speed(u0 - h, drag_scale, scales)) / (2 * h)
-    d_drag = (speed(u0, drag_scale + h, scales) - speed(u0, drag_scale - h, scales)) / (2 * h)
-    d_scales = [
-        (speed(u0, drag_scale, scales + h * e) - speed(u0, drag_scale, scales - h * e)) / (2 * h)
-        for e in np.eye(3)
-    ]
-    assert result.d_speed_d_initial == pytest.approx(d_u0, rel=1e-7)
-    assert result.d_speed_d_drag_scale == pytest.approx(d_drag, rel=1e-7)
-    np.testing.assert_allclose(result.d_speed_d_forcing_scales, d_scales, rtol=1e-7)
-    predicted = predict_axis_speed(PARAMS, u0, SEGMENTS, drag_scale, 0.9)
-    single = integrate_axis_speed(
-        PARAMS,
-        u0,
-        SEGMENTS.durations_s,
-        SEGMENTS.force_n.reshape(-1, 1),
-        forcing_scales=np.array([0.9]),
-        drag_scale=drag_scale,
-    )
-    assert predicted.d_speed_d_initial == single.d_speed_d_initial
-    np.testing.assert_array_equal(
-        predicted.d_speed_d_scales,
-        [single.d_speed_d_drag_scale, single.d_speed_d_forcing_scales[0]],
-    )
-
-
-def test_steady_state_is_the_drag_balance() -> None:
-    """Long constant thrust converges to X = X_u u + X_uu u^2."""
-    force = 200.0
-    u_steady = (
-        -PARAMS.linear_drag + np.sqrt(PARAMS.linear_drag**2 + 4 * PARAMS.quadratic_drag * force)
-    ) / (2 * PARAMS.quadratic_drag)
-    segments = ThrustSegments(np.array([60.0]), np.array([force]))
-    assert predict_axis_speed(PARAMS, 0.0, segments).speed == pytest.approx(u_steady, rel=1e-9)
 
 
 def _values(
@@ -236,7 +129,7 @@ def test_coriolis_force_is_the_documented_term(axis: Axis, expected) -> None:
     masses, omega_b = np.array([113.0, 140.0, 170.0]), np.array([0.3, -0.4, 0.7])
     nu = np.array([0.6, -0.3, 0.2])
     dt = 1e-3
-    params = SurgeParameters(mass_x=masses[axis], linear_drag=0.0, quadratic_drag=0.0)
+    params = AxisParameters(mass=masses[axis], linear_drag=0.0, quadratic_drag=0.0)
     segments = ThrustSegments(np.array([dt]), np.array([0.0]))
     factor = hydrodynamic_speed_factor(
         K0,
@@ -253,15 +146,7 @@ def test_coriolis_force_is_the_documented_term(axis: Axis, expected) -> None:
     assert change == pytest.approx(dt * expected(masses, nu, omega_b) / masses[axis], rel=1e-9)
 
 
-def test_invalid_inputs_raise() -> None:
-    with pytest.raises(ValueError, match="mass_x"):
-        SurgeParameters(mass_x=0.0, linear_drag=1.0, quadratic_drag=1.0)
-    with pytest.raises(ValueError, match="quadratic_drag"):
-        SurgeParameters(mass_x=10.0, linear_drag=1.0, quadratic_drag=-1.0)
-    with pytest.raises(ValueError, match="equal length"):
-        ThrustSegments(np.array([0.1, 0.1]), np.array([1.0]))
-    with pytest.raises(ValueError, match="positive"):
-        ThrustSegments(np.array([0.1, 0.0]), np.array([1.0, 2.0]))
+def test_invalid_coupling_raises() -> None:
     with pytest.raises(ValueError, match="rate rows"):
         hydrodynamic_speed_factor(
             K0,
@@ -271,6 +156,8 @@ def test_invalid_inputs_raise() -> None:
             sigma=0.01,
             coriolis=CoriolisCoupling(masses_b=np.ones(3), omega_b=np.zeros((2, 3))),
         )
+    with pytest.raises(ValueError, match="masses_b"):
+        CoriolisCoupling(masses_b=np.array([1.0, 0.0, 1.0]), omega_b=np.zeros((1, 3)))
 
 
 KEYFRAMES = 9
