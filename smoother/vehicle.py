@@ -53,7 +53,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from factors.axis_parameters import AxisParameters
 from smoother.compiled import compiled
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
@@ -295,14 +294,6 @@ class HydrodynamicModel:
             self._M_inv_linear_damping,
         )
         return NuDotLinearisation(nu_dot=nu_dot, D_nudot_nu=D_nudot_nu, D_nudot_q=D_nudot_q)
-
-    def surge_parameters(self) -> AxisParameters:
-        """The decoupled surge model used by the smoother's surge factor."""
-        return AxisParameters(
-            mass=float(self.M[0, 0]),
-            linear_drag=float(self._linear[0]),
-            quadratic_drag=float(self._quadratic[0]),
-        )
 
     def _damping_diagonal(self, nu: FloatArray) -> FloatArray:
         scale = 1.0 + self._speed_gain * _norm3(nu)

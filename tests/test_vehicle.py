@@ -130,6 +130,18 @@ def _simulate(
     return h[:, :3], h[:, 3:7], h[:, 7:]
 
 
+def _surge_terms(model: HydrodynamicModel) -> tuple[float, float, float]:
+    """``(d_l, d_q, m_x)`` of the decoupled surge ``m_x u_dot = X - d_l u - d_q |u| u``."""
+    v = model.vehicle
+    return float(v.linear_damping[0]), float(v.quadratic_damping[0]), float(model.M[0, 0])
+
+
+def _steady_surge(model: HydrodynamicModel, thrust: float) -> float:
+    """Surge speed (m/s) where the surge thrust (N) balances the drag ``d_l u + d_q u^2``."""
+    d_l, d_q, _ = _surge_terms(model)
+    return float((-d_l + np.sqrt(d_l**2 + 4 * d_q * thrust)) / (2 * d_q))
+
+
 # ---------------------------------------------------------------- mass and Coriolis
 
 
@@ -330,12 +342,11 @@ def test_relative_velocity_form_equals_the_ground_velocity_form() -> None:
 def test_surge_decay_without_thrust_matches_the_closed_form() -> None:
     """m_x u_dot = -d_l u - d_q u^2: u(t) = d_l u0 / ((d_l + d_q u0) exp(d_l t / m_x) - d_q u0)."""
     model = MODELS["falcon"]
-    surge = model.surge_parameters()
     u0, dt, steps = 1.2, 0.01, 1000
     nu0 = np.array([u0, 0, 0, 0, 0, 0])
     _, _, nu = _simulate(model, nu0, np.eye(3), np.zeros(6), dt=dt, steps=steps)
     t = dt * np.arange(steps + 1)
-    d_l, d_q, m_x = surge.linear_drag, surge.quadratic_drag, surge.mass
+    d_l, d_q, m_x = _surge_terms(model)
     expected = d_l * u0 / ((d_l + d_q * u0) * np.exp(d_l * t / m_x) - d_q * u0)
     np.testing.assert_allclose(nu[:, 0], expected, rtol=1e-7)
     assert np.all(np.diff(nu[:, 0]) < 0.0)
@@ -370,10 +381,7 @@ def test_full_forward_thrust_settles_at_about_1_5_metres_per_second() -> None:
     assert speed == pytest.approx(1.5, rel=0.05)
     # Steady state: X = d_l u + d_q u^2 (359.1 N -> 1.498 m/s), pitch from the 5 cm
     # thruster depth against the CB righting moment: B h sin(theta) = M.
-    surge = model.surge_parameters()
-    u_steady = (
-        -surge.linear_drag + np.sqrt(surge.linear_drag**2 + 4 * surge.quadratic_drag * tau[0])
-    ) / (2 * surge.quadratic_drag)
+    u_steady = _steady_surge(model, tau[0])
     assert nu[-1, 0] == pytest.approx(u_steady, rel=1e-4)
     pitch = R_to_rpy(quat_wxyz_to_R(q[-1]))[1]
     h = -model.vehicle.r_b_cb[2]
@@ -393,10 +401,7 @@ def test_heave_and_pitch_are_passively_stable_in_straight_running(command_percen
     model = MODELS["falcon"]
     forces = model.thrusters.static_forces(np.array([command_percent] * 4 + [0.0]))
     tau = model.thrusters.tau(forces)
-    surge = model.surge_parameters()
-    u = (-surge.linear_drag + np.sqrt(surge.linear_drag**2 + 4 * surge.quadratic_drag * tau[0])) / (
-        2 * surge.quadratic_drag
-    )
+    u = _steady_surge(model, tau[0])
     theta = np.arcsin(tau[4] / (model.vehicle.buoyancy * -model.vehicle.r_b_cb[2]))
     q = R_to_quat_wxyz(rpy_to_R(0.0, theta, 0.0))
     nu = np.array([u, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -458,11 +463,6 @@ def test_mismatch_time_constant_overrides_the_thrusters() -> None:
     model = HydrodynamicModel(falcon_vehicle(), Mismatch(thruster_time_constant=0.12))
     np.testing.assert_allclose(model.thrusters.time_constants, 0.12)
     np.testing.assert_allclose(MODELS["falcon"].thrusters.time_constants, 0.0)
-
-
-def test_surge_parameters_are_the_diagonal_surge_terms() -> None:
-    surge = MODELS["falcon"].surge_parameters()
-    assert (surge.mass, surge.linear_drag, surge.quadratic_drag) == (108.0, 30.0, 140.0)
 
 
 @pytest.mark.parametrize(

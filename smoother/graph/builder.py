@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from factors.axis_integration import ThrustSegments
-from factors.axis_parameters import Axis, AxisParameters
+from factors.axis_parameters import Axis
 from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
@@ -53,6 +53,7 @@ from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_fact
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
 from smoother.config.model import Config
+from smoother.graph.axis_model import axis_parameters
 from smoother.graph.initial import InitialState, calibrated_field
 from smoother.graph.keyframes import KeyframeSchedule
 from smoother.graph.measurements import (
@@ -225,15 +226,7 @@ class GraphBuilder:
         tau = model.thrusters.tau(model.thrusters.static_forces(thrusters.u))
         self.axes = (Axis.SURGE, Axis.SWAY) if self.options.hydro_sway else (Axis.SURGE,)
         self.thrust = HeldSignal(thrusters.t_ns, tau[:, [int(axis) for axis in self.axes]])
-        vehicle = self.config.vehicle
-        self.axis_params = {
-            axis: AxisParameters(
-                mass=float(model.M[int(axis), int(axis)]),
-                linear_drag=float(vehicle.linear_damping[int(axis)]),
-                quadratic_drag=float(vehicle.quadratic_damping[int(axis)]),
-            )
-            for axis in self.axes
-        }
+        self.axis_params = {axis: axis_parameters(model, axis) for axis in self.axes}
         self.axis_noise = {
             Axis.SURGE: self.options.surge_process_noise,
             Axis.SWAY: self.options.sway_process_noise,

@@ -1,9 +1,10 @@
-"""The smoother's surge factor integrates exactly the vehicle model's surge dynamics.
+"""The speed factors' axis models integrate exactly the vehicle model's decoupled dynamics.
 
 For a level vehicle moving in pure surge with a pure surge force, the 6-DOF
 model ``nu_dot = M^-1 (tau - C nu - D nu - g)`` (smoother.vehicle) stays in
 surge, and its surge component is the decoupled ODE that
-``factors.axis_integration.predict_axis_speed`` integrates. Both must give the same
+``factors.axis_integration.predict_axis_speed`` integrates with the parameters
+of :func:`smoother.graph.axis_model.axis_parameters`. Both must give the same
 numbers over the same held-thrust profile.
 """
 
@@ -14,6 +15,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from factors.axis_integration import ThrustSegments, predict_axis_speed
+from factors.axis_parameters import Axis
+from smoother.graph.axis_model import axis_parameters
 from smoother.vehicle import HydrodynamicModel
 from tests.vehicle_fixtures import falcon_vehicle
 
@@ -49,5 +52,15 @@ def test_surge_factor_equals_vehicle_model(u0: float) -> None:
     )
     nu = integrate_vehicle_model(model, u0, segments)
     np.testing.assert_allclose(nu[1:], 0.0, atol=1e-12)  # pure surge stays pure surge
-    predicted = predict_axis_speed(model.surge_parameters(), u0, segments)
-    assert predicted[0] == pytest.approx(nu[0], abs=1e-6)
+    predicted = predict_axis_speed(axis_parameters(model, Axis.SURGE), u0, segments)
+    assert predicted.speed == pytest.approx(nu[0], abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("axis", "expected"),
+    [(Axis.SURGE, (108.0, 30.0, 140.0)), (Axis.SWAY, (123.0, 40.0, 200.0))],
+)
+def test_axis_parameters_are_the_diagonal_terms(axis: Axis, expected: tuple[float, ...]) -> None:
+    """Falcon: mass 73 kg plus the added mass of the axis, and the configured drag."""
+    params = axis_parameters(HydrodynamicModel(falcon_vehicle()), axis)
+    assert (params.mass, params.linear_drag, params.quadratic_drag) == expected
