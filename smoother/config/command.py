@@ -39,7 +39,9 @@ def check_config(config_path: Path) -> None:
     if s.dvl is not None:
         rows.append(("dvl", s.dvl, f"{s.dvl.noise_sigma:.3f} m/s"))
     if s.depth is not None:
-        depth_noise = f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma * 1e3:.1f} mm)"
+        depth_noise = (
+            f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma(v.gravity) * 1e3:.1f} mm)"
+        )
         rows.append(("depth", s.depth, depth_noise))
     for name, sensor, noise in rows:
         t_b_s = np.array2string(sensor.mounting.t_b_s, precision=3)

@@ -162,10 +162,9 @@ class DepthSpec:
     water_density: float
     atmospheric_pressure: float
 
-    @property
-    def depth_sigma(self) -> float:
-        """Depth sigma, m, for gravity 9.81 m/s^2: sigma_p / (rho g)."""
-        return self.noise_sigma / (self.water_density * 9.81)
+    def depth_sigma(self, gravity: float) -> float:
+        """Depth sigma, m: ``sigma_p / (rho g)`` at the vehicle's ``gravity`` (m/s^2)."""
+        return self.noise_sigma / (self.water_density * gravity)
 
 
 @dataclass(frozen=True)

@@ -111,7 +111,7 @@ def align(
         k = min(k, len(data.depth) - 1)
         sensor_offset_z = float((R_nb @ np.asarray(depth_spec.mounting.t_b_s, dtype=float))[2])
         x[layout.p.start + 2] = float(data.depth.depth[k]) - sensor_offset_z
-        depth_sigma = depth_spec.noise_sigma / (depth_spec.water_density * config.vehicle.gravity)
+        depth_sigma = depth_spec.depth_sigma(config.vehicle.gravity)
     P = initial_covariance(
         layout, q, config, tuning, velocity_sigma=velocity_sigma, depth_sigma=depth_sigma
     )

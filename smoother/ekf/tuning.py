@@ -142,9 +142,7 @@ def measurement_noise(
     dvl = None if sensors.dvl is None else sensors.dvl.noise_sigma**2 * np.eye(3)
     depth = None
     if sensors.depth is not None:
-        spec = sensors.depth
-        sigma_m = spec.noise_sigma / (spec.water_density * config.vehicle.gravity)
-        depth = np.array([[sigma_m**2]])
+        depth = np.array([[sensors.depth.depth_sigma(config.vehicle.gravity) ** 2]])
     return MeasurementNoise(
         accelerometer=accel,
         gyroscope=imu.gyro_sigma**2 * np.eye(3),

@@ -212,7 +212,7 @@ class GraphBuilder:
         if depth is None or spec is None:
             return
         self.depth_at_keyframe = keyframe_depths(t_k, depth, _DEPTH_MAX_GAP_S)
-        sigma = spec.noise_sigma / (spec.water_density * self.config.vehicle.gravity)
+        sigma = spec.depth_sigma(self.config.vehicle.gravity)
         self.depth_sigma = max(sigma, self.options.depth_sigma_floor)
 
     def _prepare_model(self) -> None:

@@ -55,7 +55,7 @@ def add_sensor_noise(
         cov = np.broadcast_to(s.dvl.noise_sigma**2 * np.eye(3), data.dvl.cov_dvl.shape).copy()
         out = dataclasses.replace(out, dvl=dataclasses.replace(data.dvl, v_dvl=v, cov_dvl=cov))
     if data.depth is not None and s.depth is not None:
-        sigma = s.depth.noise_sigma / (s.depth.water_density * config.vehicle.gravity)
+        sigma = s.depth.depth_sigma(config.vehicle.gravity)
         d = data.depth.depth + sigma * rng.standard_normal(data.depth.depth.shape)
         out = dataclasses.replace(out, depth=dataclasses.replace(data.depth, depth=d))
     return out, ImuBias(gyro=gyro_bias, accel=accel_bias)

@@ -62,7 +62,7 @@ def static_mission(
     p_sensor = np.array([0.0, 0.0, START_DEPTH_M]) + R_nb @ s.depth.mounting.t_b_s
     depth = DepthSamples(
         t_ns=t_depth,
-        depth=p_sensor[2] + s.depth.depth_sigma * rng.standard_normal(t_depth.shape[0]),
+        depth=p_sensor[2] + s.depth.depth_sigma(g) * rng.standard_normal(t_depth.shape[0]),
     )
     t_thr = t_imu[::5] + 500_000
     n_thr = len(config.vehicle.thrusters)

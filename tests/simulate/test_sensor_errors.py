@@ -55,8 +55,7 @@ def test_magnetometer_and_depth_noise(
     depth = realistic_transect.sensor_data.depth.depth - perfect_transect.sensor_data.depth.depth  # type: ignore[union-attr]
     spec = config.sensors.depth
     assert spec is not None
-    sigma_m = spec.noise_sigma / (spec.water_density * config.vehicle.gravity)
-    assert np.std(depth) == pytest.approx(sigma_m, rel=0.1)
+    assert np.std(depth) == pytest.approx(spec.depth_sigma(config.vehicle.gravity), rel=0.1)
 
 
 def test_dvl_scale_misalignment_noise_and_outliers_are_as_recorded(
