@@ -29,8 +29,9 @@ and pitch through the dip angle and the field magnitude).
 Direction factor (:func:`field_direction_factor`): the built-in
 ``AttitudeFactorPose3`` comparing the measured field direction in the body,
 ``m_b / |m_b|``, with the known direction ``m_n / |m_n|`` in NED (2-D error on
-the sphere, rad). Unlike ``MagPoseFactorPose3`` it ignores the field magnitude,
-which thruster currents and soft iron disturb most.
+the sphere, rad; sigma :func:`direction_sigma`, ``field_sigma / |m_n|``). Unlike
+``MagPoseFactorPose3`` it ignores the field magnitude, which thruster currents
+and soft iron disturb most.
 """
 
 from __future__ import annotations
@@ -67,6 +68,18 @@ def heading_sigma(field_sigma: float, field_n: FloatArray) -> float:
     if horizontal == 0.0:
         raise ValueError(f"field_n {field} has no horizontal part: heading is undefined")
     return positive(field_sigma, "field_sigma") / horizontal
+
+
+def direction_sigma(field_sigma: float, field_n: FloatArray) -> float:
+    """Direction sigma (rad, per tangent axis) from isotropic per-axis field noise.
+
+    ``field_sigma`` in the unit of ``field_n``; small-noise propagation of the
+    unit direction: ``field_sigma / |m_n|``.
+    """
+    norm = float(np.linalg.norm(as_vector(field_n, 3, "field_n")))
+    if norm == 0.0:
+        raise ValueError("field_n is zero: the field direction is undefined")
+    return positive(field_sigma, "field_sigma") / norm
 
 
 def heading_factor(
@@ -111,19 +124,18 @@ def field_direction_factor(
     *,
     R_b_mag: FloatArray,
     field_n: FloatArray,
-    field_sigma: float,
+    sigma: float,
     robust: RobustSpec | None = None,
 ) -> gtsam.AttitudeFactorPose3:
     """Built-in ``AttitudeFactorPose3``: measured field direction in body vs ``field_n``.
 
-    ``field_mag`` and ``field_n`` (NED) share one unit; ``field_sigma`` is the
-    per-axis field noise in that unit, giving a direction sigma of
-    ``field_sigma / |field_n|`` rad on each of the two tangent axes.
+    ``field_mag`` and ``field_n`` (NED) need not share a unit (only their
+    directions count); ``sigma`` is the direction sigma (rad) on each of the two
+    tangent axes, :func:`direction_sigma` for isotropic field noise.
     """
     reference = as_vector(field_n, 3, "field_n")
     field_b = as_rotation(R_b_mag, "R_b_mag") @ as_vector(field_mag, 3, "field_mag")
     if not (np.any(reference) and np.any(field_b)):
         raise ValueError("field_n and field_mag must be non-zero for a direction factor")
-    sigma_rad = positive(field_sigma, "field_sigma") / float(np.linalg.norm(reference))
-    noise = diagonal_noise(np.full(2, sigma_rad), robust)
+    noise = diagonal_noise(np.full(2, positive(sigma, "direction sigma")), robust)
     return gtsam.AttitudeFactorPose3(pose_key, gtsam.Unit3(reference), noise, gtsam.Unit3(field_b))

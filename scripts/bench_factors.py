@@ -44,7 +44,12 @@ from factors.axis_parameters import AxisParameters
 from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
-from factors.heading import field_declination, field_direction_factor, heading_factor
+from factors.heading import (
+    direction_sigma,
+    field_declination,
+    field_direction_factor,
+    heading_factor,
+)
 from factors.hydrodynamic_speed import hydrodynamic_speed_factor
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import KeyframeKeys
@@ -133,7 +138,11 @@ def keyframe_factors(
     if builtin_only:
         factors += [
             field_direction_factor(
-                keys_j.pose, field_mag, R_b_mag=np.eye(3), field_n=FIELD_N, field_sigma=5e-8
+                keys_j.pose,
+                field_mag,
+                R_b_mag=np.eye(3),
+                field_n=FIELD_N,
+                sigma=direction_sigma(5e-8, FIELD_N),
             ),
             gtsam.PriorFactorVector(
                 keys_j.velocity, scenario.velocity(k), gtsam.noiseModel.Isotropic.Sigma(3, 0.01)

@@ -44,6 +44,7 @@ from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
 from factors.heading import (
+    direction_sigma,
     field_declination,
     field_direction_factor,
     heading_factor,
@@ -192,11 +193,10 @@ class GraphBuilder:
             gyro=self.gyro,
             window_s=self.options.mag_window_s,
         )
-        field_norm = float(np.linalg.norm(spec.field_n))
         per_sample = (
             heading_sigma(spec.noise_sigma, spec.field_n)
             if self.options.mag_factor is MagFactor.YAW
-            else spec.noise_sigma / field_norm
+            else direction_sigma(spec.noise_sigma, spec.field_n)
         )
         with np.errstate(divide="ignore"):
             averaged = per_sample / np.sqrt(headings.count.astype(np.float64))
@@ -366,7 +366,7 @@ class GraphBuilder:
             self.mag_field_b[k],
             R_b_mag=np.eye(3),
             field_n=self.field_n,
-            field_sigma=sigma * float(np.linalg.norm(self.field_n)),
+            sigma=sigma,
             robust=self.options.heading_robust,
         )
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from factors.heading import (
+    direction_sigma,
     field_declination,
     field_direction_factor,
     heading_factor,
@@ -58,8 +59,13 @@ def test_declination_and_sigma_of_the_lake_field() -> None:
     assert heading_sigma(FIELD_SIGMA, FIELD_N) == pytest.approx(
         FIELD_SIGMA / math.hypot(15661e-9, 1103e-9)
     )
+    assert direction_sigma(FIELD_SIGMA, FIELD_N) == pytest.approx(
+        FIELD_SIGMA / math.sqrt(15661e-9**2 + 1103e-9**2 + 47978e-9**2)
+    )
     with pytest.raises(ValueError, match="no horizontal part"):
         field_declination(np.array([0.0, 0.0, 4e-5]))
+    with pytest.raises(ValueError, match="field_n is zero"):
+        direction_sigma(FIELD_SIGMA, np.zeros(3))
 
 
 @pytest.mark.parametrize(("roll", "pitch", "yaw"), [(0.3, -0.2, 1.0), (-0.4, 0.5, -2.9)])
@@ -110,7 +116,11 @@ def test_direction_factor_jacobians(offset: float) -> None:
     rng = np.random.default_rng(6)
     truth = _pose(0.2, -0.1, 2.0)
     factor = field_direction_factor(
-        POSE_KEY, _measured_field(truth), R_b_mag=R_B_MAG, field_n=FIELD_N, field_sigma=FIELD_SIGMA
+        POSE_KEY,
+        _measured_field(truth),
+        R_b_mag=R_B_MAG,
+        field_n=FIELD_N,
+        sigma=direction_sigma(FIELD_SIGMA, FIELD_N),
     )
     check_factor_jacobians(factor, _values(truth.retract(offset * rng.normal(size=6))))
 
@@ -129,7 +139,11 @@ def test_heading_matches_the_direction_factor_on_a_level_pose() -> None:
         sigma=heading_sigma(FIELD_SIGMA, field_n),
     )
     direction = field_direction_factor(
-        POSE_KEY, measured, R_b_mag=R_B_MAG, field_n=field_n, field_sigma=FIELD_SIGMA
+        POSE_KEY,
+        measured,
+        R_b_mag=R_B_MAG,
+        field_n=field_n,
+        sigma=direction_sigma(FIELD_SIGMA, field_n),
     )
     A_heading, _ = heading.linearize(values).jacobian()
     A_direction, _ = direction.linearize(values).jacobian()
@@ -184,7 +198,11 @@ def _heading(measured: np.ndarray, field_sigma: float) -> gtsam.CustomFactor:
 
 def _direction(measured: np.ndarray, field_sigma: float) -> gtsam.AttitudeFactorPose3:
     return field_direction_factor(
-        POSE_KEY, measured, R_b_mag=R_B_MAG, field_n=FIELD_N, field_sigma=field_sigma
+        POSE_KEY,
+        measured,
+        R_b_mag=R_B_MAG,
+        field_n=FIELD_N,
+        sigma=direction_sigma(field_sigma, FIELD_N),
     )
 
 
