@@ -28,12 +28,18 @@ Tangent spaces (what a marginal covariance refers to): ``Pose3`` is
 ``[delta_theta_b (rad), delta_p_b (m)]`` with ``R_nb Exp(delta_theta_b)`` and
 ``p_n + R_nb delta_p_b``; ``ConstantBias`` is ``[accel (m/s^2), gyro (rad/s)]``;
 vectors are additive.
+
+A key's symbol letter gives its variable's type (:func:`variable_kind`), tangent
+dimension (:func:`variable_dimension`) and keyframe (:func:`keyframe_index`);
+:func:`copy_value` copies a variable between ``gtsam.Values`` by that type.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
+import gtsam
 from gtsam.symbol_shorthand import B, C, M, S, V, X
 
 __all__ = [
@@ -44,9 +50,74 @@ __all__ = [
     "M",
     "S",
     "V",
+    "VariableKind",
     "X",
+    "copy_value",
+    "keyframe_index",
     "model_scales_key",
+    "variable_dimension",
+    "variable_kind",
 ]
+
+
+class VariableKind(Enum):
+    """The GTSAM type of a variable (how ``gtsam.Values`` stores it)."""
+
+    POSE = "Pose3"
+    POINT = "Point3"
+    BIAS = "imuBias.ConstantBias"
+    VECTOR = "Vector"
+
+
+#: Symbol letter -> (type, tangent dimension, per keyframe), the tables above.
+_VARIABLES: dict[str, tuple[VariableKind, int, bool]] = {
+    "x": (VariableKind.POSE, 6, True),
+    "v": (VariableKind.POINT, 3, True),
+    "b": (VariableKind.BIAS, 6, True),
+    "c": (VariableKind.POINT, 3, True),
+    "s": (VariableKind.VECTOR, 1, False),
+    "m": (VariableKind.VECTOR, 2, False),
+}
+
+
+def _variable(key: int) -> tuple[VariableKind, int, bool]:
+    letter = chr(gtsam.Symbol(key).chr())
+    try:
+        return _VARIABLES[letter]
+    except KeyError:
+        raise ValueError(
+            f"key {gtsam.DefaultKeyFormatter(key)} is not a navigation-graph variable "
+            f"(symbols {', '.join(sorted(_VARIABLES))})"
+        ) from None
+
+
+def variable_kind(key: int) -> VariableKind:
+    """The type of the variable at ``key``, from its symbol letter."""
+    return _variable(key)[0]
+
+
+def variable_dimension(key: int) -> int:
+    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2 for X V B C S M)."""
+    return _variable(key)[1]
+
+
+def keyframe_index(key: int) -> int | None:
+    """The keyframe of a per-keyframe variable (``X V B C``), None for a mission-wide one."""
+    return int(gtsam.Symbol(key).index()) if _variable(key)[2] else None
+
+
+def copy_value(source: gtsam.Values, target: gtsam.Values, key: int) -> None:
+    """Insert the value of ``key`` in ``source`` into ``target``, typed by :func:`variable_kind`."""
+    kind = variable_kind(key)
+    if kind is VariableKind.POSE:
+        target.insert(key, source.atPose3(key))
+    elif kind is VariableKind.BIAS:
+        target.insert(key, source.atConstantBias(key))
+    elif kind is VariableKind.POINT:
+        target.insert(key, source.atPoint3(key))
+    else:
+        target.insert(key, source.atVector(key))
+
 
 #: Key of the mission-wide DVL scale factor (``Vector1``).
 DVL_SCALE_KEY: int = S(0)

@@ -37,7 +37,7 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
-from factors.keys import KeyframeKeys
+from factors.keys import KeyframeKeys, copy_value
 from smoother.graph.builder import FactorKind, GraphBuilder, TaggedFactor
 from smoother.graph.initial import InitialState
 from smoother.graph.window_prior import joint_gaussian_prior
@@ -124,19 +124,6 @@ def _isam2_params(threshold: float, skip: int) -> gtsam.ISAM2Params:
     return params
 
 
-def _copy_value(source: gtsam.Values, target: gtsam.Values, key: int) -> None:
-    """Copy one variable (typed by its symbol letter, :mod:`factors.keys`)."""
-    letter = chr(gtsam.Symbol(key).chr())
-    if letter == "x":
-        target.insert(key, source.atPose3(key))
-    elif letter == "b":
-        target.insert(key, source.atConstantBias(key))
-    elif letter in "vc":
-        target.insert(key, source.atPoint3(key))
-    else:
-        target.insert(key, source.atVector(key))
-
-
 def _keyframe_keys(k: int) -> tuple[int, int, int, int]:
     keys = KeyframeKeys.at(k)
     return keys.pose, keys.velocity, keys.bias, keys.current
@@ -159,11 +146,11 @@ class _Window:
         estimate = self.isam.calculateEstimate()
         for k in range(self.first, newest):
             for key in _keyframe_keys(k):
-                _copy_value(estimate, kept, key)
+                copy_value(estimate, kept, key)
         carried_keys = [*_keyframe_keys(newest), *global_keys]
         carried = gtsam.Values()
         for key in carried_keys:
-            _copy_value(estimate, carried, key)
+            copy_value(estimate, carried, key)
         information = self.isam.jointMarginalInformation(carried_keys).fullMatrix()
         prior = gtsam.NonlinearFactorGraph()
         prior.add(joint_gaussian_prior(carried_keys, carried, information))
@@ -240,9 +227,9 @@ def run_forward(
 
     final = window.isam.calculateEstimate()
     for key in [key for m in range(window.first, count) for key in _keyframe_keys(m)]:
-        _copy_value(final, start_values, key)
+        copy_value(final, start_values, key)
     for key in global_keys:
-        _copy_value(final, start_values, key)
+        copy_value(final, start_values, key)
     return ForwardPass(
         graph=recorder.graph,
         values=start_values,

@@ -43,11 +43,10 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from factors.keys import KeyframeKeys
+from factors.keys import KeyframeKeys, keyframe_index, variable_dimension
 
 FloatArray = NDArray[np.float64]
 
-_DIMS = {"x": 6, "v": 3, "b": 6, "c": 3}
 #: ``arange(d)`` for each variable dimension d (column offsets are added to it).
 _RANGES = {d: np.arange(d, dtype=np.int64) for d in range(1, 7)}
 
@@ -154,15 +153,6 @@ def _square(R: FloatArray, width: int) -> FloatArray:
     return np.vstack([R, np.zeros((width - R.shape[0], R.shape[1]))])
 
 
-def _key_dims(values: gtsam.Values, keys: Iterable[int]) -> dict[int, int]:
-    dims = {}
-    zeros = values.zeroVectors()
-    for key in keys:
-        letter = chr(gtsam.Symbol(key).chr())
-        dims[key] = _DIMS.get(letter, 0) or int(zeros.at(key).size)
-    return dims
-
-
 def _factor_rows(linear: gtsam.GaussianFactorGraph, dims: dict[int, int]) -> list[_Rows]:
     out = []
     for i in range(linear.size()):
@@ -171,7 +161,7 @@ def _factor_rows(linear: gtsam.GaussianFactorGraph, dims: dict[int, int]) -> lis
         factor = linear.at(i)
         keys = tuple(factor.keys())
         A, _ = factor.jacobian()
-        frames = [gtsam.Symbol(k).index() for k in keys if chr(gtsam.Symbol(k).chr()) in _DIMS]
+        frames = [frame for frame in map(keyframe_index, keys) if frame is not None]
         first = min(frames) if frames else 0
         last = max(frames) if frames else 0
         out.append(_Rows(keys=keys, A=np.asarray(A, dtype=float), first=first, last=last))
@@ -205,7 +195,7 @@ def keyframe_marginals(
     """
     clock = time.perf_counter()
     all_keys = list(values.keys())
-    dims = _key_dims(values, all_keys)
+    dims = {key: variable_dimension(key) for key in all_keys}
     rows = _factor_rows(linear, dims)
     last_use: dict[int, int] = {}
     first_use: dict[int, int] = {}

@@ -25,24 +25,22 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
+from factors.keys import VariableKind, variable_dimension, variable_kind
+
 FloatArray = NDArray[np.float64]
-
-
-def _letter(key: int) -> str:
-    return chr(gtsam.Symbol(key).chr())
 
 
 def _local(mean: gtsam.Values, values: gtsam.Values, key: int) -> tuple[FloatArray, FloatArray]:
     """``Local(mean_key, x_key)`` and its derivative with respect to ``x_key``'s retraction."""
-    letter = _letter(key)
-    if letter == "x":
+    kind = variable_kind(key)
+    if kind is VariableKind.POSE:
         jacobian = np.zeros((6, 6), order="F")
         delta = mean.atPose3(key).localCoordinates(values.atPose3(key), None, jacobian)
         return np.asarray(delta), jacobian
-    if letter == "b":
+    if kind is VariableKind.BIAS:
         delta = mean.atConstantBias(key).localCoordinates(values.atConstantBias(key))
         return np.asarray(delta), np.eye(6)
-    if letter in "vc":
+    if kind is VariableKind.POINT:
         delta = values.atPoint3(key) - mean.atPoint3(key)
         return np.asarray(delta), np.eye(3)
     delta = values.atVector(key) - mean.atVector(key)
@@ -54,14 +52,14 @@ def joint_gaussian_prior(
 ) -> gtsam.CustomFactor:
     """The prior ``N(mean, information^-1)`` on ``keys`` (tangent spaces in key order).
 
-    Variable types follow the keys' symbols (:mod:`factors.keys`): ``x`` Pose3,
-    ``b`` ConstantBias, ``v``/``c`` Point3, anything else a vector.
+    Variable types and dimensions follow the keys' symbols
+    (:func:`factors.keys.variable_kind`, :func:`factors.keys.variable_dimension`).
     """
     key_list = list(keys)
     info = np.asarray(information, dtype=np.float64)
     symmetric = 0.5 * (info + info.T)
     R = np.linalg.cholesky(symmetric).T  # information = R^T R, R upper triangular
-    dims = [mean.zeroVectors().at(key).size for key in key_list]
+    dims = [variable_dimension(key) for key in key_list]
     if sum(dims) != R.shape[0]:
         raise ValueError(f"information is {R.shape[0]}-dimensional, the keys have {sum(dims)}")
     offsets = np.concatenate([[0], np.cumsum(dims)]).astype(int)

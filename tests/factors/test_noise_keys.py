@@ -6,7 +6,16 @@ import gtsam
 import numpy as np
 import pytest
 
-from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
+from factors.keys import (
+    DVL_SCALE_KEY,
+    KeyframeKeys,
+    VariableKind,
+    copy_value,
+    keyframe_index,
+    model_scales_key,
+    variable_dimension,
+    variable_kind,
+)
 from factors.noise import RobustKernel, RobustSpec, diagonal_noise
 
 
@@ -50,3 +59,39 @@ def test_keyframe_keys_follow_the_shorthand_layout() -> None:
     assert gtsam.DefaultKeyFormatter(model_scales_key(2)) == "m2"
     with pytest.raises(ValueError, match="model axis"):
         model_scales_key(3)
+
+
+def test_variable_types_dimensions_and_keyframes_follow_the_symbols() -> None:
+    keys = KeyframeKeys.at(4)
+    layout = {
+        keys.pose: (VariableKind.POSE, 6, 4),
+        keys.velocity: (VariableKind.POINT, 3, 4),
+        keys.bias: (VariableKind.BIAS, 6, 4),
+        keys.current: (VariableKind.POINT, 3, 4),
+        DVL_SCALE_KEY: (VariableKind.VECTOR, 1, None),
+        model_scales_key(1): (VariableKind.VECTOR, 2, None),
+    }
+    for key, (kind, dimension, keyframe) in layout.items():
+        assert (variable_kind(key), variable_dimension(key), keyframe_index(key)) == (
+            kind,
+            dimension,
+            keyframe,
+        )
+    with pytest.raises(ValueError, match="q3 is not a navigation-graph variable"):
+        variable_dimension(gtsam.Symbol("q", 3).key())
+
+
+def test_copy_value_copies_every_variable_type() -> None:
+    keys = KeyframeKeys.at(2)
+    source = gtsam.Values()
+    source.insert(keys.pose, gtsam.Pose3(gtsam.Rot3.Ypr(0.3, 0.1, -0.2), np.array([1.0, 2.0, 3.0])))
+    source.insert(keys.velocity, np.array([0.5, -0.1, 0.0]))
+    source.insert(keys.bias, gtsam.imuBias.ConstantBias(np.full(3, 0.01), np.full(3, 0.002)))
+    source.insert(keys.current, np.array([0.2, 0.1, 0.0]))
+    source.insert(DVL_SCALE_KEY, np.array([0.003]))
+    source.insert(model_scales_key(0), np.array([1.1, 0.9]))
+    target = gtsam.Values()
+    for key in list(source.keys()):
+        copy_value(source, target, key)
+        assert variable_dimension(key) == source.zeroVectors().at(key).size
+    assert target.equals(source, 0.0)
