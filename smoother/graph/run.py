@@ -37,6 +37,7 @@ from smoother.graph.options import SmootherOptions
 from smoother.graph.plan import SensorPlan, plan_sensors
 from smoother.graph.residuals import residual_log
 from smoother.progress import Progress
+from smoother.quaternions import to_rotation_matrices
 from smoother.rotations import R_to_quat_wxyz
 from smoother.streams import SensorData
 
@@ -213,7 +214,7 @@ def _smoothed_estimate(
 
 
 def _causal_estimate(causal: CausalTrajectory, schedule: KeyframeSchedule) -> Estimate:
-    R_nb = _rotations(causal.q_nb_wxyz)
+    R_nb = to_rotation_matrices(causal.q_nb_wxyz)
     v_b = np.einsum("nji,nj->ni", R_nb, causal.v_n)
     return Estimate(
         estimator=f"{ESTIMATOR_NAME}-causal",
@@ -227,19 +228,6 @@ def _causal_estimate(causal: CausalTrajectory, schedule: KeyframeSchedule) -> Es
         cov_theta_b=causal.cov_theta_b,
         c_n=causal.c_n,
         cov_c_n=causal.cov_c_n,
-    )
-
-
-def _rotations(q_wxyz: FloatArray) -> FloatArray:
-    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4), scalar first."""
-    w, x, y, z = q_wxyz.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
     )
 
 
