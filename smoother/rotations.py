@@ -1,4 +1,4 @@
-"""Rotations, quaternions and the fixed frame changes between ROS and SNAME.
+"""Rotations, quaternions and the fixed body-frame change between ROS (FLU) and SNAME (FRD).
 
 Conventions:
 - ``R_ab`` rotates vectors from frame ``b`` into frame ``a``: ``x_a = R_ab @ x_b``.
@@ -16,8 +16,6 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-#: ENU world vectors to NED world vectors (REP-103 world to hydronav world).
-R_NED_ENU: FloatArray = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 #: FRD body vectors to FLU body vectors (and back: the matrix is its own inverse).
 R_FLU_FRD: FloatArray = np.diag([1.0, -1.0, -1.0])
 
@@ -25,19 +23,6 @@ R_FLU_FRD: FloatArray = np.diag([1.0, -1.0, -1.0])
 def skew(a: FloatArray) -> FloatArray:
     """Cross-product matrix ``S(a)`` with ``S(a) @ b = a x b`` (paper eq. 12)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def quat_omega_matrix(omega_b: FloatArray) -> FloatArray:
-    """``S(omega)`` of paper eq. 28: ``q_dot_wxyz = 1/2 S(omega_b) q_nb_wxyz``."""
-    wx, wy, wz = omega_b
-    return np.array(
-        [
-            [0.0, -wx, -wy, -wz],
-            [wx, 0.0, wz, -wy],
-            [wy, -wz, 0.0, wx],
-            [wz, wy, -wx, 0.0],
-        ]
-    )
 
 
 def quat_wxyz_to_R(q_wxyz: FloatArray) -> FloatArray:
@@ -95,20 +80,6 @@ def R_to_quat_wxyz(R: FloatArray) -> FloatArray:
     return q if q[0] >= 0.0 else -q
 
 
-def quat_multiply_wxyz(p_wxyz: FloatArray, q_wxyz: FloatArray) -> FloatArray:
-    """Hamilton product ``p (x) q`` of scalar-first quaternions."""
-    pw, px, py, pz = p_wxyz
-    qw, qx, qy, qz = q_wxyz
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
-    )
-
-
 def wxyz_to_xyzw(q_wxyz: FloatArray) -> FloatArray:
     """Reorder a quaternion (or an (N, 4) array of them) from scalar first to scalar last."""
     q = np.asarray(q_wxyz, dtype=float)
@@ -141,28 +112,6 @@ def R_to_rpy(R: FloatArray) -> FloatArray:
     pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
     yaw = np.arctan2(R[1, 0], R[0, 0])
     return np.array([roll, pitch, yaw])
-
-
-def so3_exp(phi: FloatArray) -> FloatArray:
-    """Rodrigues' formula: the rotation ``exp(S(phi))`` of a rotation vector (radians)."""
-    angle = float(np.linalg.norm(phi))
-    K = skew(phi)
-    if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    a = float(np.sin(angle) / angle)
-    b = float((1.0 - np.cos(angle)) / angle**2)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-def so3_log(R: FloatArray) -> FloatArray:
-    """Rotation vector (radians) of a rotation matrix; inverse of :func:`so3_exp`."""
-    q = R_to_quat_wxyz(R)
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-12:
-        return 2.0 * q[1:]
-    angle = 2.0 * float(np.arctan2(s, q[0]))
-    result: FloatArray = (angle / s) * q[1:]
-    return result
 
 
 def wrap_angle(angle: FloatArray | float) -> FloatArray | float:

@@ -37,10 +37,10 @@ SNAME notation its equations use (``R_be [0, 0, m g]`` is gravity along +z, i.e.
 down); hydronav follows SNAME: FRD. Eq. 15 prints the moment row as
 ``g2,B + g2,B``; it is ``g2,G + g2,B`` (``g2,G = 0`` for a CG at the origin).
 
-Quaternion functions here use the rotation polynomial of
+The restoring term evaluates the rotation polynomial of
 :func:`smoother.rotations.quat_wxyz_to_R` *without* normalising ``q``, so that
-the analytic Jacobians from :func:`smoother.rotations.quat_wxyz_to_R_d_q` are
-exact derivatives of what is evaluated; for a unit ``q`` it is the rotation.
+its analytic Jacobian (:meth:`HydrodynamicModel.nu_dot_and_jacobians`) is the
+exact derivative of what is evaluated; for a unit ``q`` it is the rotation.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ from numpy.typing import NDArray
 from smoother.compiled import compiled
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
-from smoother.rotations import quat_omega_matrix, quat_wxyz_to_R, quat_wxyz_to_R_d_q, skew
+from smoother.rotations import skew
 from smoother.thrusters import ThrusterBank
 
 FloatArray = NDArray[np.float64]
@@ -104,29 +104,12 @@ class Mismatch:
             raise ScenarioError("mismatch: thruster_time_constant must be >= 0 s")
 
 
-class NuDotJacobians(NamedTuple):
-    """Partial derivatives of ``nu_r_dot`` (eq. 8b)."""
-
-    D_nudot_nu: FloatArray  # (6, 6), d nu_r_dot / d nu_r
-    D_nudot_q: FloatArray  # (6, 4), d nu_r_dot / d q_nb_wxyz (un-normalised)
-    D_nudot_tau: FloatArray  # (6, 6), = M_inv
-
-
 class NuDotLinearisation(NamedTuple):
     """``nu_r_dot`` (eq. 8b) and its partial derivatives at one point, computed together."""
 
     nu_dot: FloatArray  # (6,), m/s^2 and rad/s^2
     D_nudot_nu: FloatArray  # (6, 6), d nu_r_dot / d nu_r
     D_nudot_q: FloatArray  # (6, 4), d nu_r_dot / d q_nb_wxyz (un-normalised)
-
-
-class EtaDotJacobians(NamedTuple):
-    """Partial derivatives of ``eta_dot = (R_nb v_b, 1/2 S(omega_b) q)`` (eq. 4)."""
-
-    D_pdot_q: FloatArray  # (3, 4)
-    D_pdot_nu: FloatArray  # (3, 6)
-    D_qdot_q: FloatArray  # (4, 4)
-    D_qdot_nu: FloatArray  # (4, 6)
 
 
 class HydrodynamicModel:
@@ -192,27 +175,6 @@ class HydrodynamicModel:
         )
         self._M_inv_linear_damping = self.M_inv @ (np.diag(self._linear) + self._coupling)
 
-    def coriolis(self, nu_r: FloatArray) -> FloatArray:
-        """``C(nu) = [[0, -S(a)], [-S(a), -S(b)]]``, ``a = M11 nu1 + M12 nu2``,
-        ``b = M21 nu1 + M22 nu2`` from the symmetrised ``M`` (eqs. 11-12), (6, 6)."""
-        a = self._M_top @ nu_r
-        b = self._M_bottom @ nu_r
-        C = np.zeros((6, 6))
-        C[:3, 3:] = -skew(a)
-        C[3:, :3] = -skew(a)
-        C[3:, 3:] = -skew(b)
-        return C
-
-    def damping(self, nu_r: FloatArray) -> FloatArray:
-        """``D(nu) = diag(d_l + d_q |nu| (1 + k_s |v_r|)) + D_coupling`` (eqs. 16-18), (6, 6)."""
-        result: FloatArray = np.diag(self._damping_diagonal(nu_r)) + self._coupling
-        return result
-
-    def restoring(self, q_nb_wxyz: FloatArray) -> FloatArray:
-        """Hydrostatic ``g(q) = -[f_g + f_b; r_g x f_g + r_b x f_b]`` (N, N m), (6,)."""
-        result: FloatArray = -self._G @ _down_b(q_nb_wxyz)
-        return result
-
     def thrust_tau(self, forces: FloatArray, nu_r: FloatArray) -> FloatArray:
         """Generalised thrust (6,) of thruster forces (n,) (N) at relative velocity ``nu_r``.
 
@@ -243,41 +205,21 @@ class HydrodynamicModel:
         result: FloatArray = self.M_inv @ rhs
         return result
 
-    def nu_dot_jacobians(
-        self, nu_r: FloatArray, q_nb_wxyz: FloatArray, tau: FloatArray
-    ) -> NuDotJacobians:
-        """Analytic ``(d nu_r_dot/d nu_r, d nu_r_dot/d q_wxyz, d nu_r_dot/d tau)``.
-
-        ``d(C(nu) nu)/d nu = [[S(nu2) A - S(a) E2], [S(nu1) A - S(a) E1 + S(nu2) B - S(b) E2]]``
-        with ``A = [M11 M12]``, ``B = [M21 M22]``, ``E1 = [I 0]``, ``E2 = [0 I]``;
-        ``d(d_q |x| x)/dx = 2 d_q |x|`` (one-sided at 0); the speed gain adds
-        ``d_q |nu| nu k_s v_r^T / |v_r|``. ``d g/d q = -G dz_b/dq`` with
-        ``z_b = R_bn e_3`` differentiated through ``quat_wxyz_to_R_d_q``. ``tau``
-        enters linearly, so the third Jacobian is ``M_inv`` for any ``tau``.
-        """
-        nu = np.asarray(nu_r, dtype=float)
-        D_cor_nu = self._coriolis_force_jacobian(nu)
-        D_damp_nu = self._damping_force_jacobian(nu)
-        D_z_q = quat_wxyz_to_R_d_q(np.asarray(q_nb_wxyz, dtype=float))[2, :, :]
-        return NuDotJacobians(
-            D_nudot_nu=-self.M_inv @ (D_cor_nu + D_damp_nu),
-            D_nudot_q=self.M_inv @ self._G @ D_z_q,
-            D_nudot_tau=self.M_inv.copy(),
-        )
-
     def nu_dot_and_jacobians(
         self, nu_r: FloatArray, q_nb_wxyz: FloatArray, tau: FloatArray
     ) -> NuDotLinearisation:
-        """:meth:`nu_dot` and the first two of :meth:`nu_dot_jacobians` in one evaluation.
+        """:meth:`nu_dot` with ``d nu_r_dot / d nu_r`` and ``d nu_r_dot / d q_wxyz`` (analytic).
 
-        The same equations with the shared terms computed once (a filter evaluates
-        both at every step). ``d(C(nu) nu)/d nu`` (see :meth:`nu_dot_jacobians`) is
+        ``d(C(nu) nu)/d nu = [[S(nu2) A - S(a) E2], [S(nu1) A - S(a) E1 + S(nu2) B - S(b) E2]]``
+        with ``A = [M11 M12]``, ``B = [M21 M22]``, ``E1 = [I 0]``, ``E2 = [0 I]``; it is
         linear in ``nu``, so ``M^-1 d(C(nu) nu)/d nu = sum_k nu_k T_k`` with constant
-        ``T_k`` built once; ``d(D(nu) nu)/d nu = diag(d_l + 2 d_q |nu| s) + D_coupling``
-        with ``s = 1 + k_s |v_r|`` (plus the speed gain's outer product);
-        ``dz_b/dq`` is the third row of ``d R(q)/d q``. Equal to the separate
-        methods up to rounding. Compiled (:mod:`smoother.compiled`): a filter evaluates it
-        at every step.
+        ``T_k`` built once. ``d(D(nu) nu)/d nu = diag(d_l + 2 d_q |nu| s) + D_coupling``
+        with ``s = 1 + k_s |v_r|`` (``d(|x| x)/dx = 2 |x|``, one-sided at 0), plus the
+        speed gain's ``d_q |nu| nu k_s v_r^T / |v_r|`` (left out at ``v_r = 0``).
+        ``d g/d q = -G dz_b/dq`` with ``z_b = R_bn e_3``, ``dz_b/dq`` the third row of
+        ``d R(q)/d q`` for the four components of ``q`` as given (not normalised).
+        ``tau`` enters linearly: ``d nu_r_dot / d tau = M_inv``. Compiled
+        (:mod:`smoother.compiled`): a filter evaluates it at every step.
         """
         nu_dot, D_nudot_nu, D_nudot_q = _nu_dot_linearisation(
             np.asarray(nu_r, dtype=float),
@@ -319,83 +261,11 @@ class HydrodynamicModel:
         J[3:, 3:] -= S_b
         return J
 
-    def _damping_force_jacobian(self, nu: FloatArray) -> FloatArray:
-        speed = _norm3(nu)
-        scale = 1.0 + self._speed_gain * speed
-        J: FloatArray = (
-            np.diag(self._linear + 2.0 * self._quadratic * np.abs(nu) * scale) + self._coupling
-        )
-        if self._speed_gain > 0.0 and speed > 0.0:
-            D_scale_nu = np.zeros(6)
-            D_scale_nu[:3] = self._speed_gain * nu[:3] / speed
-            J += np.outer(self._quadratic * np.abs(nu) * nu, D_scale_nu)
-        return J
-
 
 def rigid_body_mass_matrix(mass: float, inertia_cg: FloatArray, r_b_cg: FloatArray) -> FloatArray:
     """Fossen's ``M_RB = [[m I, -m S(r_g)], [m S(r_g), I_cg - m S(r_g)^2]]`` about the origin."""
     S_g = skew(r_b_cg)
     return np.block([[mass * np.eye(3), -mass * S_g], [mass * S_g, inertia_cg - mass * S_g @ S_g]])
-
-
-def eta_dot(
-    p_n: FloatArray, q_nb_wxyz: FloatArray, nu: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Kinematics (eqs. 4, 8a): ``(p_n_dot, q_dot) = (R_nb v_b, 1/2 S(omega_b) q)``.
-
-    ``p_n`` (m, NED) completes ``eta``; the rates do not depend on it. Pass the
-    velocity over ground as ``nu`` for ``p_n_dot`` over ground (with a current:
-    ``R_nb v_r + c_n``). ``q_dot`` is for scalar-first ``q_nb`` (eq. 28).
-    """
-    if np.shape(p_n) != (3,):
-        raise ValueError(f"p_n must be a 3-vector (m, NED), got shape {np.shape(p_n)}")
-    q = np.asarray(q_nb_wxyz, dtype=float)
-    nu_arr = np.asarray(nu, dtype=float)
-    p_dot: FloatArray = _R_nb_polynomial(q) @ nu_arr[:3]
-    q_dot: FloatArray = 0.5 * quat_omega_matrix(nu_arr[3:]) @ q
-    return p_dot, q_dot
-
-
-def eta_dot_jacobians(q_nb_wxyz: FloatArray, nu: FloatArray) -> EtaDotJacobians:
-    """Analytic partials of :func:`eta_dot` (it does not depend on ``p_n``).
-
-    ``d(R v)/dq_k = (dR/dq_k) v``, ``d(R v)/d nu = [R, 0]``, ``d q_dot/d q = 1/2 S(omega)``,
-    ``d q_dot/d omega = 1/2 Xi(q)`` with ``S(omega) q = Xi(q) omega``.
-    """
-    q = np.asarray(q_nb_wxyz, dtype=float)
-    nu_arr = np.asarray(nu, dtype=float)
-    w, x, y, z = q
-    xi = np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
-    D_pdot_nu = np.zeros((3, 6))
-    D_pdot_nu[:, :3] = _R_nb_polynomial(q)
-    D_qdot_nu = np.zeros((4, 6))
-    D_qdot_nu[:, 3:] = 0.5 * xi
-    return EtaDotJacobians(
-        D_pdot_q=np.einsum("ijk,j->ik", quat_wxyz_to_R_d_q(q), nu_arr[:3]),
-        D_pdot_nu=D_pdot_nu,
-        D_qdot_q=0.5 * quat_omega_matrix(nu_arr[3:]),
-        D_qdot_nu=D_qdot_nu,
-    )
-
-
-def body_acceleration(nu_r: FloatArray, nu_r_dot: FloatArray) -> FloatArray:
-    """Inertial acceleration of the body origin in body axes, ``a_b = v_r_dot + omega_b x v_r``.
-
-    m/s^2, the ``a_b`` of the accelerometer model (eq. 27b, 32). A constant
-    current adds no acceleration, so the relative velocity gives it exactly.
-    """
-    return np.asarray(nu_r_dot[:3], dtype=float) + _cross(nu_r[3:], nu_r[:3])
-
-
-def _R_nb_polynomial(q_wxyz: FloatArray) -> FloatArray:
-    """The rotation polynomial of ``quat_wxyz_to_R`` at ``q`` as given (not normalised).
-
-    Its diagonal is 1 plus a homogeneous quadratic and the rest homogeneous
-    quadratics, so with ``s = |q|^2``: ``R_poly(q) = s R(q / |q|) + (1 - s) I``.
-    """
-    s = float(q_wxyz @ q_wxyz)
-    result: FloatArray = s * quat_wxyz_to_R(q_wxyz) + (1.0 - s) * np.eye(3)
-    return result
 
 
 def _down_b(q_wxyz: FloatArray) -> FloatArray:

@@ -9,24 +9,21 @@ import pytest
 
 from smoother.errors import OutputError
 from smoother.output import atomic_output_dir
+from smoother.quaternions import multiply
 from smoother.rotations import (
     R_FLU_FRD,
-    R_NED_ENU,
     R_to_quat_wxyz,
     R_to_rpy,
-    quat_multiply_wxyz,
-    quat_omega_matrix,
     quat_wxyz_to_R,
     quat_wxyz_to_R_d_q,
     rpy_to_R,
-    so3_exp,
-    so3_log,
     wrap_angle,
     wxyz_to_xyzw,
     xyzw_to_wxyz,
 )
 from smoother.streams import EventKind, ImuSamples, SensorData, ThrusterInputs
 from smoother.tum import read_tum, write_tum
+from tests.rotation_helpers import rotation_polynomial
 
 rng = np.random.default_rng(7)
 
@@ -45,27 +42,8 @@ def test_quaternion_matrix_round_trip_and_product() -> None:
         assert min(np.linalg.norm(q2 - q), np.linalg.norm(q2 + q)) < 1e-12
         p = random_quat()
         np.testing.assert_allclose(
-            quat_wxyz_to_R(quat_multiply_wxyz(p, q)), quat_wxyz_to_R(p) @ R, atol=1e-12
+            quat_wxyz_to_R(multiply(p, q)), quat_wxyz_to_R(p) @ R, atol=1e-12
         )
-
-
-def test_quaternion_rate_matrix_is_right_multiplication_by_body_rate() -> None:
-    q = random_quat()
-    omega_b = rng.normal(size=3)
-    expected = 0.5 * quat_multiply_wxyz(q, np.concatenate([[0.0], omega_b]))
-    np.testing.assert_allclose(0.5 * quat_omega_matrix(omega_b) @ q, expected, atol=1e-12)
-
-
-def rotation_polynomial(q: np.ndarray) -> np.ndarray:
-    """The rotation-matrix polynomial of a quaternion, without normalisation."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def test_rotation_derivative_against_central_differences() -> None:
@@ -79,25 +57,18 @@ def test_rotation_derivative_against_central_differences() -> None:
         np.testing.assert_allclose(analytic[:, :, k], numeric, atol=1e-8)
 
 
-def test_euler_and_so3_round_trips() -> None:
+def test_euler_round_trip_wrap_and_reorder() -> None:
     rpy = np.array([0.3, -0.4, 2.9])
     np.testing.assert_allclose(R_to_rpy(rpy_to_R(*rpy)), rpy, atol=1e-12)
-    phi = np.array([0.1, -0.7, 1.2])
-    np.testing.assert_allclose(so3_log(so3_exp(phi)), phi, atol=1e-12)
-    np.testing.assert_allclose(so3_exp(np.zeros(3)), np.eye(3))
     assert wrap_angle(np.pi + 0.1) == pytest.approx(-np.pi + 0.1)
     q = random_quat()
     np.testing.assert_allclose(xyzw_to_wxyz(wxyz_to_xyzw(q)), q)
 
 
-def test_ros_frame_constants() -> None:
-    # ENU east (x) is NED east (y); ENU up (z) is NED down negated.
-    np.testing.assert_allclose(R_NED_ENU @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    np.testing.assert_allclose(R_NED_ENU @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0])
+def test_ros_body_frame_constant() -> None:
     # FLU left is FRD starboard negated.
     np.testing.assert_allclose(R_FLU_FRD @ [0.0, 1.0, 0.0], [0.0, -1.0, 0.0])
-    for R in (R_NED_ENU, R_FLU_FRD):
-        np.testing.assert_allclose(R @ R, np.eye(3))
+    np.testing.assert_allclose(R_FLU_FRD @ R_FLU_FRD, np.eye(3))
 
 
 def test_events_are_time_ordered_with_inputs_first_on_ties() -> None:

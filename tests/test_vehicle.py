@@ -1,4 +1,7 @@
-"""Hydrodynamic model: mass, Coriolis, damping, restoring, Jacobians and simulated behaviour."""
+"""Hydrodynamic model: mass, Coriolis, damping, restoring, Jacobians and simulated behaviour.
+
+The model's terms are checked against their textbook forms (:mod:`tests.vehicle_dynamics`).
+"""
 
 from __future__ import annotations
 
@@ -10,21 +13,15 @@ import pytest
 
 from smoother.config.model import Vehicle
 from smoother.errors import ConfigError, ScenarioError
-from smoother.rotations import (
-    R_to_quat_wxyz,
-    R_to_rpy,
-    quat_multiply_wxyz,
-    quat_wxyz_to_R,
-    rpy_to_R,
-    so3_exp,
-)
-from smoother.vehicle import (
-    HydrodynamicModel,
-    Mismatch,
+from smoother.rotations import R_to_quat_wxyz, R_to_rpy, quat_wxyz_to_R, rpy_to_R
+from smoother.vehicle import HydrodynamicModel, Mismatch, rigid_body_mass_matrix
+from tests.rotation_helpers import so3_exp
+from tests.vehicle_dynamics import (
     body_acceleration,
+    coriolis_matrix,
+    damping_matrix,
     eta_dot,
-    eta_dot_jacobians,
-    rigid_body_mass_matrix,
+    restoring_force,
 )
 from tests.vehicle_fixtures import bluerov2_vehicle, falcon_vehicle
 
@@ -34,9 +31,10 @@ FloatArray = np.ndarray
 # ---------------------------------------------------------------- helpers
 
 
-def _numerical_jacobian(f: Callable[[FloatArray], FloatArray], x: FloatArray) -> FloatArray:
-    """Central differences, step 1e-6 per component."""
-    h = 1e-6
+def _numerical_jacobian(
+    f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float = 1e-6
+) -> FloatArray:
+    """Central differences, step ``h`` per component."""
     columns = []
     for i in range(x.size):
         dx = np.zeros_like(x)
@@ -112,8 +110,8 @@ def _simulate(
     """
 
     def rates(x: FloatArray) -> FloatArray:
-        p, q, nu = x[:3], x[3:7], x[7:]
-        p_dot, q_dot = eta_dot(p, q, nu)
+        q, nu = x[3:7], x[7:]
+        p_dot, q_dot = eta_dot(q, nu)
         return np.concatenate([p_dot, q_dot, model.nu_dot(nu, q, tau)])
 
     x = np.concatenate([np.zeros(3), R_to_quat_wxyz(R_nb0), nu_r0])
@@ -174,33 +172,28 @@ def test_coriolis_is_skew_symmetric(name: str) -> None:
     rng = np.random.default_rng(2)
     for _ in range(5):
         nu = rng.normal(size=6)
-        C = model.coriolis(nu)
+        C = coriolis_matrix(model, nu)
         np.testing.assert_allclose(C, -C.T, atol=1e-12)
         assert abs(nu @ C @ nu) < 1e-9
 
 
 @pytest.mark.parametrize("name", list(MODELS))
-def test_nu_dot_is_eq_8b_of_the_public_terms(name: str) -> None:
+def test_nu_dot_is_eq_8b_of_the_textbook_terms(name: str) -> None:
     model = MODELS[name]
     rng = np.random.default_rng(4)
     for _ in range(3):
         nu, q, tau = _random_state(rng)
         expected = model.M_inv @ (
-            tau - model.coriolis(nu) @ nu - model.damping(nu) @ nu - model.restoring(q)
+            tau
+            - coriolis_matrix(model, nu) @ nu
+            - damping_matrix(model, nu) @ nu
+            - restoring_force(model, q)
         )
         np.testing.assert_allclose(model.nu_dot(nu, q, tau), expected, rtol=1e-12, atol=1e-12)
 
 
-def test_damping_is_linear_plus_quadratic() -> None:
-    model = MODELS["falcon"]
-    nu = np.array([1.0, -0.5, 0.2, 0.1, -0.3, 0.6])
-    v = model.vehicle
-    np.testing.assert_allclose(
-        model.damping(nu), np.diag(v.linear_damping + v.quadratic_damping * np.abs(nu))
-    )
-
-
 def test_mismatch_speed_gain_scales_quadratic_damping() -> None:
+    """Against the navigation model, the mismatch adds ``k_s |v_r| d_q |nu| nu + D_c nu``."""
     vehicle = falcon_vehicle()
     coupling = np.zeros((6, 6))
     coupling[1, 5] = coupling[5, 1] = 2.0
@@ -208,11 +201,21 @@ def test_mismatch_speed_gain_scales_quadratic_damping() -> None:
         vehicle, Mismatch(linear_damping_coupling=coupling, quadratic_damping_speed_gain=0.4)
     )
     nu = np.array([0.6, 0.8, 0.0, 0.1, -0.3, 0.6])  # |v_r| = 1 m/s
-    expected = np.diag(vehicle.linear_damping + 1.4 * vehicle.quadratic_damping * np.abs(nu))
-    np.testing.assert_allclose(model.damping(nu), expected + coupling)
+    level, tau = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(6)
+    extra_damping = model.M @ (
+        MODELS["falcon"].nu_dot(nu, level, tau) - model.nu_dot(nu, level, tau)
+    )
+    expected = 0.4 * vehicle.quadratic_damping * np.abs(nu) * nu + coupling @ nu
+    np.testing.assert_allclose(extra_damping, expected, rtol=1e-10, atol=1e-10)
 
 
 # ---------------------------------------------------------------- restoring
+
+
+def _restoring(model: HydrodynamicModel, q: FloatArray) -> FloatArray:
+    """``g(q)`` as the model applies it: at rest and without thrust ``M nu_dot = -g``."""
+    at_rest: FloatArray = -model.M @ model.nu_dot(np.zeros(6), q, np.zeros(6))
+    return at_rest
 
 
 def test_restoring_is_the_gradient_of_the_hydrostatic_potential() -> None:
@@ -229,14 +232,14 @@ def test_restoring_is_the_gradient_of_the_hydrostatic_potential() -> None:
             return np.array([_potential_energy(model, p + R @ delta[:3], R @ so3_exp(delta[3:]))])
 
         gradient = _numerical_jacobian(potential, np.zeros(6))[0]
-        np.testing.assert_allclose(model.restoring(q), gradient, atol=1e-6)
+        np.testing.assert_allclose(_restoring(model, q), gradient, atol=1e-6)
 
 
 def test_neutral_level_falcon_has_no_restoring_force_and_rights_a_roll() -> None:
     model = MODELS["falcon"]
-    np.testing.assert_allclose(model.restoring(np.array([1.0, 0.0, 0.0, 0.0])), 0.0, atol=1e-12)
+    np.testing.assert_allclose(_restoring(model, np.array([1.0, 0.0, 0.0, 0.0])), 0.0, atol=1e-12)
     roll = np.deg2rad(10.0)
-    g = model.restoring(R_to_quat_wxyz(rpy_to_R(roll, 0.0, 0.0)))
+    g = _restoring(model, R_to_quat_wxyz(rpy_to_R(roll, 0.0, 0.0)))
     # g is on the left-hand side: the righting moment -g[3] opposes the roll.
     h = -model.vehicle.r_b_cb[2]
     assert g[3] == pytest.approx(model.vehicle.buoyancy * h * np.sin(roll), rel=1e-12)
@@ -260,45 +263,16 @@ def test_heavy_bluerov2_sinks_from_rest() -> None:
 def test_nu_dot_jacobians_match_central_differences(name: str, seed: int) -> None:
     model = MODELS[name]
     nu, q, tau = _random_state(np.random.default_rng(seed))
-    jac = model.nu_dot_jacobians(nu, q, tau)
+    jac = model.nu_dot_and_jacobians(nu, q, tau)
     numerical_nu = _numerical_jacobian(lambda x: model.nu_dot(x, q, tau), nu)
     # The 4 quaternion components are perturbed directly (no normalisation).
     numerical_q = _numerical_jacobian(lambda x: model.nu_dot(nu, x, tau), q)
     numerical_tau = _numerical_jacobian(lambda x: model.nu_dot(nu, q, x), tau)
     np.testing.assert_allclose(jac.D_nudot_nu, numerical_nu, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(jac.D_nudot_q, numerical_q, rtol=1e-6, atol=1e-7)
-    np.testing.assert_allclose(jac.D_nudot_tau, numerical_tau, rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(jac.D_nudot_tau, model.M_inv)
-
-
-def test_eta_dot_is_the_kinematics() -> None:
-    rng = np.random.default_rng(21)
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    nu = rng.normal(size=6)
-    p_dot, q_dot = eta_dot(np.zeros(3), q, nu)
-    np.testing.assert_allclose(p_dot, quat_wxyz_to_R(q) @ nu[:3], atol=1e-12)
-    np.testing.assert_allclose(
-        q_dot, 0.5 * quat_multiply_wxyz(q, np.concatenate([[0.0], nu[3:]])), atol=1e-12
-    )
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_eta_dot_jacobians_match_central_differences(seed: int) -> None:
-    rng = np.random.default_rng(100 + seed)
-    p = rng.normal(size=3)
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    nu = rng.normal(size=6)
-    jac = eta_dot_jacobians(q, nu)
-    pairs = [
-        (jac.D_pdot_q, _numerical_jacobian(lambda x: eta_dot(p, x, nu)[0], q)),
-        (jac.D_pdot_nu, _numerical_jacobian(lambda x: eta_dot(p, q, x)[0], nu)),
-        (jac.D_qdot_q, _numerical_jacobian(lambda x: eta_dot(p, x, nu)[1], q)),
-        (jac.D_qdot_nu, _numerical_jacobian(lambda x: eta_dot(p, q, x)[1], nu)),
-    ]
-    for analytic, numerical in pairs:
-        np.testing.assert_allclose(analytic, numerical, atol=1e-8)
+    # tau enters linearly: its Jacobian is M_inv at any state
+    np.testing.assert_allclose(numerical_tau, model.M_inv, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(jac.nu_dot, model.nu_dot(nu, q, tau), rtol=1e-13, atol=1e-12)
 
 
 # ---------------------------------------------------------------- current (Fossen property 8.1)
@@ -321,14 +295,14 @@ def test_relative_velocity_form_equals_the_ground_velocity_form() -> None:
         nu = nu_r + np.concatenate([v_c, np.zeros(3)])
         nu_r_dot = model.nu_dot(nu_r, q, tau)
         nu_dot = nu_r_dot - np.concatenate([np.cross(nu_r[3:], v_c), np.zeros(3)])
-        C_A = model.coriolis(nu_r) - rigid.coriolis(nu_r)
+        C_A = coriolis_matrix(model, nu_r) - coriolis_matrix(rigid, nu_r)
         lhs = (
             model.M_RB @ nu_dot
-            + rigid.coriolis(nu) @ nu
+            + coriolis_matrix(rigid, nu) @ nu
             + model.M_A @ nu_r_dot
             + C_A @ nu_r
-            + model.damping(nu_r) @ nu_r
-            + model.restoring(q)
+            + damping_matrix(model, nu_r) @ nu_r
+            + restoring_force(model, q)
         )
         np.testing.assert_allclose(lhs, tau, rtol=1e-10, atol=1e-9)
         # The inertial acceleration of the origin is the same from either velocity.
@@ -406,8 +380,9 @@ def test_heave_and_pitch_are_passively_stable_in_straight_running(command_percen
     q = R_to_quat_wxyz(rpy_to_R(0.0, theta, 0.0))
     nu = np.array([u, 0.0, 0.0, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(model.nu_dot(nu, q, tau), 0.0, atol=1e-10)
-    jac = model.nu_dot_jacobians(nu, q, tau)
-    D_q_theta = eta_dot_jacobians(q, nu).D_qdot_nu[:, 3:]  # 1/2 Xi(q)
+    jac = model.nu_dot_and_jacobians(nu, q, tau)
+    w, x, y, z = q
+    D_q_theta = 0.5 * np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])  # 1/2 Xi(q)
     A = np.zeros((9, 9))
     A[:3, 6:] = np.eye(3)
     A[3:, :3] = jac.D_nudot_q @ D_q_theta

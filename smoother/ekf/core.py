@@ -78,11 +78,6 @@ class Prediction(NamedTuple):
     F: FloatArray
 
 
-def normalise_quaternion(x: FloatArray, P: FloatArray, q: slice) -> None:
-    """Normalise the quaternion of ``x`` in place and map ``P`` through the Jacobian."""
-    kernels.normalise(x, P, q.start)
-
-
 def _euler_step(
     model: ProcessModel, x: FloatArray, P: FloatArray, tau_b: FloatArray | None, dt: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:

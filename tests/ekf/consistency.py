@@ -15,7 +15,7 @@ from smoother.ekf.estimators import EkfSettings, build_runner
 from smoother.ekf.initial import FilterState
 from smoother.ekf.tuning import initial_covariance
 from smoother.estimate import Estimate
-from smoother.rotations import quat_multiply_wxyz
+from smoother.quaternions import multiply
 from smoother.simulate import Simulation, run_scenario
 from tests.ekf.fixtures import falcon_config
 from tests.ekf.noise import add_sensor_noise
@@ -77,7 +77,7 @@ def truth_initial_state(
     x = x + np.sqrt(np.diag(P_true)) * rng.standard_normal(lay.n)
     sigma_theta = np.array([tuning.initial_roll_pitch_sigma] * 2 + [tuning.initial_yaw_sigma])
     dtheta = sigma_theta * rng.standard_normal(3)
-    q = quat_multiply_wxyz(tr.q_nb_wxyz[0], np.r_[1.0, 0.5 * dtheta])
+    q = multiply(tr.q_nb_wxyz[0], np.r_[1.0, 0.5 * dtheta])
     x[lay.q] = q / np.linalg.norm(q)
     if lay.b_g is not None and lay.b_a is not None:
         x[lay.b_g] = 0.0

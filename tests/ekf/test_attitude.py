@@ -6,19 +6,12 @@ import numpy as np
 import pytest
 
 from smoother.ekf.attitude import quat_covariance_from_rotvec, quat_rate_matrix, rotvec_error_b
-from smoother.ekf.core import normalise_quaternion
-from smoother.ekf.kernels import d_rotate, output_moments, rotation
+from smoother.ekf.kernels import d_rotate, normalise, output_moments, rotation
 from smoother.ekf.layout import hydrodynamic_layout
-from smoother.rotations import (
-    R_to_quat_wxyz,
-    quat_multiply_wxyz,
-    quat_omega_matrix,
-    quat_wxyz_to_R,
-    quat_wxyz_to_R_d_q,
-    skew,
-    so3_exp,
-)
+from smoother.quaternions import multiply
+from smoother.rotations import R_to_quat_wxyz, quat_wxyz_to_R, quat_wxyz_to_R_d_q, skew
 from tests.ekf.fixtures import central_difference, random_quaternion
+from tests.rotation_helpers import so3_exp
 
 SEEDS = range(5)
 
@@ -59,8 +52,7 @@ def test_quat_rate_matrix_is_eq_28(seed: int) -> None:
     rng = np.random.default_rng(seed)
     q, omega = random_quaternion(rng), rng.standard_normal(3)
     W = quat_rate_matrix(q)
-    np.testing.assert_allclose(W @ omega, quat_omega_matrix(omega) @ q, atol=1e-14)
-    np.testing.assert_allclose(W @ omega, quat_multiply_wxyz(q, np.r_[0.0, omega]), atol=1e-14)
+    np.testing.assert_allclose(W @ omega, multiply(q, np.r_[0.0, omega]), atol=1e-14)
     np.testing.assert_allclose(W.T @ W, np.eye(3), atol=1e-14)
     np.testing.assert_allclose(W.T @ q, np.zeros(3), atol=1e-14)
 
@@ -75,7 +67,7 @@ def test_normalisation_maps_the_covariance_through_its_jacobian(seed: int) -> No
     J = np.eye(x.shape[0])
     J[2:6, 2:6] = central_difference(lambda qq: qq / np.linalg.norm(qq), q)
     x_n, P_n = x.copy(), P.copy()
-    normalise_quaternion(x_n, P_n, slice(2, 6))
+    normalise(x_n, P_n, 2)
     np.testing.assert_allclose(x_n[2:6], q / np.linalg.norm(q), atol=1e-15)
     np.testing.assert_allclose(np.delete(x_n, range(2, 6)), np.delete(x, range(2, 6)))
     np.testing.assert_allclose(P_n, J @ P @ J.T, atol=1e-8)

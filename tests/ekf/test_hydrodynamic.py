@@ -7,9 +7,10 @@ import pytest
 
 from smoother.ekf.core import time_update
 from smoother.ekf.hydrodynamic import HydrodynamicNoise, HydrodynamicProcess, thrust_from_inputs
-from smoother.vehicle import HydrodynamicModel, body_acceleration, eta_dot
+from smoother.vehicle import HydrodynamicModel
 from tests.ekf.conftest import state_for
 from tests.ekf.fixtures import central_difference
+from tests.vehicle_dynamics import body_acceleration, eta_dot
 from tests.vehicle_fixtures import falcon_vehicle
 
 NOISE = HydrodynamicNoise(
@@ -68,7 +69,7 @@ def test_step_is_eq_24() -> None:
     T = 0.01
     x1, _ = process.step(x, tau, T)
     q, nu = x[lay.q], x[lay.v.start : lay.omega.stop]
-    p_dot, q_dot = eta_dot(x[lay.p], q, nu)
+    p_dot, q_dot = eta_dot(q, nu)
     nu_dot = model.nu_dot(nu, q, tau)
     np.testing.assert_allclose(x1[lay.p], x[lay.p] + T * p_dot, atol=1e-14)
     np.testing.assert_allclose(x1[lay.q], q + T * q_dot, atol=1e-14)

@@ -8,7 +8,8 @@ import pytest
 from smoother.ekf.core import time_update
 from smoother.ekf.kinematic import KinematicModel, KinematicNoise
 from smoother.ekf.layout import kinematic_layout
-from smoother.rotations import quat_omega_matrix, quat_wxyz_to_R
+from smoother.quaternions import multiply
+from smoother.rotations import quat_wxyz_to_R
 from tests.ekf.conftest import state_for
 from tests.ekf.fixtures import central_difference
 
@@ -61,7 +62,7 @@ def test_step_is_eq_29() -> None:
     np.testing.assert_allclose(x1[lay.p], p + T * quat_wxyz_to_R(q) @ v, atol=1e-14)
     np.testing.assert_allclose(x1[lay.v], v + T * (a - np.cross(w, v)), atol=1e-14)
     np.testing.assert_allclose(x1[lay.a], a - T * np.cross(w, a), atol=1e-14)
-    np.testing.assert_allclose(x1[lay.q], q + T / 2 * quat_omega_matrix(w) @ q, atol=1e-14)
+    np.testing.assert_allclose(x1[lay.q], q + T / 2 * multiply(q, np.r_[0.0, w]), atol=1e-14)
     np.testing.assert_array_equal(x1[lay.omega], w)
 
 

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smoother.ekf.core import normalise_quaternion
+from smoother.ekf import kernels
 from smoother.ekf.estimators import EkfSettings, FilterKind, build_runner, initial_state
 from smoother.ekf.rts import smooth
 from smoother.ekf.runner import Outputs, write_output_row
@@ -80,7 +80,7 @@ def _stored_epoch_rts(runner, forward) -> Outputs:
             )
             x_s = trace.x_post[i] + gain @ (x_s - trace.x_pred[i + 1])
             P_s = trace.P_post[i] + gain @ (P_s - trace.P_pred[i + 1]) @ gain.T
-            normalise_quaternion(x_s, P_s, lay.q)
+            kernels.normalise(x_s, P_s, lay.q.start)
         if runner.plan.is_output[i]:
             write_output_row(out, row, lay, x_s, P_s)
             row -= 1

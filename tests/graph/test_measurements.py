@@ -12,7 +12,7 @@ from smoother.graph.measurements import (
     keyframe_headings,
     prepare_imu,
 )
-from smoother.rotations import rpy_to_R, so3_exp
+from smoother.rotations import rpy_to_R
 from smoother.streams import DepthSamples, ImuSamples, MagSamples
 
 S = 1_000_000_000
@@ -65,7 +65,7 @@ def test_field_is_predicted_to_the_keyframe_through_the_gyro():
     omega = np.tile([0.0, 0.0, rate], (len(t), 1))
     m_n = np.array([15.7e-6, 1.1e-6, 48e-6])
     yaw = rate * t * 1e-9
-    R_nb = np.array([so3_exp(np.array([0.0, 0.0, y])) for y in yaw])
+    R_nb = np.array([rpy_to_R(0.0, 0.0, y) for y in yaw])
     field_mag = np.einsum("nji,j->ni", R_nb, m_n)  # R_bn m_n, magnetometer = body frame
     mag = MagSamples(t_ns=t, m_mag=field_mag)
     gyro = HeldSignal(prepare_imu(_imu(omega, t), Mounting(), 0.02).hold_t_ns, omega)
@@ -81,7 +81,7 @@ def test_field_is_predicted_to_the_keyframe_through_the_gyro():
     )
     assert headings.count.tolist() == [10, 11]
     for k, t_k in enumerate(keyframes):
-        expected = so3_exp(np.array([0.0, 0.0, rate * t_k * 1e-9])).T @ m_n
+        expected = rpy_to_R(0.0, 0.0, rate * t_k * 1e-9).T @ m_n
         np.testing.assert_allclose(headings.field_b[k], expected, rtol=1e-9, atol=1e-15)
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from smoother import quaternions
-from smoother.rotations import R_to_quat_wxyz, quat_multiply_wxyz, quat_wxyz_to_R, so3_exp
+from smoother.rotations import R_to_quat_wxyz, quat_wxyz_to_R
 from smoother.simulate import Simulation
+from tests.rotation_helpers import so3_exp
 
 
 def _strapdown(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
@@ -40,7 +41,7 @@ def _strapdown(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     for k in range(len(imu) - 1):
         w0, w1 = omega_b[k], omega_b[k + 1]
         phi = 0.5 * (w0 + w1) * dt + np.cross(w0, w1) * dt * dt / 12.0
-        q = quat_multiply_wxyz(q, R_to_quat_wxyz(so3_exp(phi)))
+        q = quaternions.multiply(q, R_to_quat_wxyz(so3_exp(phi)))
         q = q / np.linalg.norm(q)
         a_next = accel_n(q, k + 1)
         v_next = v + 0.5 * dt * (a + a_next)

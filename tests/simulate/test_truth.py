@@ -7,13 +7,15 @@ import pytest
 
 from smoother.errors import ScenarioError
 from smoother.quaternions import slerp
-from smoother.rotations import R_to_quat_wxyz, quat_wxyz_to_R, so3_exp
+from smoother.rotations import R_to_quat_wxyz, quat_wxyz_to_R
 from smoother.simulate import Simulation
 from smoother.simulate.mission import default_config
 from smoother.simulate.scenarios import FIELD_MISMATCH
 from smoother.simulate.truth import TruthDynamics
 from smoother.thrusters import ThrusterBank
-from smoother.vehicle import HydrodynamicModel, Mismatch, eta_dot
+from smoother.vehicle import HydrodynamicModel, Mismatch
+from tests.rotation_helpers import so3_exp
+from tests.vehicle_dynamics import eta_dot
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +50,7 @@ def test_lean_dynamics_equal_the_vehicle_model(
         nu_r_dot = model.nu_dot(nu_r, q, model.thrust_tau(forces, nu_r))
         rate = np.concatenate([-np.cross(nu[3:], R_nb.T @ c_n), np.zeros(3)])
         assert np.allclose(x_dot[7:], nu_r_dot + rate, rtol=0.0, atol=1e-12)
-        p_dot, q_dot = eta_dot(x[:3], q, nu)
+        p_dot, q_dot = eta_dot(q, nu)
         assert np.allclose(x_dot[:3], p_dot, atol=1e-14)
         assert np.allclose(x_dot[3:7], q_dot, atol=1e-14)
 
