@@ -15,7 +15,7 @@ Per keyframe interval ``(k-1, k)``:
 Per model span (consecutive keyframes covering at least ``model_interval_s``,
 see :func:`model_spans`): the through-water speed prediction along surge (and
 sway) from the thruster inputs held over the span
-(:func:`factors.surge.hydrodynamic_speed_factor`), sigma ``q sqrt(dt)``, with
+(:func:`factors.hydrodynamic_speed.hydrodynamic_speed_factor`), sigma ``q sqrt(dt)``, with
 the Coriolis coupling of the measured body rates; none before the first
 thruster input. Spans longer than one keyframe interval cost fewer Python
 callbacks where the DVL makes keyframes dense; the model's information (the
@@ -38,25 +38,23 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
+from factors.axis_integration import ThrustSegments
+from factors.axis_parameters import Axis
 from factors.current import current_prior_factor, current_random_walk_factor
 from factors.depth import depth_factor
 from factors.dvl import dvl_factor
 from factors.heading import (
+    direction_sigma,
     field_declination,
     field_direction_factor,
     heading_factor,
     heading_sigma,
 )
+from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_factor
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
-from factors.surge import (
-    Axis,
-    CoriolisCoupling,
-    SurgeParameters,
-    ThrustSegments,
-    hydrodynamic_speed_factor,
-)
 from smoother.config.model import Config
+from smoother.graph.axis_model import axis_parameters
 from smoother.graph.initial import InitialState, calibrated_field
 from smoother.graph.keyframes import KeyframeSchedule
 from smoother.graph.measurements import (
@@ -195,11 +193,10 @@ class GraphBuilder:
             gyro=self.gyro,
             window_s=self.options.mag_window_s,
         )
-        field_norm = float(np.linalg.norm(spec.field_n))
         per_sample = (
             heading_sigma(spec.noise_sigma, spec.field_n)
             if self.options.mag_factor is MagFactor.YAW
-            else spec.noise_sigma / field_norm
+            else direction_sigma(spec.noise_sigma, spec.field_n)
         )
         with np.errstate(divide="ignore"):
             averaged = per_sample / np.sqrt(headings.count.astype(np.float64))
@@ -215,7 +212,7 @@ class GraphBuilder:
         if depth is None or spec is None:
             return
         self.depth_at_keyframe = keyframe_depths(t_k, depth, _DEPTH_MAX_GAP_S)
-        sigma = spec.noise_sigma / (spec.water_density * self.config.vehicle.gravity)
+        sigma = spec.depth_sigma(self.config.vehicle.gravity)
         self.depth_sigma = max(sigma, self.options.depth_sigma_floor)
 
     def _prepare_model(self) -> None:
@@ -229,15 +226,7 @@ class GraphBuilder:
         tau = model.thrusters.tau(model.thrusters.static_forces(thrusters.u))
         self.axes = (Axis.SURGE, Axis.SWAY) if self.options.hydro_sway else (Axis.SURGE,)
         self.thrust = HeldSignal(thrusters.t_ns, tau[:, [int(axis) for axis in self.axes]])
-        vehicle = self.config.vehicle
-        self.axis_params = {
-            axis: SurgeParameters(
-                mass_x=float(model.M[int(axis), int(axis)]),
-                linear_drag=float(vehicle.linear_damping[int(axis)]),
-                quadratic_drag=float(vehicle.quadratic_damping[int(axis)]),
-            )
-            for axis in self.axes
-        }
+        self.axis_params = {axis: axis_parameters(model, axis) for axis in self.axes}
         self.axis_noise = {
             Axis.SURGE: self.options.surge_process_noise,
             Axis.SWAY: self.options.sway_process_noise,
@@ -377,7 +366,7 @@ class GraphBuilder:
             self.mag_field_b[k],
             R_b_mag=np.eye(3),
             field_n=self.field_n,
-            field_sigma=sigma * float(np.linalg.norm(self.field_n)),
+            sigma=sigma,
             robust=self.options.heading_robust,
         )
 
