@@ -21,7 +21,7 @@ from functools import partial
 import numpy as np
 from rosbags.interfaces import Connection
 
-from smoother.bag.adapters import Adapter, Conversion, adapter_class, types_for_role
+from smoother.bag.adapters import Adapter, Conversion, adapter_class
 from smoother.bag.adapters.float_stamped import merge_zero_order_hold
 from smoother.bag.decoders import (
     Decoded,
@@ -47,8 +47,8 @@ from smoother.bag.validation import (
     stream_stats,
 )
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Role
 from smoother.errors import BagError
+from smoother.roles import MESSAGE_TYPES, Role
 from smoother.streams import DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 
 ProgressCallback = Callable[[int, int], None]
@@ -89,7 +89,7 @@ def ingest(
     findings = Findings()
     plans: dict[str, list[_TopicPlan]] = {}
     if Role.IMU.value not in topics:
-        imu_types = types_for_role(Role.IMU)
+        imu_types = MESSAGE_TYPES[Role.IMU]
         findings.add(
             Check.MISSING_TOPIC,
             Decision.FAIL,
@@ -175,7 +175,7 @@ def _plan_topic(
         candidates = [
             f"{t} ({i.msgtype})"
             for t, i in bags.topics().items()
-            if i.msgtype in types_for_role(role)
+            if i.msgtype in MESSAGE_TYPES[Role(role)]
         ]
         fail(
             Check.MISSING_TOPIC,
@@ -204,7 +204,7 @@ def _plan_topic(
         fail(
             Check.UNSUPPORTED_TYPE,
             f"topic {topic} is {msgtype}, which cannot feed {role}: use a topic of "
-            f"{', '.join(types_for_role(role))}",
+            f"{', '.join(MESSAGE_TYPES[Role(role)])}",
         )
         return None
     missing = bags.missing_definitions(msgtype)

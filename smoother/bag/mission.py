@@ -20,8 +20,8 @@ from smoother.bag.findings import Decision, ValidationReport
 from smoother.bag.ingest import ProgressCallback, ingest
 from smoother.bag.reader import open_bags
 from smoother.config.model import Config
-from smoother.config.topics import Role
 from smoother.errors import BagError, ConfigError
+from smoother.roles import Role
 from smoother.streams import (
     DepthSamples,
     DvlSamples,

@@ -16,13 +16,13 @@ import json
 import re
 from dataclasses import dataclass, field
 
-from smoother.bag.adapters import types_for_role
 from smoother.bag.adapters.float_stamped import FloatStampedAdapter
 from smoother.bag.adapters.rcout import DEFAULT_PWM_NEUTRAL_US
 from smoother.bag.adapters.waterlinked import WaterLinkedA50Adapter
 from smoother.bag.reader import TopicInfo
 from smoother.config.model import Convention, TopicSpec
-from smoother.config.topics import Role, Stamp, topics_to_toml
+from smoother.config.topics import topics_to_toml
+from smoother.roles import MESSAGE_TYPES, Role, Stamp
 
 _DVL_DRIVER_TYPES = (
     "waterlinked_a50_ros_driver/msg/DVL",
@@ -51,14 +51,14 @@ def suggest_topics(
 ) -> Suggestion:
     """Propose a ``[topics]`` mapping for a bag with these topics."""
     detector = _Detector(topics)
-    imu = detector.pick(Role.IMU, detector.of_types(types_for_role(Role.IMU)))
+    imu = detector.pick(Role.IMU, detector.of_types(MESSAGE_TYPES[Role.IMU]))
     if imu is not None:
         detector.add(Role.IMU, imu)
         detector.note(
             Role.IMU,
             "check convention: enu-flu is the ROS default, many marine drivers publish ned-frd",
         )
-    mag = detector.pick(Role.MAGNETOMETER, detector.of_types(types_for_role(Role.MAGNETOMETER)))
+    mag = detector.pick(Role.MAGNETOMETER, detector.of_types(MESSAGE_TYPES[Role.MAGNETOMETER]))
     if mag is not None:
         detector.add(Role.MAGNETOMETER, mag)
     dvl = detector.pick(Role.DVL, detector.of_types(_DVL_DRIVER_TYPES)) or detector.pick(

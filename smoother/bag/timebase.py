@@ -37,8 +37,8 @@ from numpy.typing import NDArray
 from smoother.bag.decoders import Decoded
 from smoother.bag.findings import Check, Decision, Findings
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Stamp
 from smoother.errors import ConfigError
+from smoother.roles import Stamp
 
 Int64Array = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]

@@ -31,8 +31,8 @@ from numpy.typing import NDArray
 from smoother.bag.adapters.base import Conversion
 from smoother.bag.adapters.depth import PLAUSIBLE_DEPTH_M
 from smoother.bag.findings import MAX_LISTED_GAPS, Check, Decision, Findings, Gap, TopicStats
-from smoother.config.topics import Role
 from smoother.config.units import UNITS, Quantity
+from smoother.roles import Role
 from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 
 Stream = ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs

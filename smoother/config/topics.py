@@ -33,31 +33,13 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from enum import StrEnum
 from typing import Any
 
 from smoother.config.model import Convention, TopicSpec
 from smoother.config.tables import Table
 from smoother.config.units import Quantity, accepted_units, unit_factor
 from smoother.errors import ConfigError
-
-
-class Role(StrEnum):
-    """What a topic is used for; the value is its key in ``[topics]``."""
-
-    IMU = "imu"
-    MAGNETOMETER = "magnetometer"
-    DVL = "dvl"
-    DEPTH = "depth"
-    THRUSTERS = "thrusters"
-
-
-class Stamp(StrEnum):
-    """Which clock gives a topic's measurement time (before ``time_offset_s``)."""
-
-    HEADER = "header"
-    LOG = "log"
-
+from smoother.roles import MESSAGE_TYPES, Role, Stamp
 
 _COMMON_KEYS = ("topic", "type", "convention", "time_offset_s", "stamp")
 _ROLE_KEYS: dict[Role, tuple[str, ...]] = {
@@ -166,9 +148,7 @@ def _msgtype(role: Role, t: Table) -> str | None:
     if not _TYPE_RE.match(value):
         raise t.error("type", f"must look like package/msg/Name, got {value!r}")
     msgtype = normalise_msgtype(value)
-    from smoother.bag.adapters import types_for_role
-
-    known = types_for_role(role)
+    known = MESSAGE_TYPES[role]
     if msgtype not in known and not (role is Role.DEPTH and t.has("field")):
         listing = ", ".join(known)
         hint = ' (or give field = "NAME" for a message with a float64 depth field)'

@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 
 from smoother.bag import Mission, read_mission
+from smoother.bag.adapters import ADAPTERS
 from smoother.bag.decoders import FieldDecoder, FixedLayoutDecoder, float_layout
 from smoother.bag.reader import open_bags
 from smoother.bag.selective import selected_messages
 from smoother.errors import BagError
+from smoother.roles import MESSAGE_TYPES, Role
 from smoother.rotations import R_FLU_FRD
 from tests.bag.bagkit import (
     EPOCH_NS,
@@ -49,6 +51,14 @@ def _read(tmp_path, fmt: str, messages: list[Message], topics: dict[str, Any]) -
 
 def _times(n: int, period_ns: int, phase_ns: int = 5_000_000) -> list[int]:
     return [EPOCH_NS + phase_ns + k * period_ns for k in range(n)]
+
+
+@pytest.mark.parametrize("role", list(Role))
+def test_the_adapters_read_exactly_the_message_types_of_each_role(role):
+    """The configuration checks ``type`` against :data:`smoother.roles.MESSAGE_TYPES`: the
+    adapters of a role must read those types, in that order, and no others."""
+    read = tuple(t for a in ADAPTERS if a.role is role for t in a.msgtypes)
+    assert read == MESSAGE_TYPES[role]
 
 
 def test_imu_axes_go_from_flu_to_frd_and_ned_frd_is_kept(tmp_path):

@@ -2,6 +2,7 @@
 
 :func:`adapter_class` maps a role and message type to its adapter; a depth
 topic with ``field = "..."`` uses :class:`DepthValueAdapter` whatever its type.
+The adapters read exactly the types :data:`smoother.roles.MESSAGE_TYPES` lists per role.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from smoother.bag.adapters.twist import TwistAdapter, TwistWithCovarianceAdapter
 from smoother.bag.adapters.uuv_dvl import UuvDvlAdapter
 from smoother.bag.adapters.waterlinked import WaterLinkedA50Adapter
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Role
+from smoother.roles import Role
 
 ADAPTERS: tuple[type[Adapter], ...] = (
     ImuAdapter,
@@ -36,11 +37,6 @@ ADAPTERS: tuple[type[Adapter], ...] = (
 )
 
 
-def types_for_role(role: Role | str) -> tuple[str, ...]:
-    """Message types that can feed ``role``."""
-    return tuple(t for a in ADAPTERS if a.role == role for t in a.msgtypes)
-
-
 def adapter_class(spec: TopicSpec, msgtype: str) -> type[Adapter] | None:
     """The adapter for ``msgtype`` in ``spec``'s role (None if there is none)."""
     if spec.role == Role.DEPTH and "field" in spec.options:
@@ -48,4 +44,4 @@ def adapter_class(spec: TopicSpec, msgtype: str) -> type[Adapter] | None:
     return next((a for a in ADAPTERS if a.role == spec.role and msgtype in a.msgtypes), None)
 
 
-__all__ = ["ADAPTERS", "Adapter", "Conversion", "adapter_class", "types_for_role"]
+__all__ = ["ADAPTERS", "Adapter", "Conversion", "adapter_class"]

@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 
 from smoother.bag.findings import Findings
 from smoother.config.model import Config, Convention, TopicSpec
-from smoother.config.topics import Role
 from smoother.config.units import Quantity, accepted_units, unit_factor
 from smoother.errors import ConfigError
+from smoother.roles import Role
 from smoother.rotations import R_FLU_FRD
 
 FloatArray = NDArray[np.float64]

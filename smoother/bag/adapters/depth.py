@@ -16,8 +16,8 @@ import numpy as np
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, unit_factor_of
 from smoother.bag.findings import Check, Decision
-from smoother.config.topics import Role
 from smoother.config.units import UNITS, Quantity
+from smoother.roles import Role
 from smoother.streams import DepthSamples
 
 #: Depths a vehicle can have, m: a little above the surface to the deepest ocean.

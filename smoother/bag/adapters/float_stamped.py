@@ -13,7 +13,7 @@ import numpy as np
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
 from smoother.bag.adapters.thrusters import input_scale
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import ThrusterInputs
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, to_frd
 from smoother.bag.findings import Check, Decision
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import ImuSamples
 
 

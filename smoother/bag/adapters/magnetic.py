@@ -7,8 +7,8 @@ unit (``uT``, ``nT``, ``G``, ...); FLU topics are turned into FRD axes.
 from __future__ import annotations
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, to_frd, unit_factor_of
-from smoother.config.topics import Role
 from smoother.config.units import Quantity
+from smoother.roles import Role
 from smoother.streams import MagSamples
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
 from smoother.bag.adapters.dvl import covariance_from_rows, dvl_samples
 from smoother.bag.findings import Check, Decision
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import DvlSamples
 
 DVL_MODE_BOTTOM = 1

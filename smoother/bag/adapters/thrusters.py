@@ -24,8 +24,8 @@ from smoother.bag.adapters.base import (
 )
 from smoother.bag.findings import Check, Decision, Findings
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Role
 from smoother.errors import ConfigError
+from smoother.roles import Role
 from smoother.streams import ThrusterInputs
 
 #: Array values kept per message when the vehicle's thruster count is unknown.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
 from smoother.bag.adapters.dvl import TWIST_LINEAR_COVARIANCE, covariance_from_rows, dvl_samples
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import DvlSamples
 
 

@@ -15,7 +15,7 @@ from smoother.bag.adapters.base import Adapter, Conversion, FloatArray, Int64Arr
 from smoother.bag.adapters.dvl import covariance_from_rows, dvl_samples
 from smoother.bag.findings import Findings
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import DvlSamples
 
 

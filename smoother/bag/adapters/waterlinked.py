@@ -14,7 +14,7 @@ from typing import Any
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
 from smoother.bag.adapters.dvl import dvl_samples
 from smoother.bag.findings import Check, Decision
-from smoother.config.topics import Role
+from smoother.roles import Role
 from smoother.streams import DvlSamples
 
 A50_BEAMS = 4
