@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -15,11 +18,13 @@ from smoother.cli import main
 from smoother.config import config_to_toml_dict, load_config
 from smoother.config.loader import config_from_dict
 from smoother.config.model import Tuning
-from smoother.config.tuning import tunable_settings
+from smoother.config.tuning import EKF_TUNING, SMOOTHER_TUNING, Kind, TuningTable
 from smoother.ekf.estimators import FilterKind, settings_from_options
+from smoother.ekf.tuning import EkfTuning
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions
 from smoother.graph.estimator import smoother_options
+from smoother.graph.options import SmootherOptions
 from smoother.reconstruct import get_estimator
 from tests.ekf.synthetic import static_mission
 from tests.test_config import falcon_document, parse
@@ -82,6 +87,21 @@ def test_tables_are_read_and_written_back() -> None:
             {"ekf": {"jerk_density": -0.1}},
             r"\[ekf\]: EKF tuning: jerk_density must be finite and >= 0",
         ),
+        (
+            {"ekf": {"model_linear_density": [0.03, -0.05, 0.05]}},
+            r"\[ekf\]: EKF tuning: model_linear_density must be finite and >= 0, "
+            r"got \(0\.03, -0\.05, 0\.05\)$",
+        ),
+        (  # against the default keyframe_max_interval_s
+            {"smoother": {"keyframe_min_interval_s": 0.6}},
+            r"\[smoother\]: smoother options: keyframe_min_interval_s must be below "
+            "keyframe_max_interval_s$",
+        ),
+        (
+            {"smoother": {"lag_s": 0.5}},
+            r"\[smoother\]: smoother option lag_s \(0\.5 s\) must span at least two keyframe "
+            r"intervals \(1\.0 s\)$",
+        ),
     ],
 )
 def test_bad_tuning_is_one_line_naming_file_and_key(tables: dict[str, Any], message: str) -> None:
@@ -125,9 +145,65 @@ def test_check_config_lists_the_tuning(tmp_path) -> None:
     assert "tuning [ekf] model_linear_density = (0.03, 0.05, 0.05)\n" in result.output
 
 
-@pytest.mark.parametrize("table", ["ekf", "smoother"])
-def test_docs_list_every_tunable_setting(table: str) -> None:
+def _tunable_fields(cls: type) -> list[tuple[str, Kind, int, Any]]:
+    """Name, kind, size and default of the numeric, boolean and float-tuple fields of
+    ``cls``, without the sensor switches ``use_*``."""
+    hints = typing.get_type_hints(cls)
+    tunable = []
+    for f in dataclasses.fields(cls):
+        hint = hints[f.name]
+        args = typing.get_args(hint)
+        if f.name.startswith("use_"):
+            continue
+        if hint in (float, int, bool):
+            kind = {float: Kind.NUMBER, int: Kind.COUNT, bool: Kind.SWITCH}[hint]
+            tunable.append((f.name, kind, 1, f.default))
+        elif typing.get_origin(hint) is tuple and all(a is float for a in args):
+            tunable.append((f.name, Kind.AXES, len(args), f.default))
+    return tunable
+
+
+@pytest.mark.parametrize(
+    ("declared", "settings"), [(EKF_TUNING, EkfTuning), (SMOOTHER_TUNING, SmootherOptions)]
+)
+def test_the_declared_keys_are_the_tunable_fields_of_the_settings(
+    declared: TuningTable, settings: type
+) -> None:
+    """The configuration declares the keys without importing the estimators: the
+    declarations must follow the settings' fields (names, order, kind, size, default)."""
+    assert [(s.name, s.kind, s.size, s.default) for s in declared.settings] == _tunable_fields(
+        settings
+    )
+
+
+def test_reading_the_tuning_loads_no_estimator(tmp_path) -> None:
+    path = tmp_path / "tuned.toml"
+    path.write_text(tomli_w.dumps(_tuned_document(**TUNED)), encoding="utf-8")
+    script = (
+        "import sys; from smoother.config import load_config; "
+        f"assert load_config({str(path)!r}).tuning.smoother; "
+        "print([m for m in sys.modules if m.startswith(('smoother.ekf', 'smoother.graph', "
+        "'smoother.bag', 'gtsam', 'numba'))])"
+    )
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("declared", [EKF_TUNING, SMOOTHER_TUNING])
+def test_docs_list_every_tunable_setting_with_its_unit(declared: TuningTable) -> None:
+    """Each row of the docs' tables names keys and their units (one for all, or one each)."""
     text = (Path(__file__).parents[1] / "docs" / "config.md").read_text(encoding="utf-8")
     section = text.split("## `[ekf]` and `[smoother]`")[1].split("\n## ")[0]
-    missing = [key for key in tunable_settings(table) if f"`{key}`" not in section]
-    assert not missing
+    ekf, smoother = section.split("\n`[ekf]` (")[1].split("\n`[smoother]` (")
+    documented: dict[str, str] = {}
+    for line in (ekf if declared is EKF_TUNING else smoother).splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if not line.startswith("| `") or len(cells) < 2:
+            continue
+        keys = [k.strip().strip("`") for k in cells[0].split(",")]
+        units = [u.strip() for u in cells[1].split(",")]
+        if len(units) == 1:
+            units *= len(keys)
+        documented.update(zip(keys, units, strict=True))
+    expected = {s.name: s.unit or s.kind.value for s in declared.settings}
+    assert {key: documented.get(key) for key in expected} == expected

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.config.model import Config, ImuSpec
+from smoother.config.tuning import EKF_TUNING
 from smoother.ekf.attitude import quat_covariance_from_rotvec
 from smoother.ekf.hydrodynamic import HydrodynamicNoise
 from smoother.ekf.kinematic import KinematicNoise
@@ -62,7 +63,9 @@ class EkfTuning:
     ``initial_roll_pitch_sigma`` and ``initial_yaw_sigma`` rad,
     ``initial_angular_rate_sigma`` rad/s, ``initial_angular_acceleration_sigma``
     rad/s^2 (hydrodynamic EKF). ``alignment_window_s``: seconds of
-    IMU and magnetometer data averaged for the initial attitude.
+    IMU and magnetometer data averaged for the initial attitude. Every field is a key of
+    the configuration's ``[ekf]`` table (:data:`smoother.config.tuning.EKF_TUNING`, which
+    declares its range).
     """
 
     jerk_density: float = 0.05
@@ -80,10 +83,7 @@ class EkfTuning:
     alignment_window_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            values = np.atleast_1d(np.asarray(value, dtype=float))
-            if not np.all(np.isfinite(values)) or np.any(values < 0.0):
-                raise ConfigError(f"EKF tuning: {name} must be finite and >= 0, got {value}")
+        EKF_TUNING.check(vars(self))  # the ranges the [ekf] table declares
         for name in ("model_linear_density", "model_angular_density"):
             if len(getattr(self, name)) != 3:
                 raise ConfigError(f"EKF tuning: {name} needs one density per body axis (3)")

@@ -2,17 +2,21 @@
 
 Every number has its unit in the field name's docstring below; defaults are
 tuned for a Falcon-class ROV with an MTi-class IMU, an 8 Hz DVL and a 10 Hz
-depth sensor (docs/smoother.md explains each choice).
+depth sensor (docs/smoother.md explains each choice). The numeric and boolean
+fields, except the sensor switches ``use_*``, are the keys of the configuration's
+``[smoother]`` table (:data:`smoother.config.tuning.SMOOTHER_TUNING`, which declares
+their ranges and the relations between them).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 from factors.noise import RobustSpec
 from smoother.calibration import AxisScales, ModelCalibration
+from smoother.config.tuning import SMOOTHER_TUNING
 from smoother.errors import ConfigError
 
 
@@ -141,21 +145,8 @@ class SmootherOptions:
     outlier_threshold: float = 4.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, float) and not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(
-                    f"smoother option {f.name} must be a positive number, got {value}"
-                )
-        if self.keyframe_min_interval_s >= self.keyframe_max_interval_s:
-            raise ConfigError(
-                "smoother options: keyframe_min_interval_s must be below keyframe_max_interval_s"
-            )
-        if self.lag_s < 2.0 * self.keyframe_max_interval_s:
-            raise ConfigError(
-                f"smoother option lag_s ({self.lag_s} s) must span at least two keyframe "
-                f"intervals ({2.0 * self.keyframe_max_interval_s} s)"
-            )
+        # the ranges and relations the [smoother] table declares
+        SMOOTHER_TUNING.check({s.name: getattr(self, s.name) for s in SMOOTHER_TUNING.settings})
         if self.relinearize_skip < 1 or self.batch_max_iterations < 1:
             raise ConfigError(
                 "smoother options relinearize_skip and batch_max_iterations must be >= 1"
