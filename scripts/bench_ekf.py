@@ -41,7 +41,8 @@ def _status_mb(field: str) -> float:
 
 def worker(name: str, data_path: Path) -> None:
     """Run one estimator on the saved mission and print a JSON line of measurements."""
-    from smoother.ekf.estimators import EkfSettings, FilterKind, run_ekf
+    from smoother.ekf.estimators import run_ekf
+    from smoother.ekf.settings import EkfSettings, FilterKind
 
     with data_path.open("rb") as handle:
         data, config = pickle.load(handle)
@@ -75,7 +76,8 @@ def main() -> None:
         worker(args.worker, args.data)
         return
 
-    from smoother.ekf.estimators import EkfSettings, FilterKind, run_ekf
+    from smoother.ekf.estimators import run_ekf
+    from smoother.ekf.settings import EkfSettings, FilterKind
     from smoother.simulate import run_scenario
 
     short = run_scenario("survey", seed=args.seed, duration_s=5.0)

@@ -28,7 +28,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother.ekf.estimators import EXTENDED_GATE_PROBABILITY, EkfSettings, FilterKind, run_ekf
+from smoother.ekf.estimators import EXTENDED_GATE_PROBABILITY, run_ekf
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.estimate import Estimate
 from smoother.evaluation.model_replay import (
     dvl_body_velocity,

@@ -19,7 +19,8 @@ from smoother.config import config_to_toml_dict, load_config
 from smoother.config.loader import config_from_dict
 from smoother.config.model import Tuning
 from smoother.config.tuning import EKF_TUNING, SMOOTHER_TUNING, Kind, TuningTable
-from smoother.ekf.estimators import FilterKind, settings_from_options
+from smoother.ekf.estimators import settings_from_options
+from smoother.ekf.settings import FilterKind
 from smoother.ekf.tuning import EkfTuning
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions

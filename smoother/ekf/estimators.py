@@ -3,7 +3,8 @@
 :func:`run_ekf` builds the process model (:mod:`smoother.ekf.kinematic` or
 :mod:`smoother.ekf.hydrodynamic`), the measurement noise and the initial state
 (:mod:`smoother.ekf.tuning`, :mod:`smoother.ekf.initial`), runs the filter over
-the mission (:mod:`smoother.ekf.runner`) and, for the RTS variants, smooths it
+the mission (:mod:`smoother.ekf.runner`, with the run's one
+:class:`~smoother.ekf.settings.EkfSettings`) and, for the RTS variants, smooths it
 (:mod:`smoother.ekf.rts`), returning a :class:`smoother.estimate.Estimate`.
 
 Defaults follow the paper: the kinematic EKF fuses the DVL, the hydrodynamic one
@@ -16,18 +17,18 @@ gating; ``extended`` mode adds the IMU bias states and a chi-square gate at
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from enum import Enum
+from dataclasses import dataclass
 
 import numpy as np
 
 from smoother.config.model import Config
-from smoother.ekf.core import CovarianceForm, ProcessModel
+from smoother.ekf.core import ProcessModel
 from smoother.ekf.hydrodynamic import HydrodynamicProcess, thrust_from_inputs
 from smoother.ekf.initial import FilterState, align
 from smoother.ekf.kinematic import KinematicModel
 from smoother.ekf.rts import smooth
-from smoother.ekf.runner import EkfRunner, Outputs, RunSettings
+from smoother.ekf.runner import EkfRunner, Outputs
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.ekf.tuning import (
     EkfTuning,
     hydrodynamic_noise,
@@ -42,53 +43,6 @@ from smoother.vehicle import HydrodynamicModel
 
 #: Chi-square gate probability of extended mode (a consistent filter rejects 1 in 10^4).
 EXTENDED_GATE_PROBABILITY = 0.9999
-
-
-class FilterKind(Enum):
-    """Which process model the EKF uses."""
-
-    KINEMATIC = "kinematic"  # paper section IV.C, eq. 29
-    HYDRODYNAMIC = "hydrodynamic"  # paper section IV, eq. 24
-
-
-@dataclass(frozen=True)
-class EkfSettings:
-    """Everything :func:`run_ekf` needs besides the data and the configuration.
-
-    ``use_dvl``: ``None`` for the paper's default (kinematic: on, hydrodynamic:
-    off). ``gate_probability``: ``None`` for no gating; ``gate_recovery_s``: see
-    :class:`~smoother.ekf.runner.RunSettings`. ``initial``: a given
-    initial filter state instead of the coarse alignment (e.g. a known start).
-    ``checkpoint_interval``: epochs between the RTS smoother's checkpoints.
-    """
-
-    kind: FilterKind
-    extended: bool = False
-    smooth: bool = False
-    use_dvl: bool | None = None
-    use_mag: bool = True
-    dvl_outages_s: tuple[tuple[float, float], ...] = ()
-    covariance_form: CovarianceForm = CovarianceForm.JOSEPH
-    gate_probability: float | None = None
-    gate_recovery_s: float = 2.0
-    max_step_s: float = 0.05
-    output_rate_hz: float | None = 10.0
-    tuning: EkfTuning = field(default_factory=EkfTuning)
-    checkpoint_interval: int = 2000
-    initial: FilterState | None = None
-
-    @property
-    def dvl_fused(self) -> bool:
-        """Whether DVL reports are fused."""
-        if self.use_dvl is None:
-            return self.kind is FilterKind.KINEMATIC
-        return self.use_dvl
-
-    @property
-    def name(self) -> str:
-        """The estimator's registry name, e.g. ``rts-hydro``."""
-        kind = "kinematic" if self.kind is FilterKind.KINEMATIC else "hydro"
-        return f"{'rts' if self.smooth else 'ekf'}-{kind}"
 
 
 def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> EkfRunner:
@@ -119,17 +73,6 @@ def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> Ekf
         if later.shape[0] == 0:
             raise EstimationError(f"{data.source}: no IMU data after the first thruster input")
         t0_ns = int(later[0])
-    run_settings = RunSettings(
-        use_dvl=settings.dvl_fused,
-        use_mag=settings.use_mag,
-        covariance_form=settings.covariance_form,
-        gate_probability=settings.gate_probability,
-        gate_recovery_s=settings.gate_recovery_s,
-        max_step_s=settings.max_step_s,
-        dvl_outages_s=settings.dvl_outages_s,
-        output_rate_hz=settings.output_rate_hz,
-        checkpoint_interval=settings.checkpoint_interval if settings.smooth else None,
-    )
     return EkfRunner(
         process,
         data,
@@ -137,7 +80,7 @@ def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> Ekf
         measurement_noise(
             config, tuning, angular_acceleration_in_state=process.layout.alpha is not None
         ),
-        run_settings,
+        settings,
         t0_ns=t0_ns,
         tau_b=tau_b,
     )

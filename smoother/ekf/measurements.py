@@ -3,7 +3,11 @@
 Each model is built once for a :class:`~smoother.ekf.layout.StateLayout` and a
 sensor mounting (``R_s_b`` body to sensor, lever arm ``t_b_s`` in metres) and
 evaluates ``h(x)`` and ``H = dh/dx`` (paper eq. 39) for either EKF. Rotations
-use the polynomial ``R(q)`` of :mod:`smoother.ekf.attitude`.
+use the polynomial ``R(q)`` of :mod:`smoother.ekf.attitude`. Each model declares the
+sensor it reads (``sensor``, the name of its innovation log), the dimension of its
+measurement (``dim``) and the degrees of freedom of its NIS (``nis_dof``, those of
+its chi-square gate); the runner (:mod:`smoother.ekf.runner`) builds its measurement
+channels from these.
 
 - accelerometer, eq. 32 (plus ``b_a_imu`` in extended mode), m/s^2:
   ``h = R_imu_b (a_b - R_bn g_n + omega_b x (omega_b x t_b_imu)) + b_a``, ``g_n = [0, 0, g]``,
@@ -38,6 +42,7 @@ class AccelerometerModel:
 
     sensor = "accelerometer"
     dim = 3
+    nis_dof = 3
 
     def __init__(self, layout: StateLayout, spec: ImuSpec, gravity: float) -> None:
         self.layout = layout
@@ -80,6 +85,7 @@ class GyroscopeModel:
 
     sensor = "gyroscope"
     dim = 3
+    nis_dof = 3
 
     def __init__(self, layout: StateLayout, spec: ImuSpec) -> None:
         self.layout = layout
@@ -100,6 +106,7 @@ class MagnetometerModel:
 
     sensor = "mag"
     dim = 3
+    nis_dof = 2  # the normalised vector varies in two directions only
 
     def __init__(self, layout: StateLayout, spec: MagSpec) -> None:
         self.layout = layout
@@ -126,6 +133,7 @@ class DvlModel:
 
     sensor = "dvl"
     dim = 3
+    nis_dof = 3
 
     def __init__(self, layout: StateLayout, spec: DvlSpec) -> None:
         self.layout = layout
@@ -147,6 +155,7 @@ class DepthModel:
 
     sensor = "depth"
     dim = 1
+    nis_dof = 1
 
     def __init__(self, layout: StateLayout, spec: DepthSpec) -> None:
         self.layout = layout

@@ -37,7 +37,6 @@ from smoother.config.model import Config
 from smoother.ekf import kernels
 from smoother.ekf.core import (
     NOT_POSITIVE_DEFINITE,
-    CovarianceForm,
     MeasurementBlock,
     ProcessModel,
     measurement_update,
@@ -53,6 +52,7 @@ from smoother.ekf.measurements import (
     GyroscopeModel,
     MagnetometerModel,
 )
+from smoother.ekf.settings import EkfSettings
 from smoother.ekf.tuning import MeasurementNoise
 from smoother.errors import EstimationError
 from smoother.estimate import InnovationLog, InnovationStatus, decimation_mask
@@ -68,32 +68,6 @@ _THRUSTERS, _IMU, _MAG, _DEPTH, _DVL = (
     int(EventKind.DEPTH),
     int(EventKind.DVL),
 )
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """How the filter runs: which sensors it fuses, update form, gating, output rate.
-
-    ``gate_probability``: chi-square gate probability (e.g. 0.9999) or ``None``
-    for no gating (paper mode). ``gate_recovery_s``: a sensor none of whose
-    measurements passed the gate for this long (s) has its next one fused
-    ungated, so that a filter pushed off by a transient cannot lock a sensor
-    out for good. ``max_step_s``: longest Euler step (s); longer
-    intervals (data gaps) are sub-stepped. ``dvl_outages_s``: (start, end) s
-    from the start during which DVL reports are only monitored.
-    ``checkpoint_interval``: epochs between checkpoints kept for the RTS
-    smoother (``None``: none kept).
-    """
-
-    use_dvl: bool
-    use_mag: bool
-    covariance_form: CovarianceForm = CovarianceForm.JOSEPH
-    gate_probability: float | None = None
-    gate_recovery_s: float = 2.0
-    max_step_s: float = 0.05
-    dvl_outages_s: tuple[tuple[float, float], ...] = ()
-    output_rate_hz: float | None = 10.0
-    checkpoint_interval: int | None = None
 
 
 class EpochPlan(NamedTuple):
@@ -256,24 +230,53 @@ class ForwardRun:
     epochs: int = 0
 
 
-class _Predictor(Protocol):
+class _Model(Protocol):
+    """A measurement model of :mod:`smoother.ekf.measurements`: the sensor it names, the
+    measurement's dimension, the degrees of freedom of its NIS (the chi-square gate's),
+    and ``h(x)``, ``H``."""
+
+    sensor: str
+    dim: int
+    nis_dof: int
+
     def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]: ...
 
 
 @dataclass(frozen=True, eq=False)
 class _Channel:
-    """One sensor's model and data: measurements ``y`` (rows), noise (one R or one per row),
-    which rows are valid (``None``: all) and which are fused (``None``: all valid ones).
-    Compared and hashed by identity (a key of :class:`_Stack`)."""
+    """One sensor's model and data: the rows' stamps ``t_ns`` and measurements ``y``, the
+    noise ``R`` (one ``(dim, dim)``, or one per row when ``R_per_row``), the chi-square
+    ``gate`` (``None``: none), which rows are valid (``None``: all) and which are fused
+    (``None``: all valid ones). Compared and hashed by identity (a key of :class:`_Stack`)."""
 
     sensor: str
-    model: _Predictor
+    model: _Model
+    t_ns: Int64Array
     y: FloatArray
     R: FloatArray
     R_per_row: bool
     gate: float | None
     valid: list[bool] | None
     fused: list[bool] | None
+
+    @classmethod
+    def of(
+        cls,
+        model: _Model,
+        t_ns: Int64Array,
+        y: FloatArray,
+        R: FloatArray,
+        gate_probability: float | None,
+        *,
+        valid: list[bool] | None = None,
+        fused: list[bool] | None = None,
+    ) -> _Channel:
+        """The channel of ``model``'s sensor, gated at ``gate_probability`` on the model's
+        NIS degrees of freedom (``None``: ungated)."""
+        gate = (
+            None if gate_probability is None else float(chi2.ppf(gate_probability, model.nis_dof))
+        )
+        return cls(model.sensor, model, t_ns, y, R, R.ndim == 3, gate, valid, fused)
 
 
 class _Stack:
@@ -338,7 +341,7 @@ class EkfRunner:
         data: SensorData,
         config: Config,
         noise: MeasurementNoise,
-        settings: RunSettings,
+        settings: EkfSettings,
         *,
         t0_ns: int,
         tau_b: FloatArray | None = None,
@@ -352,91 +355,60 @@ class EkfRunner:
         lay = self.layout
         sensors = config.sensors
         p = settings.gate_probability
-        gates = {d: (None if p is None else float(chi2.ppf(p, d))) for d in (1, 2, 3)}
         imu = sensors.imu
         self._channels: dict[int, tuple[_Channel, ...]] = {
             _IMU: (
-                _Channel(
-                    "accelerometer",
+                _Channel.of(
                     AccelerometerModel(lay, imu, config.vehicle.gravity),
+                    data.imu.t_ns,
                     data.imu.f_imu,
                     noise.accelerometer,
-                    False,
-                    gates[3],
-                    None,
-                    None,
+                    p,
                 ),
-                _Channel(
-                    "gyroscope",
-                    GyroscopeModel(lay, imu),
-                    data.imu.omega_imu,
-                    noise.gyroscope,
-                    False,
-                    gates[3],
-                    None,
-                    None,
+                _Channel.of(
+                    GyroscopeModel(lay, imu), data.imu.t_ns, data.imu.omega_imu, noise.gyroscope, p
                 ),
             )
-        }
-        self._log_t_ns: dict[str, Int64Array] = {
-            "accelerometer": data.imu.t_ns,
-            "gyroscope": data.imu.t_ns,
-        }
-        self._nis_dof = {
-            "accelerometer": 3,
-            "gyroscope": 3,
-            "mag": 2,
-            "dvl": 3,
-            "depth": 1,
         }
         if data.mag is not None and sensors.mag is not None and noise.magnetometer is not None:
             mag = MagnetometerModel(lay, sensors.mag)
             fused = None if settings.use_mag else [False] * len(data.mag)
             self._channels[_MAG] = (
-                _Channel(
-                    "mag",
+                _Channel.of(
                     mag,
+                    data.mag.t_ns,
                     mag.prepare(data.mag.m_mag),
                     noise.magnetometer,
-                    False,
-                    gates[2],
-                    None,
-                    fused,
+                    p,
+                    fused=fused,
                 ),
             )
-            self._log_t_ns["mag"] = data.mag.t_ns
         if data.dvl is not None and sensors.dvl is not None and noise.dvl is not None:
             dvl = data.dvl
             has_cov = np.all(np.isfinite(dvl.cov_dvl), axis=(1, 2))
             R_dvl = np.where(has_cov[:, None, None], np.nan_to_num(dvl.cov_dvl), noise.dvl)
             in_outage = dvl.in_outages(t0_ns, settings.dvl_outages_s)
             self._channels[_DVL] = (
-                _Channel(
-                    "dvl",
+                _Channel.of(
                     DvlModel(lay, sensors.dvl),
+                    dvl.t_ns,
                     dvl.v_dvl,
                     R_dvl,
-                    True,
-                    gates[3],
-                    dvl.valid.tolist(),
-                    (dvl.valid & ~in_outage & settings.use_dvl).tolist(),
+                    p,
+                    valid=dvl.valid.tolist(),
+                    fused=(dvl.valid & ~in_outage & settings.dvl_fused).tolist(),
                 ),
             )
-            self._log_t_ns["dvl"] = dvl.t_ns
         if data.depth is not None and sensors.depth is not None and noise.depth is not None:
             self._channels[_DEPTH] = (
-                _Channel(
-                    "depth",
+                _Channel.of(
                     DepthModel(lay, sensors.depth),
+                    data.depth.t_ns,
                     data.depth.depth[:, None].astype(float),
                     noise.depth,
-                    False,
-                    gates[1],
-                    None,
-                    None,
+                    p,
                 ),
             )
-            self._log_t_ns["depth"] = data.depth.t_ns
         kinds = {EventKind(k) for k in self._channels}
         if tau_b is not None:
             kinds.add(EventKind.THRUSTERS)
@@ -445,18 +417,19 @@ class EkfRunner:
     @property
     def sensors(self) -> tuple[str, ...]:
         """The sensors this runner evaluates (and logs)."""
-        return tuple(self._log_t_ns)
+        return tuple(c.sensor for channels in self._channels.values() for c in channels)
 
     def _create_logs(self) -> dict[str, _SensorLog]:
         return {
-            name: _SensorLog.create(
-                name,
-                t_ns,
-                int(np.searchsorted(t_ns, self.t0_ns)),
-                1 if name == "depth" else 3,
-                self._nis_dof[name],
+            c.sensor: _SensorLog.create(
+                c.sensor,
+                c.t_ns,
+                int(np.searchsorted(c.t_ns, self.t0_ns)),
+                c.model.dim,
+                c.model.nis_dof,
             )
-            for name, t_ns in self._log_t_ns.items()
+            for channels in self._channels.values()
+            for c in channels
         }
 
     # --- running ----------------------------------------------------------------------------
@@ -509,7 +482,7 @@ class EkfRunner:
         settings = self.settings
         max_step = settings.max_step_s
         form = settings.covariance_form
-        interval = settings.checkpoint_interval
+        interval = settings.kept_checkpoint_interval
         recovery_ns = round(settings.gate_recovery_s * 1e9)
         last_fused = dict(state.last_fused_ns)
         t_list, starts, kinds, rows, is_output = self.plan

@@ -11,8 +11,9 @@ from scipy.stats import chi2
 
 from smoother.config.model import Config, Mounting
 from smoother.ekf.attitude import rotvec_error_b
-from smoother.ekf.estimators import EkfSettings, build_runner
+from smoother.ekf.estimators import build_runner
 from smoother.ekf.initial import FilterState
+from smoother.ekf.settings import EkfSettings
 from smoother.ekf.tuning import initial_covariance
 from smoother.estimate import Estimate
 from smoother.rotations import quat_multiply_wxyz

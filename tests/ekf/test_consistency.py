@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smoother.ekf.estimators import EkfSettings, FilterKind
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.ekf.tuning import EkfTuning
 from tests.ekf.consistency import chi2_band, fraction_inside, monte_carlo, perfect_lake_transect
 

@@ -12,7 +12,8 @@ from functools import cache
 import numpy as np
 import pytest
 
-from smoother.ekf.estimators import EXTENDED_GATE_PROBABILITY, EkfSettings, FilterKind, run_ekf
+from smoother.ekf.estimators import EXTENDED_GATE_PROBABILITY, run_ekf
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.estimate import Estimate
 from smoother.simulate import Simulation, run_scenario
 

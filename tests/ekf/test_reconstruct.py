@@ -13,7 +13,8 @@ from click.testing import CliRunner
 from smoother.cli import main
 from smoother.config.loader import load_config
 from smoother.config.model import Tuning
-from smoother.ekf.estimators import FilterKind, settings_from_options
+from smoother.ekf.estimators import settings_from_options
+from smoother.ekf.settings import FilterKind
 from smoother.errors import ConfigError
 from smoother.estimate import EstimatorOptions, read_trajectory_csv
 from smoother.reconstruct import ESTIMATORS, get_estimator, reconstruct_mission

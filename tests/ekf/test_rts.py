@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from smoother.ekf.core import normalise_quaternion
-from smoother.ekf.estimators import EkfSettings, FilterKind, build_runner, initial_state
+from smoother.ekf.estimators import build_runner, initial_state
 from smoother.ekf.rts import smooth
 from smoother.ekf.runner import Outputs, write_output_row
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.errors import EstimationError
 from tests.ekf.fixtures import falcon_config
 from tests.ekf.synthetic import static_mission

@@ -7,8 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smoother.ekf.estimators import EkfSettings, FilterKind, build_runner, initial_state, run_ekf
+from smoother.ekf.estimators import build_runner, initial_state, run_ekf
 from smoother.ekf.hydrodynamic import thrust_from_inputs
+from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.estimate import InnovationStatus
 from smoother.streams import EventKind
 from smoother.vehicle import HydrodynamicModel
