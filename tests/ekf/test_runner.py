@@ -9,6 +9,13 @@ import pytest
 
 from smoother.ekf.estimators import build_runner, initial_state, run_ekf
 from smoother.ekf.hydrodynamic import thrust_from_inputs
+from smoother.ekf.measurements import (
+    AccelerometerModel,
+    DepthModel,
+    DvlModel,
+    GyroscopeModel,
+    MagnetometerModel,
+)
 from smoother.ekf.settings import EkfSettings, FilterKind
 from smoother.estimate import InnovationStatus
 from smoother.streams import EventKind
@@ -114,6 +121,20 @@ def test_vehicle_at_rest(kind: FilterKind, extended: bool) -> None:
         mean_nis = float(np.mean(log.nis[log.accepted]))
         assert 0.6 * log.nis_dof < mean_nis < 1.4 * log.nis_dof, sensor
     assert estimate.summary["mode"] == ("extended" if extended else "paper")
+
+
+def test_each_sensor_log_follows_its_measurement_model() -> None:
+    """The runner names, sizes and counts the degrees of freedom of each sensor's log as
+    its measurement model declares (the magnetometer's unit vector: 3 values, NIS dof 2)."""
+    data = static_mission(CONFIG, duration_s=2.0)
+    estimate = run_ekf(data, CONFIG, EkfSettings(kind=FilterKind.KINEMATIC))
+    models = (AccelerometerModel, GyroscopeModel, MagnetometerModel, DvlModel, DepthModel)
+    assert list(estimate.innovations) == [model.sensor for model in models]
+    for model in models:
+        log = estimate.innovations[model.sensor]
+        assert log.innovation.shape[1] == log.sigma.shape[1] == model.dim, model.sensor
+        assert log.nis_dof == model.nis_dof, model.sensor
+    assert (estimate.innovations["mag"].nis_dof, estimate.innovations["depth"].nis_dof) == (2, 1)
 
 
 def test_hydrodynamic_ekf_needs_thrusters() -> None:
