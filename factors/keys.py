@@ -20,14 +20,16 @@ Mission-wide (optional) variables:
 
 - ``S(0)``: DVL scale factor ``s`` as a 1-vector (dimensionless, nominal 0): the
   DVL reports ``(1 + s)`` times the true velocity.
+- ``R(0)``: DVL boresight ``Rot3`` ``B`` (nominal identity): the DVL's real frame
+  ``d'`` is the configured one ``d`` rotated by ``B``, ``R_b_d' = R_b_d B``.
 - ``M(axis)``: hydrodynamic model scales of one axis (``M(0)`` surge, ``M(1)``
   sway, ``M(2)`` heave) as a 2-vector ``[drag_scale, thrust_scale]``
   (dimensionless, nominal 1).
 
 Tangent spaces (what a marginal covariance refers to): ``Pose3`` is
 ``[delta_theta_b (rad), delta_p_b (m)]`` with ``R_nb Exp(delta_theta_b)`` and
-``p_n + R_nb delta_p_b``; ``ConstantBias`` is ``[accel (m/s^2), gyro (rad/s)]``;
-vectors are additive.
+``p_n + R_nb delta_p_b``; ``Rot3`` is ``B Exp(delta_theta)`` (rad);
+``ConstantBias`` is ``[accel (m/s^2), gyro (rad/s)]``; vectors are additive.
 
 A key's symbol letter gives its variable's type (:func:`variable_kind`), tangent
 dimension (:func:`variable_dimension`) and keyframe (:func:`keyframe_index`);
@@ -40,14 +42,16 @@ from dataclasses import dataclass
 from enum import Enum
 
 import gtsam
-from gtsam.symbol_shorthand import B, C, M, S, V, X
+from gtsam.symbol_shorthand import B, C, M, R, S, V, X
 
 __all__ = [
+    "DVL_BORESIGHT_KEY",
     "DVL_SCALE_KEY",
     "B",
     "C",
     "KeyframeKeys",
     "M",
+    "R",
     "S",
     "V",
     "VariableKind",
@@ -64,6 +68,7 @@ class VariableKind(Enum):
     """The GTSAM type of a variable (how ``gtsam.Values`` stores it)."""
 
     POSE = "Pose3"
+    ROTATION = "Rot3"
     POINT = "Point3"
     BIAS = "imuBias.ConstantBias"
     VECTOR = "Vector"
@@ -77,6 +82,7 @@ _VARIABLES: dict[str, tuple[VariableKind, int, bool]] = {
     "c": (VariableKind.POINT, 3, True),
     "s": (VariableKind.VECTOR, 1, False),
     "m": (VariableKind.VECTOR, 2, False),
+    "r": (VariableKind.ROTATION, 3, False),
 }
 
 
@@ -97,7 +103,8 @@ def variable_kind(key: int) -> VariableKind:
 
 
 def variable_dimension(key: int) -> int:
-    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2 for X V B C S M)."""
+    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3 for
+    X V B C S M R)."""
     return _variable(key)[1]
 
 
@@ -111,6 +118,8 @@ def copy_value(source: gtsam.Values, target: gtsam.Values, key: int) -> None:
     kind = variable_kind(key)
     if kind is VariableKind.POSE:
         target.insert(key, source.atPose3(key))
+    elif kind is VariableKind.ROTATION:
+        target.insert(key, source.atRot3(key))
     elif kind is VariableKind.BIAS:
         target.insert(key, source.atConstantBias(key))
     elif kind is VariableKind.POINT:
@@ -121,6 +130,9 @@ def copy_value(source: gtsam.Values, target: gtsam.Values, key: int) -> None:
 
 #: Key of the mission-wide DVL scale factor (``Vector1``).
 DVL_SCALE_KEY: int = S(0)
+
+#: Key of the mission-wide DVL boresight rotation (``Rot3``).
+DVL_BORESIGHT_KEY: int = R(0)
 
 
 def model_scales_key(axis: int) -> int:

@@ -301,10 +301,7 @@ def _heading(data: SensorData, config: Config, checks: dict[str, float | None]) 
     m_b = np.linalg.solve(spec.soft_iron, (mag.m_mag[inside] - spec.hard_iron).T).T
     m_b = m_b @ spec.mounting.R_b_s.T
     omega_b = data.imu.omega_imu @ config.sensors.imu.mounting.R_b_s.T
-    dt_imu = np.diff(imu_t) * 1e-9
-    angle = np.concatenate(
-        [np.zeros((1, 3)), np.cumsum(0.5 * (omega_b[1:] + omega_b[:-1]) * dt_imu[:, None], 0)]
-    )
+    angle = _integral(imu_t, omega_b)
     x_imu = (imu_t - imu_t[0]).astype(np.float64)
     x_mag = (t_mag - imu_t[0]).astype(np.float64)
     rotated = np.diff(
@@ -315,18 +312,38 @@ def _heading(data: SensorData, config: Config, checks: dict[str, float | None]) 
     dm_obs = np.diff(m_b, axis=0)
     field = float(np.median(np.linalg.norm(m_b, axis=1)))
     turned = float(np.sum(np.linalg.norm(dm_pred, axis=1)) / field) if field > 0 else 0.0
-    if turned < _MIN_TURN_RAD:
-        checks["gyro_field_scale"] = None
-        return []
-    k = float(np.sum(dm_obs * dm_pred) / np.sum(dm_pred * dm_pred))
-    checks["gyro_field_scale"] = k
-    if abs(k - 1.0) <= HEADING_SCALE_FAILED:
+    k = _scale_check(
+        "gyro_field_scale", dm_obs, dm_pred, enough=turned >= _MIN_TURN_RAD, checks=checks
+    )
+    if k is None or abs(k - 1.0) <= HEADING_SCALE_FAILED:
         return []
     finding = (
         f"the magnetometer's field rotates {k:.3g} times as fast as the gyro says "
         f"(over {math.degrees(turned):.0f} deg of rotation)"
     )
     return [Reason("gyro_field_scale", Status.FAILED, finding, _gyro_cause(k))]
+
+
+def _integral(t_ns: NDArray[np.int64], rate: FloatArray) -> FloatArray:
+    """Cumulative trapezoidal integral of ``rate`` (N, ...) over ``t_ns``, 0 at the start."""
+    dt = np.diff(t_ns) * 1e-9
+    steps = 0.5 * (rate[1:] + rate[:-1]) * dt.reshape(-1, *([1] * (rate.ndim - 1)))
+    return np.concatenate([np.zeros_like(rate[:1]), np.cumsum(steps, axis=0)])
+
+
+def _scale_check(
+    name: str,
+    observed: FloatArray,
+    predicted: FloatArray,
+    *,
+    enough: bool,
+    checks: dict[str, float | None],
+) -> float | None:
+    """The least-squares scale ``k = sum(observed * predicted) / sum(predicted^2)``, recorded
+    as ``checks[name]``; ``None`` (recorded too) when the data do not excite it."""
+    k = float(np.sum(observed * predicted) / np.sum(predicted * predicted)) if enough else None
+    checks[name] = k
+    return k
 
 
 def _gyro_cause(k: float) -> str:
@@ -411,17 +428,14 @@ def _depth_scale(
     v_b = dvl.v_dvl[valid] @ dvl_spec.mounting.R_b_s.T
     v_down = np.einsum("nj,nj->n", R_nb[:, 2, :], v_b)
     x0 = float(t_dvl[0])
-    dt = np.diff(t_dvl) * 1e-9
-    z_dvl = np.concatenate([[0.0], np.cumsum(0.5 * (v_down[1:] + v_down[:-1]) * dt)])
+    z_dvl = _integral(t_dvl, v_down)
     d_dvl = np.diff(np.interp(edges - x0, (t_dvl - x0).astype(np.float64), z_dvl))
     d_depth = np.diff(np.interp(edges - x0, (depth.t_ns - x0).astype(np.float64), depth.depth))
     travelled = float(np.sum(np.abs(d_dvl)))
-    if travelled < _MIN_VERTICAL_M:
-        checks["depth_scale"] = None
-        return []
-    k = float(np.dot(d_dvl, d_depth) / np.dot(d_dvl, d_dvl))
-    checks["depth_scale"] = k
-    if abs(k - 1.0) <= DEPTH_SCALE_FAILED:
+    k = _scale_check(
+        "depth_scale", d_depth, d_dvl, enough=travelled >= _MIN_VERTICAL_M, checks=checks
+    )
+    if k is None or abs(k - 1.0) <= DEPTH_SCALE_FAILED:
         return []
     finding = (
         f"the depth sensor's depth changes {k:.3g} times what the DVL's vertical velocity "

@@ -52,7 +52,7 @@ from factors.heading import (
 )
 from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_factor
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
-from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
+from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys, model_scales_key
 from smoother.config.model import Config
 from smoother.graph.axis_model import axis_parameters
 from smoother.graph.initial import InitialState, calibrated_field
@@ -150,6 +150,7 @@ class GraphBuilder:
         t_k = schedule.t_ns
 
         self.dvl_scale_key = DVL_SCALE_KEY if plan.calibrate_dvl_scale else None
+        self.dvl_boresight_key = DVL_BORESIGHT_KEY if plan.calibrate_dvl_boresight else None
         self._prepare_dvl()
         self._prepare_heading(t_k)
         self._prepare_depth(t_k)
@@ -262,6 +263,8 @@ class GraphBuilder:
         keys = list(self.model_scales_keys().values())
         if self.dvl_scale_key is not None:
             keys.append(self.dvl_scale_key)
+        if self.dvl_boresight_key is not None:
+            keys.append(self.dvl_boresight_key)
         return keys
 
     # -- factors ----------------------------------------------------------------------------
@@ -316,6 +319,10 @@ class GraphBuilder:
             noise = gtsam.noiseModel.Isotropic.Sigma(1, options.dvl_scale_prior_sigma)
             factors.append(gtsam.PriorFactorVector(self.dvl_scale_key, np.zeros(1), noise))
             values.insert(self.dvl_scale_key, np.zeros(1))
+        if self.dvl_boresight_key is not None:
+            noise = gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
+            factors.append(gtsam.PriorFactorRot3(self.dvl_boresight_key, gtsam.Rot3(), noise))
+            values.insert(self.dvl_boresight_key, gtsam.Rot3())
         return [TaggedFactor(FactorKind.PRIOR, 0, f) for f in factors], values
 
     def keyframe_factors(self, k: int) -> list[TaggedFactor]:
@@ -334,6 +341,7 @@ class GraphBuilder:
                 sigma=float(self.dvl_sigma[k]),
                 robust=self.options.dvl_robust,
                 scale_key=self.dvl_scale_key,
+                boresight_key=self.dvl_boresight_key,
             )
             out.append(TaggedFactor(FactorKind.DVL, k, factor))
         if math.isfinite(self.mag_sigma[k]):

@@ -76,7 +76,9 @@ class SmootherOptions:
     used otherwise, and ``sigmas``, their prior sigmas when calibrating, ``None``
     for ``model_scale_prior_sigma``; e.g. from the ``calibration.json`` of an
     earlier mission, :func:`with_model_calibration`),
-    ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``).
+    ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``),
+    ``calibrate_dvl_boresight`` (a small rotation of the DVL against its configured
+    mounting, prior identity with ``dvl_boresight_prior_sigma`` rad per axis).
 
     Priors at the first keyframe: ``initial_position_sigma`` (m, horizontal;
     the origin), ``initial_roll_pitch_sigma``, ``initial_yaw_sigma`` (rad),
@@ -127,6 +129,8 @@ class SmootherOptions:
     model_scale_prior_sigma: float = 0.3
     calibrate_dvl_scale: bool = True
     dvl_scale_prior_sigma: float = 0.003
+    calibrate_dvl_boresight: bool = True
+    dvl_boresight_prior_sigma: float = math.radians(2.0)
 
     initial_position_sigma: float = 0.01
     initial_roll_pitch_sigma: float = math.radians(2.0)

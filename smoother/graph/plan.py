@@ -56,7 +56,8 @@ class SensorPlan:
     """The streams the graph is built from (``None``: not used) and why.
 
     ``dvl_rows``: usable DVL rows (empty when the DVL is not used);
-    ``calibrate_model``, ``calibrate_dvl_scale``: estimate those globals;
+    ``calibrate_model``, ``calibrate_dvl_scale``, ``calibrate_dvl_boresight``: estimate
+    those globals;
     ``notes``: one line per decision that changed what is estimated.
     """
 
@@ -69,6 +70,7 @@ class SensorPlan:
     thrusters: ThrusterInputs | None
     calibrate_model: bool
     calibrate_dvl_scale: bool
+    calibrate_dvl_boresight: bool
     current_prior_sigma: float
     current_random_walk: float
     notes: tuple[str, ...]
@@ -179,6 +181,7 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
         thrusters=thrusters,
         calibrate_model=calibrate,
         calibrate_dvl_scale=options.calibrate_dvl_scale and dvl is not None,
+        calibrate_dvl_boresight=options.calibrate_dvl_boresight and dvl is not None,
         current_prior_sigma=(
             options.current_prior_sigma if dvl is not None else options.current_sigma_without_dvl
         ),

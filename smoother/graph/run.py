@@ -14,6 +14,7 @@ A gtsam solver failure (an unobservable direction) becomes an
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from factors.axis_parameters import Axis
-from factors.keys import DVL_SCALE_KEY, KeyframeKeys
+from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys
 from smoother.config.model import Config
 from smoother.estimate import Estimate, InnovationLog
 from smoother.graph.batch import BatchResult, gauss_newton, keyframe_ordering
@@ -278,6 +279,13 @@ def _calibration(
         out["dvl_scale_factor"] = {
             "value": float(values.atVector(DVL_SCALE_KEY)[0]),
             "sigma": _sigma(cov, 0),
+        }
+    if builder.dvl_boresight_key is not None:
+        cov = None if marginals is None else marginals.globals[DVL_BORESIGHT_KEY]
+        out["dvl_boresight"] = {
+            "rpy_deg": np.degrees(values.atRot3(DVL_BORESIGHT_KEY).rpy()).tolist(),
+            "sigma_deg": [math.degrees(_sigma(cov, i)) for i in range(3)],
+            "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
         }
     last = KeyframeKeys.at(len(builder.schedule) - 1)
     bias = values.atConstantBias(last.bias)

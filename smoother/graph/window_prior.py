@@ -7,9 +7,9 @@ With the mean ``mu`` (a ``gtsam.Values``) and the joint information matrix
     e(x) = R [Local(mu_1, x_1); ...; Local(mu_n, x_n)]         (whitened, unit noise)
     D e / D x_i = R[:, block i] D Local(mu_i, x_i) / D x_i
 
-``Local`` is each type's ``localCoordinates`` (``Pose3``: ``Logmap(mu^-1 x)``,
-whose derivative with respect to the retraction of ``x`` is
-``Pose3.LogmapDerivative``; vectors and IMU biases: the difference, identity).
+``Local`` is each type's ``localCoordinates`` (``Pose3``, ``Rot3``: ``Logmap(mu^-1 x)``,
+whose derivative with respect to the retraction of ``x`` is ``LogmapDerivative``
+of the result; vectors and IMU biases: the difference, identity).
 At ``x = mu`` it is the Gaussian ``N(mu, Lambda^-1)`` in tangent space.
 
 A CustomFactor: GTSAM's ``LinearContainerFactor`` needs a linear factor over
@@ -37,6 +37,9 @@ def _local(mean: gtsam.Values, values: gtsam.Values, key: int) -> tuple[FloatArr
         jacobian = np.zeros((6, 6), order="F")
         delta = mean.atPose3(key).localCoordinates(values.atPose3(key), None, jacobian)
         return np.asarray(delta), jacobian
+    if kind is VariableKind.ROTATION:
+        delta = mean.atRot3(key).localCoordinates(values.atRot3(key))
+        return np.asarray(delta), np.asarray(gtsam.Rot3.LogmapDerivative(delta))
     if kind is VariableKind.BIAS:
         delta = mean.atConstantBias(key).localCoordinates(values.atConstantBias(key))
         return np.asarray(delta), np.eye(6)

@@ -65,8 +65,12 @@ def test_sigint_stops_cleanly(tmp_path: Path, config_path: Path) -> None:
             alive = False
         assert not alive, "a worker process outlived the run"
     folders = sorted(p.name for p in out.iterdir() if p.is_dir())
-    assert folders == sorted(records)  # no staging folder, no folder of an unfinished mission
+    assert not [f for f in folders if f.startswith(".")]  # no staging folder left behind
+    # every recorded mission has its folder; a mission whose worker finished between the
+    # signal and the manifest's update has a complete folder too (it is redone on resume)
+    assert set(records) <= set(folders)
     assert all((out / f / "trajectory.tum").is_file() for f in folders)
+    assert all((out / f / "summary.json").is_file() for f in folders)
     with (out / "summary.csv").open() as handle:
         statuses = [row["status"] for row in csv.DictReader(handle)]
     assert statuses.count("done") == len(records)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from factors.dvl import dvl_factor
-from factors.keys import DVL_SCALE_KEY, KeyframeKeys
+from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys
 from factors.noise import RobustSpec
 from factors.testing import check_factor_jacobians
 from tests.factors.helpers import key_names, mean_nees_band, perturbed_pose, solve_and_nees
@@ -17,9 +17,12 @@ R_B_DVL = gtsam.Rot3.Rz(np.pi / 4).matrix()
 T_B_DVL = np.array([0.3, -0.1, 0.4])
 R_B_IMU = gtsam.Rot3.RzRyRx(0.02, -0.03, np.pi / 2).matrix()
 SIGMA = 0.01
+BORESIGHT = gtsam.Rot3.RzRyRx(0.01, -0.02, 0.03)
 
 
-def _truth(rng: np.random.Generator, scale: float = 0.01) -> gtsam.Values:
+def _truth(
+    rng: np.random.Generator, scale: float = 0.01, *, boresight: bool = False
+) -> gtsam.Values:
     values = gtsam.Values()
     attitude = gtsam.Rot3.RzRyRx(0.05, -0.1, rng.uniform(-np.pi, np.pi))
     values.insert(KEYS.pose, gtsam.Pose3(attitude, rng.normal(size=3)))
@@ -29,6 +32,8 @@ def _truth(rng: np.random.Generator, scale: float = 0.01) -> gtsam.Values:
         gtsam.imuBias.ConstantBias(0.05 * rng.normal(size=3), 0.01 * rng.normal(size=3)),
     )
     values.insert(DVL_SCALE_KEY, np.array([scale]))
+    if boresight:
+        values.insert(DVL_BORESIGHT_KEY, BORESIGHT)
     return values
 
 
@@ -50,6 +55,7 @@ def _factor(
     sigma: float = SIGMA,
     robust: RobustSpec | None = None,
     scale_key: int | None = DVL_SCALE_KEY,
+    boresight_key: int | None = None,
 ) -> gtsam.CustomFactor:
     return dvl_factor(
         KEYS,
@@ -61,6 +67,7 @@ def _factor(
         sigma=sigma,
         robust=robust,
         scale_key=scale_key,
+        boresight_key=boresight_key,
     )
 
 
@@ -83,18 +90,44 @@ def test_scale_factor_multiplies_the_velocity() -> None:
     np.testing.assert_allclose(error, 0.03 * unscaled, atol=1e-14)
 
 
+def test_boresight_rotates_the_measurement() -> None:
+    """A DVL whose real frame is the configured one rotated by B measures B^T v."""
+    rng = np.random.default_rng(3)
+    truth = _truth(rng, boresight=True)
+    omega = rng.normal(size=3)
+    measured = BORESIGHT.matrix().T @ _dvl_measurement(truth, omega)
+    factor = _factor(measured, omega, boresight_key=DVL_BORESIGHT_KEY)
+    np.testing.assert_allclose(factor.unwhitenedError(truth), np.zeros(3), atol=1e-14)
+    assert key_names(factor) == ["x0", "v0", "b0", "s0", "r0"]
+    without = _factor(measured, omega, scale_key=None, boresight_key=DVL_BORESIGHT_KEY)
+    assert key_names(without) == ["x0", "v0", "b0", "r0"]
+
+
+@pytest.mark.parametrize("boresight_key", [None, DVL_BORESIGHT_KEY])
 @pytest.mark.parametrize("scale_key", [None, DVL_SCALE_KEY])
 @pytest.mark.parametrize(
     "robust", [None, RobustSpec.huber(), RobustSpec.cauchy(), RobustSpec.tukey(50.0)]
 )
 @pytest.mark.parametrize("near_zero_error", [False, True])
-def test_jacobians(scale_key: int | None, robust: RobustSpec | None, near_zero_error: bool) -> None:
+def test_jacobians(
+    boresight_key: int | None,
+    scale_key: int | None,
+    robust: RobustSpec | None,
+    near_zero_error: bool,
+) -> None:
     rng = np.random.default_rng(2)
-    values = _truth(rng, scale=0.05)
+    values = _truth(rng, scale=0.05, boresight=True)
     omega = rng.normal(size=3)
     measured = _dvl_measurement(values, omega)
     measured += 1e-4 * rng.normal(size=3) if near_zero_error else 0.3 * rng.normal(size=3)
-    factor = _factor(measured, omega, sigma=0.05, robust=robust, scale_key=scale_key)
+    factor = _factor(
+        measured,
+        omega,
+        sigma=0.05,
+        robust=robust,
+        scale_key=scale_key,
+        boresight_key=boresight_key,
+    )
     check_factor_jacobians(factor, values)
 
 

@@ -6,7 +6,7 @@ import gtsam
 import numpy as np
 import pytest
 
-from factors.keys import DVL_SCALE_KEY, KeyframeKeys, model_scales_key
+from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys, model_scales_key
 from factors.testing import check_factor_jacobians
 from smoother.graph.window_prior import joint_gaussian_prior
 
@@ -20,7 +20,16 @@ def _values(rng: np.random.Generator) -> tuple[list[int], gtsam.Values]:
     values.insert(keys.current, rng.normal(size=3))
     values.insert(model_scales_key(0), 1.0 + 0.1 * rng.normal(size=2))
     values.insert(DVL_SCALE_KEY, 0.01 * rng.normal(size=1))
-    order = [keys.pose, keys.velocity, keys.bias, keys.current, model_scales_key(0), DVL_SCALE_KEY]
+    values.insert(DVL_BORESIGHT_KEY, gtsam.Rot3.Expmap(0.05 * rng.normal(size=3)))
+    order = [
+        keys.pose,
+        keys.velocity,
+        keys.bias,
+        keys.current,
+        model_scales_key(0),
+        DVL_SCALE_KEY,
+        DVL_BORESIGHT_KEY,
+    ]
     return order, values
 
 
@@ -28,8 +37,8 @@ def _values(rng: np.random.Generator) -> tuple[list[int], gtsam.Values]:
 def prior() -> tuple[gtsam.CustomFactor, gtsam.Values, np.ndarray, np.random.Generator]:
     rng = np.random.default_rng(3)
     keys, mean = _values(rng)
-    A = rng.normal(size=(21, 21))
-    information = A.T @ A + 0.1 * np.eye(21)
+    A = rng.normal(size=(24, 24))
+    information = A.T @ A + 0.1 * np.eye(24)
     return joint_gaussian_prior(keys, mean, information), mean, information, rng
 
 
