@@ -65,18 +65,21 @@ def inspect_command(
 
 def _print(result: InspectionResult) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
     start = datetime.fromtimestamp(result.start_ns * 1e-9, tz=UTC)
     console.print(
-        f"[bold]{', '.join(map(str, result.paths))}[/] ({result.storage}): "
+        f"[bold]{escape(', '.join(map(str, result.paths)))}[/] ({result.storage}): "
         f"{result.message_count} messages, {result.duration_s:.1f} s from "
         f"{start:%Y-%m-%d %H:%M:%S} UTC"
     )
     topics = Table("topic", "type", "messages", "mean Hz", "role", title="topics")
     for t in result.topics:
-        topics.add_row(t.topic, t.msgtype, str(t.count), f"{t.mean_rate_hz:.2f}", t.role or "")
+        topics.add_row(
+            escape(t.topic), t.msgtype, str(t.count), f"{t.mean_rate_hz:.2f}", t.role or ""
+        )
     console.print(topics)
     streams = Table(
         "role",
@@ -105,12 +108,14 @@ def _print(result: InspectionResult) -> None:
             f"{s.gaps[0].duration_ns * 1e-9:.3f}" if s.gaps else "",
         )
     console.print(streams)
+    for role, others in result.passed_over.items():
+        console.print(f"[bold]{role}[/]: passed over " + escape("; ".join(others)))
     if result.report.findings:
         findings = Table("decision", "check", "count", "finding", title="findings")
         for f in result.report.findings:
             style = _DECISION_STYLE[f.decision.value]
             findings.add_row(
-                f"[{style}]{f.decision.value}[/]", f.check.value, str(f.count), f.message
+                f"[{style}]{f.decision.value}[/]", f.check.value, str(f.count), escape(f.message)
             )
         console.print(findings)
     else:

@@ -59,6 +59,8 @@ class Check(StrEnum):
     SATURATED = "saturated"
     IMPLAUSIBLE = "implausible"
     UPSIDE_DOWN = "upside_down"
+    GYRO_UNIT = "gyro_unit"
+    DVL_MOUNTING = "dvl_mounting"
     THRUSTER_COUNT = "thruster_count"
     THRUSTER_RANGE = "thruster_range"
     THRUSTER_START = "thruster_start"
@@ -197,6 +199,10 @@ class ValidationReport:
     def failures(self) -> tuple[Finding, ...]:
         """Findings that stop the mission from being read."""
         return tuple(f for f in self.findings if f.decision is Decision.FAIL)
+
+    def with_findings(self, findings: tuple[Finding, ...]) -> ValidationReport:
+        """This report with ``findings`` added after its own."""
+        return ValidationReport(self.source, self.topics, self.findings + findings)
 
     def for_role(self, role: str) -> TopicStats | None:
         """The statistics of ``role``, if it was read."""

@@ -47,7 +47,7 @@ from smoother.bag.validation import (
     stream_stats,
 )
 from smoother.config.model import TopicSpec
-from smoother.config.topics import Role
+from smoother.config.topics import Role, imu_unit
 from smoother.errors import BagError
 from smoother.streams import DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 
@@ -365,7 +365,7 @@ def _validated(
         return check_dvl(stream, findings, topic=topic)
     stream = drop_non_finite(stream, findings, role=role.value, topic=topic)
     if isinstance(stream, ImuSamples):
-        check_imu(stream, findings, conversion, topic=topic)
+        check_imu(stream, findings, conversion, topic=topic, accel_unit=imu_unit(spec, "accel_unit"))
     elif isinstance(stream, MagSamples):
         check_mag(stream, findings, topic=topic, unit=spec.unit)
     elif isinstance(stream, ThrusterInputs):

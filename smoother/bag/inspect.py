@@ -11,14 +11,16 @@ result.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.findings import ValidationReport
+from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
 from smoother.bag.reader import open_bags
+from smoother.bag.probe import topic_probe
 from smoother.bag.suggest import suggest_topics, suggestion_toml
 from smoother.config.model import Config, TopicSpec
 
@@ -50,7 +52,8 @@ class InspectionResult:
 
     ``mapping``: the roles read (from the config, or detected: ``mapping_from``
     says which); ``report``: their validation; ``suggested_toml``: the detected
-    ``[topics]`` section as TOML text.
+    ``[topics]`` section as TOML text; ``passed_over``: per role, the other
+    candidate topics detection saw and why it did not choose them.
     """
 
     paths: tuple[Path, ...]
@@ -63,6 +66,7 @@ class InspectionResult:
     mapping_from: str
     report: ValidationReport
     suggested_toml: str
+    passed_over: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def duration_s(self) -> float:
@@ -89,6 +93,7 @@ class InspectionResult:
             "topics": [t.to_json() for t in self.topics],
             "validation": self.report.to_json(),
             "suggested_toml": self.suggested_toml,
+            "passed_over": self.passed_over,
         }
 
 
@@ -101,13 +106,19 @@ def inspect_bags(
     with open_bags(bag_paths, msg_dir=msg_dir) as bags:
         infos = bags.topics()
         suggestion = suggest_topics(
-            infos, source=bags.label, thruster_count=conversion.thruster_count
+            infos,
+            source=bags.label,
+            thruster_count=conversion.thruster_count,
+            probe=topic_probe(bags, conversion),
         )
         if config is not None and config.topics:
             mapping, mapping_from = dict(config.topics), "config"
         else:
             mapping, mapping_from = suggestion.topics, "detected"
-        report = ingest(bags, mapping, conversion).report
+        ingested = ingest(bags, mapping, conversion)
+        report = ingested.report.with_findings(
+            check_gyro_against_field(ingested.streams, mapping, conversion)
+        )
         roles = {name: role for role, spec in mapping.items() for name in _topic_names(spec)}
         duration_s = max(0, bags.end_ns - bags.start_ns) * 1e-9
         topics = tuple(
@@ -131,6 +142,7 @@ def inspect_bags(
             mapping_from=mapping_from,
             report=report,
             suggested_toml=suggestion_toml(suggestion),
+            passed_over=suggestion.passed_over,
         )
 
 

@@ -17,6 +17,7 @@ from typing import TypeVar
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.findings import Decision, ValidationReport
+from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ProgressCallback, ingest
 from smoother.bag.reader import open_bags
 from smoother.config.model import Config
@@ -63,10 +64,13 @@ def read_mission(
             f"{where}: no [topics] section: run `hydronav inspect BAG --suggest-config` and "
             "add its output to the configuration"
         )
+    conversion = Conversion.from_config(config)
     with open_bags(bag_paths, msg_dir=msg_dir) as bags:
-        result = ingest(bags, config.topics, Conversion.from_config(config), progress=progress)
+        result = ingest(bags, config.topics, conversion, progress=progress)
         label = bags.label
-    report = result.report
+    report = result.report.with_findings(
+        check_gyro_against_field(result.streams, config.topics, conversion)
+    )
     failures = report.failures
     if failures:
         more = f" (and {len(failures) - 1} more problems)" if len(failures) > 1 else ""

@@ -5,15 +5,23 @@ data): the IMU is a ``sensor_msgs/Imu`` topic, the DVL a DVL driver message or
 a twist topic with ``dvl`` in its name, depth a ``FluidPressure`` topic or a
 ``Float64`` with ``depth`` in its name, thrusters a ``Float64MultiArray`` with
 ``thrust`` in its name, ``FloatStamped`` thruster topics or ``RCOut``. Where
-several topics fit, the one with most messages wins and the others are listed
-in a comment. Values a type cannot tell (conventions, units, PWM maps) are
-given their documented defaults with a comment saying what to check.
+several topics fit a role they are ranked by plausibility (:func:`rank`): the
+name (``pressure``, ``depth``, ``bar30``, ``dvl``, ... count for a topic;
+``leak``, ``temperature``, ``battery``, ... against it), the values when a
+:data:`Probe` can read them (a pressure that gives a depth in some unit and
+changes with it; a constant one is a housing or leak sensor), then the
+message count. The others are listed, with why they were passed over, in a
+comment and in :attr:`Suggestion.passed_over`. A FluidPressure topic gets the
+pressure unit that makes its values a plausible depth (``Pa`` when nothing is
+known). Values a type cannot tell (conventions, PWM maps) are given their
+documented defaults with a comment saying what to check.
 """
 
 from __future__ import annotations
 
 import json
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from smoother.bag.adapters import types_for_role
@@ -36,21 +44,93 @@ DEFAULT_RCOUT_THRUSTERS = 8
 DEFAULT_PWM_PER_UNIT_INPUT = 400.0
 
 
+#: Words in a topic name that make it likelier (+1 each) for a role.
+ROLE_WORDS: dict[Role, tuple[str, ...]] = {
+    Role.IMU: ("imu",),
+    Role.MAGNETOMETER: ("mag",),
+    Role.DVL: ("dvl", "doppler", "bottom"),
+    Role.DEPTH: ("pressure", "depth", "bar30", "bar02", "baro", "paro", "keller"),
+    Role.THRUSTERS: ("thrust", "motor"),
+}
+#: Words that name another quantity or a housing sensor (-2 each).
+OTHER_WORDS = ("leak", "temperature", "temp", "battery", "internal", "housing", "humidity")
+
+
+@dataclass(frozen=True)
+class Plausibility:
+    """What a topic's values say about it for a role (from a :data:`Probe`).
+
+    ``score``: +1 plausible, 0 unknown, -2 implausible; ``reason``: one phrase;
+    ``unit``: the unit its values need, when one is found.
+    """
+
+    score: float
+    reason: str
+    unit: str | None = None
+
+
+#: Reads a candidate topic's values for a role: (role, topic) -> plausibility, None if unread.
+Probe = Callable[[Role, TopicInfo], Plausibility | None]
+
+
 @dataclass(frozen=True)
 class Suggestion:
-    """A proposed mapping of roles to topics, with comments per role for the TOML."""
+    """A proposed mapping of roles to topics, with comments per role for the TOML.
+
+    ``passed_over``: per role, the candidates not chosen, each with why.
+    """
 
     source: str
     topics: dict[str, TopicSpec]
     comments: dict[str, list[str]] = field(default_factory=dict)
     missing: tuple[str, ...] = ()
+    passed_over: dict[str, list[str]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Ranked:
+    """A candidate topic with its plausibility score and the reasons for it."""
+
+    info: TopicInfo
+    score: float
+    reasons: tuple[str, ...]
+    unit: str | None
+
+
+def rank(role: Role, candidates: list[TopicInfo], probe: Probe | None) -> list[Ranked]:
+    """``candidates`` best first: name words, then values (``probe``), then message count."""
+    ranked: list[Ranked] = []
+    for info in candidates:
+        name = info.topic.lower()
+        reasons: list[str] = []
+        score = 0.0
+        good = [w for w in ROLE_WORDS[role] if w in name]
+        bad = [w for w in OTHER_WORDS if re.search(rf"(^|[^a-z]){w}", name)]
+        if good:
+            score += len(good)
+            reasons.append(f"name has {', '.join(good)}")
+        if bad:
+            score -= 2.0 * len(bad)
+            reasons.append(f"name says {', '.join(bad)}")
+        found = probe(role, info) if probe is not None else None
+        if found is not None:
+            score += found.score
+            reasons.append(found.reason)
+        ranked.append(
+            Ranked(info, score, tuple(reasons), found.unit if found is not None else None)
+        )
+    return sorted(ranked, key=lambda r: (-r.score, -r.info.count, r.info.topic))
 
 
 def suggest_topics(
-    topics: dict[str, TopicInfo], *, source: str, thruster_count: int | None = None
+    topics: dict[str, TopicInfo],
+    *,
+    source: str,
+    thruster_count: int | None = None,
+    probe: Probe | None = None,
 ) -> Suggestion:
-    """Propose a ``[topics]`` mapping for a bag with these topics."""
-    detector = _Detector(topics)
+    """Propose a ``[topics]`` mapping for a bag with these topics (``probe`` reads values)."""
+    detector = _Detector(topics, probe)
     imu = detector.pick(Role.IMU, detector.of_types(types_for_role(Role.IMU)))
     if imu is not None:
         detector.add(Role.IMU, imu)
@@ -74,8 +154,13 @@ def suggest_topics(
         detector.note(Role.DVL, "check the driver's axis convention")
     pressure = detector.pick(Role.DEPTH, detector.of_types(("sensor_msgs/msg/FluidPressure",)))
     if pressure is not None:
-        detector.add(Role.DEPTH, pressure, unit="Pa")
-        detector.note(Role.DEPTH, "FluidPressure is defined in Pa; some simulators publish kPa")
+        unit = detector.units.get(pressure.topic) or "Pa"
+        detector.add(Role.DEPTH, pressure, unit=unit)
+        detector.note(
+            Role.DEPTH,
+            "FluidPressure is defined in Pa; some simulators publish kPa"
+            + ("" if unit == "Pa" else f": these values give a depth in {unit}"),
+        )
     else:
         depth = detector.pick(Role.DEPTH, detector.of_types(("std_msgs/msg/Float64",), "depth"))
         if depth is not None:
@@ -83,17 +168,24 @@ def suggest_topics(
     detector.thrusters(thruster_count)
     missing = tuple(r.value for r in Role if r.value not in detector.specs)
     return Suggestion(
-        source=source, topics=detector.specs, comments=detector.comments, missing=missing
+        source=source,
+        topics=detector.specs,
+        comments=detector.comments,
+        missing=missing,
+        passed_over=detector.passed_over,
     )
 
 
 class _Detector:
-    """Picks topics by type and accumulates specs and comments."""
+    """Picks topics by type and plausibility and accumulates specs and comments."""
 
-    def __init__(self, topics: dict[str, TopicInfo]) -> None:
+    def __init__(self, topics: dict[str, TopicInfo], probe: Probe | None) -> None:
         self.topics = topics
+        self.probe = probe
         self.specs: dict[str, TopicSpec] = {}
         self.comments: dict[str, list[str]] = {}
+        self.passed_over: dict[str, list[str]] = {}
+        self.units: dict[str, str] = {}
 
     def note(self, role: Role, comment: str) -> None:
         self.comments.setdefault(role.value, []).append(comment)
@@ -108,11 +200,23 @@ class _Detector:
     def pick(self, role: Role, candidates: list[TopicInfo]) -> TopicInfo | None:
         if not candidates:
             return None
-        ranked = sorted(candidates, key=lambda i: (-i.count, i.topic))
-        others = [f"{i.topic} ({i.msgtype}, {i.count} messages)" for i in ranked[1:]]
+        probe = self.probe if len(candidates) > 1 or role is Role.DEPTH else None
+        ranked = rank(role, candidates, probe)
+        best = ranked[0]
+        if best.unit is not None:
+            self.units[best.info.topic] = best.unit
+        others = [
+            f"{r.info.topic} ({r.info.msgtype}, {r.info.count} messages"
+            + (f"; {'; '.join(r.reasons)}" if r.reasons else "")
+            + ")"
+            for r in ranked[1:]
+        ]
         if others:
+            why = f"; {'; '.join(best.reasons)}" if best.reasons else ""
+            self.note(role, f"chose {best.info.topic}{why}")
             self.note(role, f"other candidates: {', '.join(others)}")
-        return ranked[0]
+            self.passed_over[role.value] = others
+        return best.info
 
     def add(
         self,

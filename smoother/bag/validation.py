@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from smoother.bag.adapters.base import Conversion
 from smoother.bag.adapters.depth import PLAUSIBLE_DEPTH_M
 from smoother.bag.findings import MAX_LISTED_GAPS, Check, Decision, Findings, Gap, TopicStats
-from smoother.config.topics import Role
+from smoother.config.topics import IMU_UNITS, Role
 from smoother.config.units import UNITS, Quantity
 from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 
@@ -170,9 +170,18 @@ def check_dvl(samples: DvlSamples, findings: Findings, *, topic: str) -> DvlSamp
 
 
 def check_imu(
-    samples: ImuSamples, findings: Findings, conversion: Conversion, *, topic: str
+    samples: ImuSamples,
+    findings: Findings,
+    conversion: Conversion,
+    *,
+    topic: str,
+    accel_unit: str = "m/s^2",
 ) -> None:
-    """Gravity magnitude and direction, and saturation (see module doc, step 4)."""
+    """Gravity magnitude and direction, and saturation (see module doc, step 4).
+
+    ``accel_unit`` is the configured ``[topics.imu] accel_unit``: a median
+    |f| that is not gravity fails, naming the unit that would make it so.
+    """
     if len(samples) == 0:
         return
     role = Role.IMU.value
@@ -180,11 +189,21 @@ def check_imu(
     norm = float(np.median(np.linalg.norm(samples.f_imu, axis=1)))
     low, high = GRAVITY_RATIO_RANGE
     if not low * g <= norm <= high * g:
+        units = UNITS[Quantity.ACCELERATION]
+        published = norm / units[accel_unit]  # the median as the driver publishes it
+        fits = [
+            u for u in IMU_UNITS["accel_unit"] if low * g <= published * units[u] <= high * g
+        ]
+        hint = (
+            f'set accel_unit = "{fits[0]}" in [topics.imu]'
+            if fits
+            else f"the driver does not publish {' or '.join(IMU_UNITS['accel_unit'])}"
+        )
         findings.add(
             Check.IMPLAUSIBLE,
             Decision.FAIL,
-            f"topic {topic}: median |linear_acceleration| is {norm:.3g} m/s^2, not gravity "
-            f"({g:g} m/s^2): the driver does not publish m/s^2",
+            f"topic {topic}: median |linear_acceleration| is {norm:.3g} m/s^2 read as "
+            f"{accel_unit}, not gravity ({g:g} m/s^2): {hint}",
             role=role,
             topic=topic,
             count=len(samples),

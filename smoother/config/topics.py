@@ -12,6 +12,9 @@ table; only ``imu`` is required. Keys (docs/ingestion.md has the full schema):
 - ``unit``: magnetometer ``T``/``mT``/``uT``/``nT``/``G``/``mG`` (default ``T``);
   depth: a pressure unit (``Pa``, ``hPa``, ``kPa``, ``mbar``, ``bar``) for
   pressure messages, a length unit (``m``, ``cm``, ``mm``) for depth messages.
+- imu only: ``gyro_unit`` (``rad/s`` default, ``deg/s``) and ``accel_unit``
+  (``m/s^2`` default, ``g``): the units the driver publishes the angular rate
+  and the specific force in; converted to SI at ingestion.
 - ``time_offset_s``: added to every stamp of the topic (measurement time =
   stamp + offset), seconds.
 - ``stamp``: ``"header"`` (default for stamped messages) or ``"log"`` (the bag's
@@ -61,7 +64,7 @@ class Stamp(StrEnum):
 
 _COMMON_KEYS = ("topic", "type", "convention", "time_offset_s", "stamp")
 _ROLE_KEYS: dict[Role, tuple[str, ...]] = {
-    Role.IMU: (),
+    Role.IMU: ("gyro_unit", "accel_unit"),
     Role.MAGNETOMETER: ("unit",),
     Role.DVL: (),
     Role.DEPTH: ("unit", "field"),
@@ -119,6 +122,10 @@ def _parse_role(role: Role, data: Any, root: Table) -> TopicSpec:
     offset_s = t.number("time_offset_s", unit="s", default=0.0)
     if t.has("stamp"):
         options["stamp"] = t.choice("stamp", tuple(s.value for s in Stamp))
+    if role is Role.IMU:
+        for key, quantity in IMU_UNIT_KEYS.items():
+            if t.has(key):
+                options[key] = _imu_unit(t, key, quantity)
     if role is Role.DEPTH and t.has("field"):
         field_name = t.string("field")
         if not _FIELD_RE.match(field_name):
@@ -196,6 +203,45 @@ def _unit(role: Role, t: Table) -> str | None:
             f"depth unit ({accepted_units(Quantity.LENGTH)})",
         )
     return unit
+
+
+#: The unit keys of ``[topics.imu]``, the quantity each gives and the accepted units.
+IMU_UNIT_KEYS: dict[str, Quantity] = {
+    "gyro_unit": Quantity.ANGULAR_RATE,
+    "accel_unit": Quantity.ACCELERATION,
+}
+#: The units a driver may publish in, per ``[topics.imu]`` key (the first is the default).
+IMU_UNITS: dict[str, tuple[str, ...]] = {
+    "gyro_unit": ("rad/s", "deg/s"),
+    "accel_unit": ("m/s^2", "g"),
+}
+
+
+def _imu_unit(t: Table, key: str, quantity: Quantity) -> str:
+    unit = t.string(key).strip()
+    units = IMU_UNITS[key]
+    if unit not in units or unit_factor(quantity, unit) is None:
+        listing = ", ".join(f'"{u}"' for u in units)
+        raise t.error(key, f"{unit!r} is not a {quantity.value} unit of an IMU driver: use {listing}")
+    return unit
+
+
+def imu_unit(spec: TopicSpec, key: str) -> str:
+    """The unit of ``key`` (``gyro_unit`` or ``accel_unit``) in ``spec`` (the SI default when unset)."""
+    value = spec.options.get(key)
+    return value if isinstance(value, str) else IMU_UNITS[key][0]
+
+
+def imu_unit_factor(spec: TopicSpec, key: str) -> float:
+    """Factor from the unit of ``key`` in ``spec`` to SI (rad/s or m/s^2)."""
+    unit = imu_unit(spec, key)
+    factor = unit_factor(IMU_UNIT_KEYS[key], unit)
+    if factor is None or unit not in IMU_UNITS[key]:
+        listing = ", ".join(f'"{u}"' for u in IMU_UNITS[key])
+        raise ConfigError(
+            f"[topics.imu] {key} = {unit!r} is not a unit for topic {spec.topic}: use {listing}"
+        )
+    return factor
 
 
 def _thruster_options(t: Table, msgtype: str | None, options: dict[str, object]) -> None:

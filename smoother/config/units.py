@@ -47,7 +47,7 @@ UNITS: dict[Quantity, dict[str, float]] = {
         "deg/s/sqrt(s)": _DEG,
         "deg/h/sqrt(h)": _DEG / 3600.0 / 60.0,
     },
-    Quantity.ACCELERATION: {"m/s^2": 1.0, "mg": 1e-3 * _G0, "ug": 1e-6 * _G0},
+    Quantity.ACCELERATION: {"m/s^2": 1.0, "g": _G0, "mg": 1e-3 * _G0, "ug": 1e-6 * _G0},
     Quantity.ACCELERATION_DENSITY: {
         "m/s^2/sqrt(Hz)": 1.0,
         "m/s/sqrt(s)": 1.0,

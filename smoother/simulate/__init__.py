@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from smoother.simulate.mission import ImuBiasTruth, Simulation, run_scenario
-    from smoother.simulate.options import BagFormat, DvlMessage
+    from smoother.simulate.options import BagFormat, DvlMessage, Quirks
     from smoother.simulate.recording import MissionSummary, write_mission
     from smoother.simulate.scenarios import SCENARIOS, Scenario, get_scenario
     from smoother.simulate.truth import Truth
@@ -30,6 +30,7 @@ _EXPORTS = {
     "SCENARIOS": "scenarios",
     "BagFormat": "options",
     "DvlMessage": "options",
+    "Quirks": "options",
     "ImuBiasTruth": "mission",
     "MissionSummary": "recording",
     "Scenario": "scenarios",
@@ -46,6 +47,7 @@ __all__ = [
     "DvlMessage",
     "ImuBiasTruth",
     "MissionSummary",
+    "Quirks",
     "Scenario",
     "Simulation",
     "Truth",

@@ -11,7 +11,13 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import click
 
 from smoother.errors import ScenarioError
-from smoother.simulate.options import TRUTH_FILE_RATE_HZ, BagFormat, DvlMessage
+from smoother.simulate.options import (
+    TRUTH_FILE_RATE_HZ,
+    BagFormat,
+    DvlMessage,
+    Quirks,
+    checked_quirks,
+)
 from smoother.simulate.scenarios import SCENARIOS
 
 if TYPE_CHECKING:
@@ -67,6 +73,51 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
     help="Rate of truth.tum and truth.csv, Hz (must divide the integration rate).",
 )
 @click.option(
+    "--gyro-unit",
+    default="rad/s",
+    show_default=True,
+    help="Quirk: unit of the IMU's angular_velocity (rad/s or deg/s).",
+)
+@click.option(
+    "--accel-unit",
+    default="m/s^2",
+    show_default=True,
+    help="Quirk: unit of the IMU's linear_acceleration (m/s^2 or g).",
+)
+@click.option(
+    "--pressure-unit",
+    default="Pa",
+    show_default=True,
+    help="Quirk: unit of /pressure's fluid_pressure (Pa, hPa, kPa, mbar, bar).",
+)
+@click.option("--zero-imu-stamps", is_flag=True, help="Quirk: every IMU header stamp is zero.")
+@click.option(
+    "--clock-offset",
+    "clock_offsets",
+    multiple=True,
+    metavar="ROLE=SECONDS",
+    help="Quirk: ROLE's header stamps (imu, magnetometer, dvl, depth) run SECONDS ahead "
+    "of the others' clock; repeatable.",
+)
+@click.option(
+    "--dvl-rotation",
+    default="0,0,0",
+    show_default=True,
+    metavar="ROLL,PITCH,YAW",
+    help="Quirk: the DVL is mounted rotated by these angles (deg) from the configured "
+    "mounting; config.toml keeps the configured one.",
+)
+@click.option(
+    "--state-true-mounting",
+    is_flag=True,
+    help="config.toml states the DVL's true (rotated) mounting.",
+)
+@click.option(
+    "--imu-orientation",
+    is_flag=True,
+    help="The IMU message carries the true orientation (instead of covariance[0] = -1).",
+)
+@click.option(
     "--config",
     "config_path",
     type=click.Path(path_type=Path),
@@ -92,6 +143,14 @@ def simulate(
     no_mismatch: bool,
     dvl_message: str,
     truth_rate_hz: float,
+    gyro_unit: str,
+    accel_unit: str,
+    pressure_unit: str,
+    zero_imu_stamps: bool,
+    clock_offsets: tuple[str, ...],
+    dvl_rotation: str,
+    state_true_mounting: bool,
+    imu_orientation: bool,
     config_path: Path | None,
     output: Path,
     quiet: bool,
@@ -100,6 +159,18 @@ def simulate(
     from smoother.config.loader import load_config
 
     config = None if config_path is None else load_config(config_path)
+    quirks = checked_quirks(
+        Quirks(
+            gyro_unit=gyro_unit,
+            accel_unit=accel_unit,
+            pressure_unit=pressure_unit,
+            zero_imu_stamps=zero_imu_stamps,
+            clock_offsets_s=tuple(_clock_offset(v) for v in clock_offsets),
+            dvl_rotation_rpy_deg=_angles(dvl_rotation),
+            state_true_mounting=state_true_mounting,
+            imu_orientation=imu_orientation,
+        )
+    )
     start = time.perf_counter()
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
@@ -114,6 +185,7 @@ def simulate(
             config=config,
             dvl_message=_choice(DvlMessage, dvl_message, "--dvl-message"),
             truth_rate_hz=truth_rate_hz,
+            quirks=quirks,
             quiet=quiet,
         )
     finally:
@@ -133,6 +205,28 @@ def _choice(enum: type[_Choice], value: str, option: str) -> _Choice:
     except ValueError:
         known = ", ".join(m.value for m in enum)
         raise ScenarioError(f"unknown {option} {value!r}: choose one of {known}") from None
+
+
+def _clock_offset(value: str) -> tuple[str, float]:
+    """``ROLE=SECONDS`` of ``--clock-offset``; a one-line ScenarioError otherwise."""
+    role, _, seconds = value.partition("=")
+    try:
+        return role.strip(), float(seconds)
+    except ValueError:
+        raise ScenarioError(
+            f"--clock-offset {value!r}: give ROLE=SECONDS, e.g. dvl=1000"
+        ) from None
+
+
+def _angles(value: str) -> tuple[float, float, float]:
+    """``ROLL,PITCH,YAW`` degrees of ``--dvl-rotation``; a one-line ScenarioError otherwise."""
+    try:
+        roll, pitch, yaw = (float(v) for v in value.split(","))
+    except ValueError:
+        raise ScenarioError(
+            f"--dvl-rotation {value!r}: give ROLL,PITCH,YAW in degrees, e.g. 0,90,0"
+        ) from None
+    return roll, pitch, yaw
 
 
 def _exit_on_sigterm(signum: int, frame: FrameType | None) -> None:

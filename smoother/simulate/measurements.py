@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from smoother import quaternions, sensors
 from smoother.config.model import Config, DepthSpec, DvlSpec, MagSpec, Mounting
 from smoother.errors import ScenarioError
+from smoother.rotations import R_to_quat_wxyz
 from smoother.simulate.options import DvlMessage
 from smoother.simulate.scenarios import Seabed
 from smoother.simulate.sensor_errors import (
@@ -53,7 +54,11 @@ _INVALID_VELOCITY_SIGMA = 0.05  # m/s, what an unlocked DVL still reports
 
 @dataclass(frozen=True)
 class ImuChunk:
-    """IMU samples: specific force, rate, the true biases (IMU frame), log times."""
+    """IMU samples: specific force, rate, the true biases (IMU frame), log times.
+
+    ``q_nimu_wxyz``: the true orientation of the IMU frame in NED (for a
+    recording whose IMU message carries one).
+    """
 
     t_ns: Int64Array
     log_ns: Int64Array
@@ -61,6 +66,7 @@ class ImuChunk:
     omega_imu: FloatArray
     gyro_bias: FloatArray
     accel_bias: FloatArray
+    q_nimu_wxyz: FloatArray
 
 
 @dataclass(frozen=True)
@@ -169,6 +175,7 @@ class SensorSynthesizer:
         outages_s: tuple[tuple[float, float], ...],
         hard_iron: FloatArray,
         soft_iron: FloatArray,
+        R_dvl_rotation: FloatArray | None = None,
     ) -> None:
         s = config.sensors
         mag_spec, dvl_spec, depth_spec = required_sensors(config)
@@ -189,8 +196,11 @@ class SensorSynthesizer:
             mag_spec, hard_iron=self.mag_hard_iron, soft_iron=self.mag_soft_iron
         )
         self._dvl_spec: DvlSpec = dvl_spec
+        rotation = np.eye(3) if R_dvl_rotation is None else R_dvl_rotation
         self._dvl_truth_mounting = Mounting(
-            R_b_s=dvl_spec.mounting.R_b_s @ misalignment_matrix(self.dvl_misalignment_rpy),
+            R_b_s=dvl_spec.mounting.R_b_s
+            @ rotation
+            @ misalignment_matrix(self.dvl_misalignment_rpy),
             t_b_s=dvl_spec.mounting.t_b_s,
         )
         self._depth_spec = depth_spec
@@ -216,6 +226,11 @@ class SensorSynthesizer:
             axis=1,
         )
         self.counts = {status.name.lower(): 0 for status in DvlStatus}
+
+    @property
+    def dvl_truth_mounting(self) -> Mounting:
+        """The DVL's true mounting (configured, rotated as asked, misaligned)."""
+        return self._dvl_truth_mounting
 
     def chunk(self, truth: Truth, k0: int, *, last: bool) -> SensorChunk:
         """Measurements in ``[truth.t_ns[0], truth.t_ns[-1])`` (end included when ``last``).
@@ -254,6 +269,9 @@ class SensorSynthesizer:
             omega_imu=omega_true + gyro_bias + gyro_noise,
             gyro_bias=gyro_bias,
             accel_bias=accel_bias,
+            q_nimu_wxyz=quaternions.normalize(
+                quaternions.multiply(at.q_nb_wxyz, R_to_quat_wxyz(imu.mounting.R_b_s)[None, :])
+            ),
         )
 
     def _mag(self, truth: Truth, k0: int, *, last: bool) -> MagChunk:

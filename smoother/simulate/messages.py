@@ -2,7 +2,9 @@
 
 Conventions are those of a real ROV recording (REP-103): sensor vectors in
 each sensor's frame with FLU axes (``R_FLU_FRD @ x_frd``), SI units, header
-stamps = measurement time, the bag's log time = stamp + transport delay.
+stamps = measurement time, the bag's log time = stamp + transport delay;
+:class:`~smoother.simulate.options.Quirks` breaks them on request (units,
+stamps, clocks, an orientation in the IMU message).
 
 - ``/imu/data`` (sensor_msgs/Imu): rates and specific force, frame ``imu_link``,
   covariances diag(sigma^2), orientation unknown (``orientation_covariance[0] = -1``).
@@ -27,10 +29,12 @@ from numpy.typing import NDArray
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from smoother import quaternions
 from smoother.config.model import Config
-from smoother.rotations import R_FLU_FRD
+from smoother.config.units import Quantity, unit_factor
+from smoother.rotations import R_FLU_FRD, R_NED_ENU, R_to_quat_wxyz
 from smoother.simulate.measurements import SensorChunk, required_sensors
-from smoother.simulate.options import DvlMessage
+from smoother.simulate.options import NO_QUIRKS, DvlMessage, Quirks
 
 FloatArray = NDArray[np.float64]
 
@@ -70,6 +74,9 @@ bool valid
 """,
 }
 
+#: Variance of a published orientation (``Quirks.imu_orientation``), rad^2.
+ORIENTATION_VARIANCE = 1e-6
+
 _FLU = np.diag(R_FLU_FRD)  # [1, -1, -1]: FRD components to FLU components
 
 
@@ -98,7 +105,14 @@ class MessageFactory:
     chunk; the topic index refers to :attr:`topics`.
     """
 
-    def __init__(self, config: Config, dvl_message: DvlMessage, *, ros1: bool) -> None:
+    def __init__(
+        self,
+        config: Config,
+        dvl_message: DvlMessage,
+        *,
+        ros1: bool,
+        quirks: Quirks = NO_QUIRKS,
+    ) -> None:
         self.ros1 = ros1
         self.typestore = make_typestore(ros1)
         types = self.typestore.types
@@ -124,16 +138,29 @@ class MessageFactory:
         )
         s = config.sensors
         mag, dvl, depth = required_sensors(config)
+        self.quirks = quirks
+        # published value = SI value / factor of the published unit
+        self._gyro_per_si = 1.0 / (unit_factor(Quantity.ANGULAR_RATE, quirks.gyro_unit) or 1.0)
+        self._accel_per_si = 1.0 / (unit_factor(Quantity.ACCELERATION, quirks.accel_unit) or 1.0)
+        self._pressure_per_si = 1.0 / (unit_factor(Quantity.PRESSURE, quirks.pressure_unit) or 1.0)
+        self._offset_ns = [
+            quirks.clock_offset_ns(role) for role in ("imu", "magnetometer", "dvl", "depth")
+        ]
         self._imu_orientation_cov = np.zeros(9)
-        self._imu_orientation_cov[0] = -1.0
-        self._gyro_cov = np.diag(np.full(3, s.imu.gyro_sigma**2)).ravel()
-        self._accel_cov = np.diag(np.full(3, s.imu.accel_sigma**2)).ravel()
+        if quirks.imu_orientation:
+            self._imu_orientation_cov[[0, 4, 8]] = ORIENTATION_VARIANCE
+        else:
+            self._imu_orientation_cov[0] = -1.0
+        self._gyro_cov = np.diag(np.full(3, (s.imu.gyro_sigma * self._gyro_per_si) ** 2)).ravel()
+        self._accel_cov = np.diag(
+            np.full(3, (s.imu.accel_sigma * self._accel_per_si) ** 2)
+        ).ravel()
         self._mag_cov = np.diag(np.full(3, mag.noise_sigma**2)).ravel()
         twist_cov = np.zeros((6, 6))
         twist_cov[:3, :3] = np.eye(3) * dvl.noise_sigma**2
         twist_cov[3:, 3:] = -np.eye(3)
         self._twist_cov = twist_cov.ravel()
-        self._pressure_variance = depth.noise_sigma**2
+        self._pressure_variance = (depth.noise_sigma * self._pressure_per_si) ** 2
         n = len(config.vehicle.thrusters)
         self._layout = types["std_msgs/msg/MultiArrayLayout"](
             dim=[types["std_msgs/msg/MultiArrayDimension"](label="thrusters", size=n, stride=n)],
@@ -145,6 +172,10 @@ class MessageFactory:
         )
 
     def _header(self, index: int, t_ns: int, frame_id: str) -> Any:
+        if index < len(self._offset_ns):
+            t_ns += self._offset_ns[index]
+        if index == 0 and self.quirks.zero_imu_stamps:
+            t_ns = 0
         stamp = self._Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
         if self.ros1:
             self._seq[index] += 1
@@ -166,18 +197,19 @@ class MessageFactory:
     def _imu_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         imu, mag = self._types[IMU_TYPE], self._types[MAG_TYPE]
         c = chunk.imu
-        identity = self._Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        quaternion = self._Quaternion
         rows = zip(
             c.t_ns.tolist(),
             c.log_ns.tolist(),
-            (c.omega_imu * _FLU).tolist(),
-            (c.f_imu * _FLU).tolist(),
+            (c.omega_imu * (_FLU * self._gyro_per_si)).tolist(),
+            (c.f_imu * (_FLU * self._accel_per_si)).tolist(),
+            self._orientations_xyzw(c.q_nimu_wxyz).tolist(),
             strict=True,
         )
-        for t, log, omega, f in rows:
+        for t, log, omega, f, q in rows:
             msg = imu(
                 header=self._header(0, t, "imu_link"),
-                orientation=identity,
+                orientation=quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
                 orientation_covariance=self._imu_orientation_cov,
                 angular_velocity=self._vector(omega),
                 angular_velocity_covariance=self._gyro_cov,
@@ -195,6 +227,16 @@ class MessageFactory:
                 magnetic_field_covariance=self._mag_cov,
             )
             out.append((log, 1, bytes(self._serialize(field_msg, MAG_TYPE))))
+
+    def _orientations_xyzw(self, q_nimu_wxyz: FloatArray) -> FloatArray:
+        """ROS orientations ``q_xyzw`` of the IMU frame (FLU) in ENU, or identity rows."""
+        n = q_nimu_wxyz.shape[0]
+        if not self.quirks.imu_orientation:
+            return np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        R_n_imu = quaternions.to_rotation_matrices(q_nimu_wxyz)
+        R_enu_flu = R_NED_ENU.T @ R_n_imu @ R_FLU_FRD
+        q_wxyz = np.array([R_to_quat_wxyz(R) for R in R_enu_flu]).reshape(n, 4)
+        return np.asarray(q_wxyz[:, [1, 2, 3, 0]], dtype=np.float64)
 
     def _dvl_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         c = chunk.dvl
@@ -256,7 +298,7 @@ class MessageFactory:
         for t, log, p in zip(c.t_ns.tolist(), c.log_ns.tolist(), c.pressure.tolist(), strict=True):
             msg = fluid(
                 header=self._header(3, t, "pressure_link"),
-                fluid_pressure=p,
+                fluid_pressure=p * self._pressure_per_si,
                 variance=self._pressure_variance,
             )
             out.append((log, 3, bytes(self._serialize(msg, PRESSURE_TYPE))))

@@ -13,16 +13,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from smoother import __version__
-from smoother.config.model import Config, Convention, TopicSpec
+from smoother.config.model import Config, Convention, Mounting, TopicSpec
 from smoother.errors import ScenarioError
-from smoother.rotations import R_to_quat_wxyz, rpy_to_R
+from smoother.rotations import R_to_quat_wxyz, R_to_rpy, rpy_to_R
 from smoother.simulate.controller import Controller, Guidance
 from smoother.simulate.measurements import SensorChunk, SensorSynthesizer, required_sensors
 from smoother.simulate.messages import (
@@ -39,7 +39,7 @@ from smoother.simulate.messages import (
     THRUSTER_TYPE,
     TWIST_TYPE,
 )
-from smoother.simulate.options import DvlMessage
+from smoother.simulate.options import NO_QUIRKS, DvlMessage, Quirks, checked_quirks
 from smoother.simulate.scenarios import Scenario, get_scenario
 from smoother.simulate.sensor_errors import (
     NO_DELAYS,
@@ -140,6 +140,7 @@ class MissionRun:
         config: Config | None = None,
         dvl_outages_s: Sequence[tuple[float, float]] = (),
         dvl_message: DvlMessage = DvlMessage.TWIST,
+        quirks: Quirks = NO_QUIRKS,
     ) -> None:
         self.scenario: Scenario = name if isinstance(name, Scenario) else get_scenario(name)
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -153,15 +154,21 @@ class MissionRun:
         self.duration_s = duration
         self.perfect_sensors = perfect_sensors
         self.dvl_message = dvl_message
+        self.quirks = checked_quirks(quirks)
         base = default_config() if config is None else config
-        required_sensors(base)
+        _, dvl_spec, _ = required_sensors(base)
+        R_dvl_rotation = rpy_to_R(*np.deg2rad(self.quirks.dvl_rotation_rpy_deg))
         self.timing = make_timing(base.sensors, duration)
         levels = PERFECT if perfect_sensors else REALISTIC
         delays = NO_DELAYS if perfect_sensors else REALISTIC_DELAYS
         thruster_delay_ns = round(delays.thrusters * 1e9)
+        sensors = base.sensors
+        if self.quirks.state_true_mounting and self.quirks.dvl_rotated:
+            true_mounting = Mounting(dvl_spec.mounting.R_b_s @ R_dvl_rotation, dvl_spec.mounting.t_b_s)
+            sensors = replace(sensors, dvl=replace(dvl_spec, mounting=true_mounting))
         self.config = Config(
             vehicle=base.vehicle,
-            sensors=base.sensors,
+            sensors=sensors,
             topics=simulator_topics(dvl_message, thruster_delay_ns),
             source=None,
         )
@@ -182,7 +189,7 @@ class MissionRun:
         self.outages_s = tuple(sorted(outages))
         self.streams = ErrorStreams(self.seed)
         self.sensors = SensorSynthesizer(
-            self.config,
+            Config(vehicle=base.vehicle, sensors=base.sensors, topics=self.config.topics),
             self.timing,
             self.scenario.seabed,
             levels=levels,
@@ -192,6 +199,7 @@ class MissionRun:
             outages_s=self.outages_s,
             hard_iron=self.scenario.hard_iron,
             soft_iron=self.scenario.soft_iron,
+            R_dvl_rotation=R_dvl_rotation,
         )
         self._delays = delays
         command_rate_hz = 1e9 / (self.timing.command_every * self.timing.step_ns)
@@ -255,8 +263,12 @@ class MissionRun:
                 "hard_iron_T": np.asarray(s.mag_hard_iron).tolist(),
                 "soft_iron": np.asarray(s.mag_soft_iron).tolist(),
             },
+            "quirks": self.quirks.to_json(),
             "dvl": {
                 "message": self.dvl_message.value,
+                "true_mounting_rpy_deg": np.rad2deg(
+                    R_to_rpy(s.dvl_truth_mounting.R_b_s)
+                ).tolist(),
                 "scale_error": s.dvl_scale_error,
                 "misalignment_rpy_deg": np.rad2deg(s.dvl_misalignment_rpy).tolist(),
                 "outage_segments_s": [list(seg) for seg in self.outages_s],
@@ -345,6 +357,7 @@ def run_scenario(
     config: Config | None = None,
     dvl_outages_s: Sequence[tuple[float, float]] = (),
     dvl_message: DvlMessage = DvlMessage.TWIST,
+    quirks: Quirks = NO_QUIRKS,
 ) -> Simulation:
     """Simulate scenario ``name`` in memory (no bag I/O).
 
@@ -356,7 +369,9 @@ def run_scenario(
     off noise, biases, DVL faults and transport delays; ``mismatch = False``
     makes the truth vehicle equal to the navigation model; ``config`` replaces
     the packaged Falcon; ``dvl_outages_s`` adds DVL outage segments (seconds
-    from the start, kept even with perfect sensors).
+    from the start, kept even with perfect sensors); ``quirks`` are wrong
+    conventions of the recording (:class:`~smoother.simulate.options.Quirks`:
+    only the DVL rotation changes ``sensor_data``, the others the bag alone).
     """
     run = MissionRun(
         name,
@@ -367,6 +382,7 @@ def run_scenario(
         config=config,
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
+        quirks=quirks,
     )
     truth_chunks: list[Truth] = []
     sensor_chunks: list[SensorChunk] = []

@@ -21,7 +21,13 @@ from smoother.output import atomic_output_dir
 from smoother.simulate.bagwriter import BagSink
 from smoother.simulate.messages import MessageFactory
 from smoother.simulate.mission import CHUNK_STEPS, MissionRun
-from smoother.simulate.options import TRUTH_FILE_RATE_HZ, BagFormat, DvlMessage
+from smoother.simulate.options import (
+    NO_QUIRKS,
+    TRUTH_FILE_RATE_HZ,
+    BagFormat,
+    DvlMessage,
+    Quirks,
+)
 from smoother.simulate.scenarios import Scenario
 from smoother.simulate.truth_io import TruthWriter, config_toml, scenario_json
 
@@ -49,6 +55,7 @@ def write_mission(
     dvl_outages_s: Sequence[tuple[float, float]] = (),
     dvl_message: DvlMessage = DvlMessage.TWIST,
     truth_rate_hz: float = TRUTH_FILE_RATE_HZ,
+    quirks: Quirks = NO_QUIRKS,
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> MissionSummary:
     """Simulate scenario ``name`` and write it to ``folder`` (which must not exist).
@@ -67,6 +74,7 @@ def write_mission(
         config=config,
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
+        quirks=quirks,
     )
     grid_rate = 1e9 / run.timing.step_ns
     truth_every = round(grid_rate / truth_rate_hz) if truth_rate_hz > 0 else 0
@@ -74,7 +82,7 @@ def write_mission(
         raise ScenarioError(
             f"truth rate {truth_rate_hz:g} Hz must divide the integration rate {grid_rate:g} Hz"
         )
-    factory = MessageFactory(run.config, dvl_message, ros1=bag_format.is_ros1)
+    factory = MessageFactory(run.config, dvl_message, ros1=bag_format.is_ros1, quirks=quirks)
     total = -(-run.timing.n_steps // CHUNK_STEPS)
     with atomic_output_dir(Path(folder)) as staging:
         bag_path = staging / bag_format.bag_name()
@@ -97,7 +105,8 @@ def write_mission(
         info["truth_file_rate_hz"] = grid_rate / truth_every
         comment = (
             f"navigation configuration of the simulated mission {run.scenario.name!r} "
-            f"(seed {seed}); the truth vehicle's mismatch is in scenario.json"
+            f"(seed {seed}); the truth vehicle's mismatch and the recording's quirks are in "
+            "scenario.json"
         )
         (staging / "config.toml").write_text(config_toml(run.config, comment), encoding="utf-8")
         (staging / "scenario.json").write_text(scenario_json(info), encoding="utf-8")

@@ -39,7 +39,8 @@ class Conversion:
     give depth from pressure; ``thruster_count`` (None: unknown) and
     ``thruster_input_range`` (min, max in the vehicle's input unit) check the
     thruster stream; ``nominal_rate_hz`` per role sets the gap threshold;
-    ``R_b_imu`` rotates IMU vectors into the body for the upright check.
+    ``R_b_imu`` rotates IMU vectors into the body for the upright check,
+    ``R_b_mag`` magnetometer vectors for the gyro's unit check.
     ``configured`` says whether the values are the user's or defaults.
     """
 
@@ -51,6 +52,7 @@ class Conversion:
     dvl_beam_count: int = 4
     nominal_rate_hz: Mapping[str, float] = field(default_factory=dict)
     R_b_imu: FloatArray = field(default_factory=lambda: np.eye(3))
+    R_b_mag: FloatArray = field(default_factory=lambda: np.eye(3))
     configured: bool = False
 
     @classmethod
@@ -81,6 +83,7 @@ class Conversion:
             dvl_beam_count=sensors.dvl.beam_count if sensors.dvl else 4,
             nominal_rate_hz=rates,
             R_b_imu=sensors.imu.mounting.R_b_s,
+            R_b_mag=sensors.mag.mounting.R_b_s if sensors.mag else sensors.imu.mounting.R_b_s,
             configured=True,
         )
 

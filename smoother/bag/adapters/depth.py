@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, unit_factor_of
+from smoother.bag.adapters.base import Adapter, Conversion, FloatArray, Int64Array, unit_factor_of
 from smoother.bag.findings import Check, Decision
 from smoother.config.topics import Role
 from smoother.config.units import UNITS, Quantity
@@ -72,19 +72,41 @@ class FluidPressureAdapter(Adapter):
         return DepthSamples(t_ns=t_ns, depth=depth)
 
     def _depth(self, pressure_pa: FloatArray) -> FloatArray:
-        c = self.conversion
-        return (pressure_pa - c.atmospheric_pressure) / (c.water_density * c.gravity)
+        return depth_of_pressure(pressure_pa, self.conversion)
 
     def _unit_hint(self, pressure: FloatArray) -> str:
-        median_value = float(np.median(pressure))
-        for unit, factor in UNITS[Quantity.PRESSURE].items():
-            depth = float(self._depth(np.array([median_value * factor]))[0])
-            if PLAUSIBLE_MEDIAN_DEPTH_M[0] <= depth <= 1000.0 and unit != (self.spec.unit or "Pa"):
-                return (
-                    f'set unit = "{unit}" in [topics.depth] (gives {depth:.1f} m), or check '
-                    "[sensors.depth] atmospheric_pressure"
-                )
+        found = plausible_pressure_unit(float(np.median(pressure)), self.conversion)
+        if found is not None and found[0] != (self.spec.unit or "Pa"):
+            unit, depth = found
+            return (
+                f'set unit = "{unit}" in [topics.depth] (gives {depth:.1f} m), or check '
+                "[sensors.depth] atmospheric_pressure"
+            )
         return "check the unit in [topics.depth] and [sensors.depth] atmospheric_pressure"
+
+
+#: Median depths (m) a pressure unit must give to be proposed for a mission.
+PROPOSED_MEDIAN_DEPTH_M = (PLAUSIBLE_MEDIAN_DEPTH_M[0], 1000.0)
+
+
+def depth_of_pressure(pressure_pa: FloatArray, conversion: Conversion) -> FloatArray:
+    """``(p - p_atm) / (rho g)``, m, with the constants of ``conversion``."""
+    c = conversion
+    return (pressure_pa - c.atmospheric_pressure) / (c.water_density * c.gravity)
+
+
+def plausible_pressure_unit(published: float, conversion: Conversion) -> tuple[str, float] | None:
+    """The first pressure unit making the ``published`` median a mission's depth, and the depth.
+
+    Units are tried in the order of :mod:`smoother.config.units` (Pa first); the
+    depth (m) must lie in :data:`PROPOSED_MEDIAN_DEPTH_M`.
+    """
+    low, high = PROPOSED_MEDIAN_DEPTH_M
+    for unit, factor in UNITS[Quantity.PRESSURE].items():
+        depth = float(depth_of_pressure(np.array([published * factor]), conversion)[0])
+        if low <= depth <= high:
+            return unit, depth
+    return None
 
 
 class DepthValueAdapter(Adapter):
