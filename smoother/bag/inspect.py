@@ -16,13 +16,17 @@ from pathlib import Path
 from typing import Any
 
 from smoother.bag.adapters import Conversion
-from smoother.bag.findings import ValidationReport
+from smoother.bag.dvl_mounting import fit_dvl_mounting, report_mounting
+from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
 from smoother.bag.reader import open_bags
 from smoother.bag.probe import topic_probe
 from smoother.bag.suggest import suggest_topics, suggestion_toml
-from smoother.config.model import Config, TopicSpec
+from smoother.bag.validation import Stream
+from smoother.config.model import Config, Mounting, TopicSpec
+from smoother.config.topics import Role
+from smoother.streams import DvlSamples, ImuSamples
 
 
 @dataclass(frozen=True)
@@ -119,6 +123,7 @@ def inspect_bags(
         report = ingested.report.with_findings(
             check_gyro_against_field(ingested.streams, mapping, conversion)
         )
+        report = report.with_findings(_mounting_findings(ingested.streams, mapping, report, config))
         roles = {name: role for role, spec in mapping.items() for name in _topic_names(spec)}
         duration_s = max(0, bags.end_ns - bags.start_ns) * 1e-9
         topics = tuple(
@@ -144,6 +149,33 @@ def inspect_bags(
             suggested_toml=suggestion_toml(suggestion),
             passed_over=suggestion.passed_over,
         )
+
+
+def _mounting_findings(
+    streams: dict[str, Stream],
+    mapping: dict[str, TopicSpec],
+    report: ValidationReport,
+    config: Config | None,
+) -> tuple[Finding, ...]:
+    """The DVL mounting fitted from the data, against the configured one (default: identity)."""
+    imu, dvl = streams.get(Role.IMU.value), streams.get(Role.DVL.value)
+    if not isinstance(imu, ImuSamples) or not isinstance(dvl, DvlSamples):
+        return ()
+    if any(f.role == Role.IMU.value for f in report.failures):
+        return ()  # an IMU in the wrong unit or convention cannot be trusted to fit with
+    sensors = config.sensors if config is not None else None
+    imu_mounting = sensors.imu.mounting if sensors is not None else Mounting()
+    dvl_mounting = sensors.dvl.mounting if sensors is not None and sensors.dvl else Mounting()
+    fit = fit_dvl_mounting(
+        imu,
+        dvl,
+        R_b_imu=imu_mounting.R_b_s,
+        t_b_imu=imu_mounting.t_b_s,
+        t_b_dvl=dvl_mounting.t_b_s,
+    )
+    findings = Findings()
+    report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
+    return tuple(findings.items)
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:

@@ -1,0 +1,504 @@
+"""The DVL's rotation in the body frame, fitted from the recording alone.
+
+Over windows of ``window_s`` seconds the IMU says how the velocity of its
+point changed, in the body frame ``b0`` of the window's start; the DVL says
+what that velocity was. With ``R_0j`` the gyro-integrated rotation from the
+body at DVL instant ``j`` to ``b0``, ``F_0j = sum R_0k f_k dt`` the integrated
+specific force (body axes, IMU point) and ``tau_j`` the time since the start:
+
+    R_0j (R_b_dvl v_dvl,j + omega_j x (t_b_imu - t_b_dvl)) = v0 + g0 tau_j + F_0j
+
+``v0`` (the velocity at the start) and ``g0`` (gravity in ``b0``: the
+integral of gravity over the window is exactly ``g0 tau`` in the start frame)
+are free per window and eliminated (projection on ``[1, tau]``), so neither
+an attitude nor gravity's direction is needed; a constant acceleration over a
+window is indistinguishable from a tilt and carries no information, speed
+changes and turns do. Unknowns shared by all windows: ``R_b_dvl`` (a free
+3x3 least-squares solution projected onto SO(3) to start, then Gauss-Newton
+on ``R_b_dvl Exp(dtheta)``) and the gyro and accelerometer biases (first-order, preintegration Jacobians, re-integrated each
+iteration). Samples whose residual exceeds :data:`OUTLIER_SIGMAS` robust
+sigmas are left out (DVL outliers).
+
+How well it is determined: the formal covariance ``sigma^2 (J^T J)^-1`` of
+``dtheta`` from the residuals, and a block jackknife over
+:data:`JACKKNIFE_GROUPS` groups of consecutive windows (which sees the
+correlation of integrated noise within a window); the larger is reported,
+per body axis (rotation about body x, y, z). A direction the manoeuvres do
+not excite (a straight line at constant speed cannot show a roll about the
+direction of travel) has an infinite sigma.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.bag.findings import Check, Decision, Findings
+from smoother.config.model import Mounting
+from smoother.config.topics import Role
+from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
+from smoother.streams import DvlSamples, ImuSamples
+
+FloatArray = NDArray[np.float64]
+Int64Array = NDArray[np.int64]
+
+#: Default window length, s.
+WINDOW_S = 10.0
+#: Span of the moving mean over the DVL velocities, s: their noise, multiplied by the
+#: unknown rotation, would otherwise shrink the fit (errors in the regressors).
+SMOOTHING_S = 1.0
+#: Gauss-Newton iterations (each re-integrates the IMU with the new biases).
+ITERATIONS = 5
+#: Residuals beyond this many robust sigmas are outliers.
+OUTLIER_SIGMAS = 4.0
+#: Groups of consecutive windows of the block jackknife.
+JACKKNIFE_GROUPS = 10
+#: Velocity residual the priors are weighed against, m/s.
+RESIDUAL_SIGMA = 0.01
+#: Prior sigmas of the biases (a level, straight track cannot tell a body-z accelerometer
+#: bias from gravity): gyro rad/s, accelerometer m/s^2.
+GYRO_BIAS_PRIOR = 0.005
+ACCEL_BIAS_PRIOR = 0.1
+#: A rotation sigma above this (deg) means the manoeuvres do not determine that axis.
+UNDETERMINED_DEG = 45.0
+#: Windows processed together (bounds the memory of the batched integration).
+_BATCH = 48
+
+
+@dataclass(frozen=True)
+class MountingFit:
+    """The fitted DVL rotation and how well the recording determines it.
+
+    ``R_b_dvl``: DVL frame to body; ``sigma_deg``: 1-sigma of the rotation
+    about body x, y, z (deg, inf where not determined); ``residual_m_s``: RMS of the velocity residuals;
+    ``windows`` and ``samples`` used; ``gyro_bias`` (rad/s) and
+    ``accel_bias`` (m/s^2): body axes.
+    """
+
+    R_b_dvl: FloatArray
+    sigma_deg: FloatArray
+    residual_m_s: float
+    windows: int
+    samples: int
+    gyro_bias: FloatArray
+    accel_bias: FloatArray
+
+    @property
+    def rpy_deg(self) -> FloatArray:
+        """Roll, pitch, yaw of ``R_b_dvl``, deg."""
+        return np.asarray(np.rad2deg(R_to_rpy(self.R_b_dvl)), dtype=np.float64)
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """(..., 3) -> (..., 3, 3) cross-product matrices."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def _exp(phi: FloatArray) -> FloatArray:
+    """(..., 3) rotation vectors -> (..., 3, 3) rotations (Rodrigues)."""
+    angle = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = _skew(phi)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    a = np.where(small, 1.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / safe**2)
+    return np.asarray(np.eye(3) + a * K + b * (K @ K), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """DVL samples in windows: window, IMU index before the sample, the rest of the step."""
+
+    window: Int64Array
+    sample: Int64Array
+    local: Int64Array
+    partial_s: FloatArray
+    tau_s: FloatArray
+
+
+@dataclass(frozen=True)
+class _Preintegrated:
+    """At each pair: R_0j, F_0j and the bias Jacobians A (rotation), B, C (velocity)."""
+
+    R: FloatArray
+    F: FloatArray
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    omega: FloatArray
+
+
+def _windows(t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float) -> tuple[Int64Array, _Pairs]:
+    """Window start indices (IMU) and the DVL samples inside each window."""
+    dt = np.diff(t_ns) * 1e-9
+    step = float(np.median(dt))
+    length = max(2, round(window_s / step))
+    starts = np.arange(0, t_ns.shape[0] - 1 - length, max(1, length // 2), dtype=np.int64)
+    big = dt > 5.0 * step
+    cum_big = np.concatenate([[0], np.cumsum(big)])
+    starts = starts[cum_big[starts + length] == cum_big[starts]]
+    window, sample, local, partial, tau = [], [], [], [], []
+    for w, s in enumerate(starts.tolist()):
+        lo = np.searchsorted(dvl_t_ns, t_ns[s], side="left")
+        hi = np.searchsorted(dvl_t_ns, t_ns[s + length - 1], side="left")
+        if hi - lo < 4:
+            continue
+        j = np.arange(lo, hi)
+        k = np.searchsorted(t_ns, dvl_t_ns[j], side="right") - 1
+        window.append(np.full(j.shape[0], w))
+        sample.append(j)
+        local.append(k - s)
+        partial.append((dvl_t_ns[j] - t_ns[k]) * 1e-9)
+        tau.append((dvl_t_ns[j] - t_ns[s]) * 1e-9)
+    if not window:
+        empty_i = np.zeros(0, dtype=np.int64)
+        empty_f = np.zeros(0)
+        return starts, _Pairs(empty_i, empty_i, empty_i, empty_f, empty_f)
+    return starts, _Pairs(
+        window=np.concatenate(window).astype(np.int64),
+        sample=np.concatenate(sample).astype(np.int64),
+        local=np.concatenate(local).astype(np.int64),
+        partial_s=np.concatenate(partial),
+        tau_s=np.concatenate(tau),
+    )
+
+
+def _preintegrate(
+    t_ns: Int64Array,
+    omega_b: FloatArray,
+    f_b: FloatArray,
+    starts: Int64Array,
+    length: int,
+    pairs: _Pairs,
+) -> _Preintegrated:
+    """Batched preintegration over the windows, read out at every pair (Forster et al.)."""
+    n = pairs.window.shape[0]
+    out = _Preintegrated(
+        R=np.zeros((n, 3, 3)),
+        F=np.zeros((n, 3)),
+        A=np.zeros((n, 3, 3)),
+        B=np.zeros((n, 3, 3)),
+        C=np.zeros((n, 3, 3)),
+        omega=omega_b[starts[pairs.window] + pairs.local],
+    )
+    dt_all = np.diff(t_ns) * 1e-9
+    eye = np.eye(3)
+    for first in range(0, starts.shape[0], _BATCH):
+        batch = starts[first : first + _BATCH]
+        nb = batch.shape[0]
+        mine = np.flatnonzero((pairs.window >= first) & (pairs.window < first + nb))
+        if mine.size == 0:
+            continue
+        R = np.broadcast_to(eye, (nb, 3, 3)).copy()
+        F = np.zeros((nb, 3))
+        A = np.zeros((nb, 3, 3))
+        B = np.zeros((nb, 3, 3))
+        C = np.zeros((nb, 3, 3))
+        hist = [np.zeros((nb, length, *shape)) for shape in ((3, 3), (3,), (3, 3), (3, 3), (3, 3))]
+        for k in range(length):
+            idx = batch + k
+            for h, value in zip(hist, (R, F, A, B, C), strict=True):
+                h[:, k] = value
+            w, f, dt = omega_b[idx], f_b[idx], dt_all[idx][:, None]
+            Rf = np.einsum("nij,nj->ni", R, f)
+            RFx = R @ _skew(f)
+            F = F + Rf * dt
+            B = B - (RFx @ A) * dt[..., None]
+            C = C - R * dt[..., None]
+            dR = _exp(w * dt)
+            A = np.swapaxes(dR, 1, 2) @ A - eye * dt[..., None]
+            R = R @ dR
+        wi = pairs.window[mine] - first
+        lk = pairs.local[mine]
+        R_k, F_k, A_k, B_k, C_k = (h[wi, lk] for h in hist)
+        idx = batch[wi] + lk
+        w, f = omega_b[idx], f_b[idx]
+        d = pairs.partial_s[mine][:, None]
+        dR = _exp(w * d)
+        out.R[mine] = R_k @ dR
+        out.F[mine] = F_k + np.einsum("nij,nj->ni", R_k, f) * d
+        out.B[mine] = B_k - (R_k @ _skew(f) @ A_k) * d[..., None]
+        out.C[mine] = C_k - R_k * d[..., None]
+        out.A[mine] = np.swapaxes(dR, 1, 2) @ A_k - eye * d[..., None]
+    return out
+
+
+def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
+    """Remove each window's ``v0 + g0 tau`` from (n, 3, p) rows (kept rows only)."""
+    out = np.zeros_like(columns)
+    order = np.argsort(pairs.window, kind="stable")
+    windows, first = np.unique(pairs.window[order], return_index=True)
+    bounds = np.append(first, order.shape[0])
+    for i in range(windows.shape[0]):
+        rows = order[bounds[i] : bounds[i + 1]]
+        rows = rows[keep[rows]]
+        if rows.shape[0] < 4:
+            continue
+        basis = np.stack([np.ones(rows.shape[0]), pairs.tau_s[rows]], axis=1)
+        Q, _ = np.linalg.qr(basis)
+        block = columns[rows]
+        out[rows] = block - np.einsum("ia,ja,j...->i...", Q, Q, block)
+    return out
+
+
+def _smoothed(t_ns: Int64Array, v: FloatArray, span_s: float) -> FloatArray:
+    """Centred moving mean of ``v`` over ``span_s`` seconds (the samples inside it)."""
+    if span_s <= 0.0:
+        return v
+    half = round(span_s * 0.5e9)
+    lo = np.searchsorted(t_ns, t_ns - half, side="left")
+    hi = np.searchsorted(t_ns, t_ns + half, side="right")
+    cum = np.vstack([np.zeros((1, 3)), np.cumsum(v, axis=0)])
+    return np.asarray((cum[hi] - cum[lo]) / (hi - lo)[:, None], dtype=np.float64)
+
+
+def fit_dvl_mounting(
+    imu: ImuSamples,
+    dvl: DvlSamples,
+    *,
+    R_b_imu: FloatArray,
+    t_b_imu: FloatArray,
+    t_b_dvl: FloatArray,
+    window_s: float = WINDOW_S,
+) -> MountingFit | None:
+    """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows)."""
+    use = dvl.valid & np.all(np.isfinite(dvl.v_dvl), axis=1)
+    use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
+    if len(imu) < 10 or np.count_nonzero(use) < 20:
+        return None
+    d_t, v = dvl.t_ns[use], _smoothed(dvl.t_ns[use], dvl.v_dvl[use], SMOOTHING_S)
+    omega_raw = imu.omega_imu @ R_b_imu.T
+    f_raw = imu.f_imu @ R_b_imu.T
+    starts, pairs = _windows(imu.t_ns, d_t, window_s)
+    if pairs.window.shape[0] < 20:
+        return None
+    length = int(np.max(pairs.local)) + 1
+    arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
+    v_j = v[pairs.sample]
+    b_g, b_a = np.zeros(3), np.zeros(3)
+    keep = np.ones(pairs.window.shape[0], dtype=bool)
+    M: FloatArray | None = None
+    result: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    for iteration in range(ITERATIONS + 1):
+        pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts, length, pairs)
+        lever = np.cross(pre.omega, arm)
+        if M is None:
+            # free 3x3 M (and an accelerometer bias) by linear least squares
+            J_M = np.einsum("nia,nb->niab", pre.R, v_j).reshape(-1, 3, 9)
+            cols = np.concatenate([J_M, -pre.C], axis=2)
+            e0 = np.einsum("nij,nj->ni", pre.R, lever) - pre.F
+            prior = _Prior(np.full(3, ACCEL_BIAS_PRIOR), np.zeros(3), first=9)
+            x = _solve(pairs, cols, -e0, keep, prior)[0]
+            # the rotation nearest the free fit along the velocities flown (Kabsch on X v, v):
+            # a column of X along which the DVL never moved is not trusted
+            U, _, Vt = np.linalg.svd(x[:9].reshape(3, 3) @ (v_j.T @ v_j))
+            M = U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt
+            continue
+        u = np.einsum("ij,nj->ni", M, v_j) + lever
+        e0 = np.einsum("nij,nj->ni", pre.R, u) - pre.F
+        J_theta = -pre.R @ M @ _skew(v_j)
+        J_g = -pre.R @ _skew(u) @ pre.A + pre.R @ _skew(np.broadcast_to(arm, u.shape)) - pre.B
+        J_a = -pre.C
+        cols = np.concatenate([J_theta, J_g, J_a], axis=2)
+        prior = _Prior(
+            np.concatenate([np.full(3, GYRO_BIAS_PRIOR), np.full(3, ACCEL_BIAS_PRIOR)]),
+            np.concatenate([b_g, b_a]),
+            first=3,
+        )
+        x, residual, normal = _solve(pairs, cols, -e0, keep, prior)
+        robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
+        keep = np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6)
+        if iteration == ITERATIONS:
+            result = (residual, normal, cols)
+            break
+        M = M @ so3_exp(x[:3])
+        b_g = b_g + x[3:6]
+        b_a = b_a + x[6:9]
+    if result is None or M is None:
+        return None
+    residual, normal, cols = result
+    sigma_dvl = _covariance(pairs, cols, residual, normal, keep)
+    cov_b = M @ sigma_dvl @ M.T
+    sigma = np.rad2deg(np.sqrt(np.maximum(np.diag(cov_b), 0.0)))
+    sigma[~(sigma <= UNDETERMINED_DEG)] = np.inf
+    return MountingFit(
+        R_b_dvl=M,
+        sigma_deg=sigma,
+        residual_m_s=float(np.sqrt(np.mean(np.sum(residual[keep] ** 2, axis=1)))),
+        windows=int(np.unique(pairs.window[keep]).shape[0]),
+        samples=int(np.count_nonzero(keep)),
+        gyro_bias=b_g,
+        accel_bias=b_a,
+    )
+
+
+@dataclass(frozen=True)
+class _Prior:
+    """Priors ``value + x ~ N(0, sigma^2)`` on the unknowns ``first, first + 1, ...``."""
+
+    sigma: FloatArray
+    value: FloatArray
+    first: int
+
+
+def _solve(
+    pairs: _Pairs,
+    cols: FloatArray,
+    rhs: FloatArray,
+    keep: NDArray[np.bool_],
+    prior: _Prior,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Least squares of ``cols x = rhs`` after the per-window projection, with ``prior``.
+
+    Returns x, the (n, 3) residuals and the normal matrix of the data and prior rows.
+    """
+    both = _project(pairs, np.concatenate([cols, rhs[..., None]], axis=2), keep)
+    p = cols.shape[2]
+    weight = RESIDUAL_SIGMA / prior.sigma
+    prior_rows = np.zeros((prior.sigma.shape[0], p))
+    columns = prior.first + np.arange(prior.sigma.shape[0])
+    prior_rows[np.arange(prior.sigma.shape[0]), columns] = weight
+    J = np.vstack([both[keep, :, :-1].reshape(-1, p), prior_rows])
+    y = np.concatenate([both[keep, :, -1].reshape(-1), -weight * prior.value])
+    normal = J.T @ J
+    x = np.linalg.lstsq(J, y, rcond=None)[0]
+    residual = both[..., -1] - np.einsum("nip,p->ni", both[..., :-1], x)
+    residual[~keep] = both[~keep, :, -1] - np.einsum("nip,p->ni", both[~keep, :, :-1], x)
+    return x, residual, normal
+
+
+def _covariance(
+    pairs: _Pairs,
+    cols: FloatArray,
+    residual: FloatArray,
+    normal: FloatArray,
+    keep: NDArray[np.bool_],
+) -> FloatArray:
+    """3x3 covariance of ``dtheta`` (DVL axes): the larger of formal and block jackknife."""
+    p = normal.shape[0]
+    dof = max(1, 3 * int(np.count_nonzero(keep)) - p)
+    sigma2 = float(np.sum(residual[keep] ** 2)) / dof
+    formal = sigma2 * np.linalg.pinv(normal, rcond=1e-15)[:3, :3]
+    projected = _project(pairs, cols, keep)
+    windows = np.unique(pairs.window[keep])
+    groups = np.array_split(windows, min(JACKKNIFE_GROUPS, windows.shape[0]))
+    if len(groups) < 3:
+        return formal
+    estimates = []
+    for group in groups:
+        rows = keep & ~np.isin(pairs.window, group)
+        J = projected[rows].reshape(-1, p)
+        r = residual[rows].reshape(-1)
+        estimates.append(np.linalg.lstsq(J, r, rcond=None)[0][:3])
+    deltas = np.array(estimates)
+    g = len(groups)
+    jackknife = (g - 1) / g * (deltas - deltas.mean(axis=0)).T @ (deltas - deltas.mean(axis=0))
+    return np.where(np.abs(jackknife) > np.abs(formal), jackknife, formal)
+
+
+def rotation_error_deg(R_a: FloatArray, R_b: FloatArray) -> float:
+    """Angle of ``R_a^T R_b``, deg."""
+    return float(np.rad2deg(np.linalg.norm(so3_log(R_a.T @ R_b))))
+
+
+def nearest_right_angles(R: FloatArray) -> FloatArray:
+    """The rotation of multiples of 90 deg (a signed permutation, det +1) nearest ``R``."""
+    best: FloatArray = np.eye(3)
+    best_angle = np.inf
+    for roll in range(4):
+        for pitch in range(4):
+            for yaw in range(4):
+                P = np.round(rpy_to_R(*np.deg2rad([90.0 * roll, 90.0 * pitch, 90.0 * yaw])))
+                angle = rotation_error_deg(P, R)
+                if angle < best_angle:
+                    best, best_angle = P, angle
+    return best
+
+
+#: A fit within this angle (deg), or 3 of its sigmas (up to :data:`FAIL_DEG`), of a
+#: rotation by multiples of 90 deg is proposed as that.
+SNAP_DEG = 3.0
+#: Further than this (deg) from the configured mounting is a failing finding.
+FAIL_DEG = 10.0
+
+
+def proposed_rotation(fit: MountingFit, R_configured: FloatArray) -> FloatArray:
+    """The rotation to configure: the fit snapped to multiples of 90 deg where it is near one.
+
+    First the fit's rotation from the configured mounting (``R_c^T R_fit``: a
+    DVL turned by right angles from where the configuration says), then the
+    fit itself; within :data:`SNAP_DEG` (or 3 sigma) of such a rotation that is
+    proposed, else the fitted rotation.
+    """
+    finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
+    tolerance = min(FAIL_DEG, max(SNAP_DEG, 3.0 * float(np.max(finite)) if finite.size else 0.0))
+    relative = nearest_right_angles(R_configured.T @ fit.R_b_dvl)
+    for candidate in (R_configured @ relative, nearest_right_angles(fit.R_b_dvl)):
+        if rotation_error_deg(candidate, fit.R_b_dvl) <= tolerance:
+            return candidate
+    return fit.R_b_dvl
+
+
+def _angles(rpy_deg: FloatArray) -> str:
+    return "[" + ", ".join(f"{a + 0.0:.1f}" for a in np.round(rpy_deg, 1)) + "]"
+
+
+def report_mounting(
+    fit: MountingFit | None, configured: Mounting, findings: Findings, *, topic: str
+) -> None:
+    """The fitted DVL rotation against ``configured``, with the ``[sensors.dvl]`` fix.
+
+    Within ``max(1 deg, 3 sigma)`` of the configuration: agrees (keep). Further
+    than :data:`FAIL_DEG` (an axis swap, a sign flip, a wrong yaw): fail.
+    In between: a misalignment (keep) with the fitted angles to set.
+    """
+    if fit is None:
+        findings.add(
+            Check.DVL_MOUNTING,
+            Decision.KEEP,
+            f"topic {topic}: too few DVL reports over IMU data to fit the DVL mounting",
+            role=Role.DVL.value,
+            topic=topic,
+        )
+        return
+    sigma = ", ".join(f"{s:.2g}" if np.isfinite(s) else "not determined" for s in fit.sigma_deg)
+    apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
+    proposal = proposed_rotation(fit, configured.R_b_s)
+    rpy = np.rad2deg(R_to_rpy(proposal))
+    t_b = ", ".join(f"{v:g}" for v in configured.t_b_s)
+    fix = f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"
+    determined = bool(np.all(np.isfinite(fit.sigma_deg)))
+    what = (
+        f"topic {topic}: the DVL's rotation fitted from IMU and DVL (rpy "
+        f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg; "
+        f"{fit.windows} windows, residual {fit.residual_m_s * 1e3:.1f} mm/s) is "
+        f"{apart:.1f} deg from the configured mounting (rpy "
+        f"{_angles(np.rad2deg(R_to_rpy(configured.R_b_s)))})"
+    )
+    finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
+    tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else 1.0)
+    if apart <= tolerance or (not determined and apart <= FAIL_DEG):
+        findings.add(
+            Check.DVL_MOUNTING,
+            Decision.KEEP,
+            f"{what}: agrees",
+            role=Role.DVL.value,
+            topic=topic,
+            count=fit.samples,
+        )
+        return
+    decision = Decision.FAIL if apart > FAIL_DEG else Decision.KEEP
+    findings.add(
+        Check.DVL_MOUNTING,
+        decision,
+        f"{what}: {fix}",
+        role=Role.DVL.value,
+        topic=topic,
+        count=fit.samples,
+    )
