@@ -88,7 +88,20 @@ class MountingFit:
     @property
     def rpy_deg(self) -> FloatArray:
         """Roll, pitch, yaw of ``R_b_dvl``, deg."""
-        return np.asarray(np.rad2deg(R_to_rpy(self.R_b_dvl)), dtype=np.float64)
+        return rpy_deg_of(self.R_b_dvl)
+
+    def to_json(self) -> dict[str, object]:
+        """A JSON-ready dict (an undetermined sigma is null)."""
+        return {
+            "rpy_deg": self.rpy_deg.tolist(),
+            "R_b_dvl": self.R_b_dvl.tolist(),
+            "sigma_deg": [float(s) if np.isfinite(s) else None for s in self.sigma_deg],
+            "residual_m_s": self.residual_m_s,
+            "windows": self.windows,
+            "samples": self.samples,
+            "gyro_bias_rad_s": self.gyro_bias.tolist(),
+            "accel_bias_m_s2": self.accel_bias.tolist(),
+        }
 
 
 def _skew(v: FloatArray) -> FloatArray:
@@ -445,6 +458,18 @@ def proposed_rotation(fit: MountingFit, R_configured: FloatArray) -> FloatArray:
     return fit.R_b_dvl
 
 
+def rpy_deg_of(R: FloatArray) -> FloatArray:
+    """Roll, pitch, yaw (deg) with ``rpy_to_R(*rad(rpy)) = R``, also at pitch +-90 deg.
+
+    At the gimbal lock only ``yaw -+ roll`` is defined: roll is set to 0 and
+    ``yaw = atan2(-R[0, 1], R[1, 1])``.
+    """
+    if abs(R[2, 0]) < 1.0 - 1e-9:
+        return np.asarray(np.rad2deg(R_to_rpy(R)), dtype=np.float64)
+    pitch = -np.pi / 2.0 * np.sign(R[2, 0])
+    return np.rad2deg(np.array([0.0, pitch, np.arctan2(-R[0, 1], R[1, 1])]))
+
+
 def _angles(rpy_deg: FloatArray) -> str:
     return "[" + ", ".join(f"{a + 0.0:.1f}" for a in np.round(rpy_deg, 1)) + "]"
 
@@ -470,7 +495,7 @@ def report_mounting(
     sigma = ", ".join(f"{s:.2g}" if np.isfinite(s) else "not determined" for s in fit.sigma_deg)
     apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
     proposal = proposed_rotation(fit, configured.R_b_s)
-    rpy = np.rad2deg(R_to_rpy(proposal))
+    rpy = rpy_deg_of(proposal)
     t_b = ", ".join(f"{v:g}" for v in configured.t_b_s)
     fix = f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"
     determined = bool(np.all(np.isfinite(fit.sigma_deg)))
@@ -479,7 +504,7 @@ def report_mounting(
         f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg; "
         f"{fit.windows} windows, residual {fit.residual_m_s * 1e3:.1f} mm/s) is "
         f"{apart:.1f} deg from the configured mounting (rpy "
-        f"{_angles(np.rad2deg(R_to_rpy(configured.R_b_s)))})"
+        f"{_angles(rpy_deg_of(configured.R_b_s))})"
     )
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else 1.0)

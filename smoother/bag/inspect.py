@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from smoother.bag.adapters import Conversion
-from smoother.bag.dvl_mounting import fit_dvl_mounting, report_mounting
+from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
 from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
@@ -57,7 +57,8 @@ class InspectionResult:
     ``mapping``: the roles read (from the config, or detected: ``mapping_from``
     says which); ``report``: their validation; ``suggested_toml``: the detected
     ``[topics]`` section as TOML text; ``passed_over``: per role, the other
-    candidate topics detection saw and why it did not choose them.
+    candidate topics detection saw and why it did not choose them;
+    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL).
     """
 
     paths: tuple[Path, ...]
@@ -71,6 +72,7 @@ class InspectionResult:
     report: ValidationReport
     suggested_toml: str
     passed_over: dict[str, list[str]] = field(default_factory=dict)
+    dvl_mounting: MountingFit | None = None
 
     @property
     def duration_s(self) -> float:
@@ -98,6 +100,7 @@ class InspectionResult:
             "validation": self.report.to_json(),
             "suggested_toml": self.suggested_toml,
             "passed_over": self.passed_over,
+            "dvl_mounting": None if self.dvl_mounting is None else self.dvl_mounting.to_json(),
         }
 
 
@@ -123,7 +126,8 @@ def inspect_bags(
         report = ingested.report.with_findings(
             check_gyro_against_field(ingested.streams, mapping, conversion)
         )
-        report = report.with_findings(_mounting_findings(ingested.streams, mapping, report, config))
+        fit, mounting_findings = _mounting(ingested.streams, mapping, report, config)
+        report = report.with_findings(mounting_findings)
         roles = {name: role for role, spec in mapping.items() for name in _topic_names(spec)}
         duration_s = max(0, bags.end_ns - bags.start_ns) * 1e-9
         topics = tuple(
@@ -148,21 +152,22 @@ def inspect_bags(
             report=report,
             suggested_toml=suggestion_toml(suggestion),
             passed_over=suggestion.passed_over,
+            dvl_mounting=fit,
         )
 
 
-def _mounting_findings(
+def _mounting(
     streams: dict[str, Stream],
     mapping: dict[str, TopicSpec],
     report: ValidationReport,
     config: Config | None,
-) -> tuple[Finding, ...]:
-    """The DVL mounting fitted from the data, against the configured one (default: identity)."""
+) -> tuple[MountingFit | None, tuple[Finding, ...]]:
+    """The DVL mounting fitted from the data, and its finding against the configured one."""
     imu, dvl = streams.get(Role.IMU.value), streams.get(Role.DVL.value)
     if not isinstance(imu, ImuSamples) or not isinstance(dvl, DvlSamples):
-        return ()
+        return None, ()
     if any(f.role == Role.IMU.value for f in report.failures):
-        return ()  # an IMU in the wrong unit or convention cannot be trusted to fit with
+        return None, ()  # an IMU in the wrong unit or convention cannot be fitted with
     sensors = config.sensors if config is not None else None
     imu_mounting = sensors.imu.mounting if sensors is not None else Mounting()
     dvl_mounting = sensors.dvl.mounting if sensors is not None and sensors.dvl else Mounting()
@@ -175,7 +180,7 @@ def _mounting_findings(
     )
     findings = Findings()
     report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
-    return tuple(findings.items)
+    return fit, tuple(findings.items)
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:

@@ -103,7 +103,8 @@ def resolve_time(
             Check.ZERO_STAMPS,
             Decision.REPAIR,
             f"topic {topic}: {int(zero.sum())} of {n} header stamps are zero: using log time "
-            "(set time_offset_s for the driver latency)",
+            f'(to say so: stamp = "log" in [topics.{spec.role}], with time_offset_s for the '
+            "driver latency)",
             int(zero.sum()),
         )
         return _log_timing(log, keep, spec, reference_latency_ns, add)
@@ -155,7 +156,8 @@ def resolve_time(
             Decision.REPAIR,
             f"topic {topic}: header stamps run {abs(behind_s):.1f} s "
             f"{'behind' if behind_s > 0 else 'ahead of'} the IMU's clock (another clock, e.g. "
-            "the sensor's boot time): using log time",
+            f'the sensor\'s boot time): using log time (to say so: stamp = "log" in '
+            f"[topics.{spec.role}])",
             int(keep.sum()),
         )
         return _log_timing(log, keep, spec, reference_latency_ns, add)
