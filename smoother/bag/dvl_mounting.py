@@ -15,8 +15,9 @@ an attitude nor gravity's direction is needed; a constant acceleration over a
 window is indistinguishable from a tilt and carries no information, speed
 changes and turns do. Unknowns shared by all windows: ``R_b_dvl`` (a free
 3x3 least-squares solution projected onto SO(3) to start, then Gauss-Newton
-on ``R_b_dvl Exp(dtheta)``) and the gyro and accelerometer biases (first-order, preintegration Jacobians, re-integrated each
-iteration). Samples whose residual exceeds :data:`OUTLIER_SIGMAS` robust
+on ``R_b_dvl Exp(dtheta)``) and the gyro and accelerometer biases
+(first-order, preintegration Jacobians, re-integrated each iteration), with
+weak priors on the biases. Samples whose residual exceeds :data:`OUTLIER_SIGMAS` robust
 sigmas are left out (DVL outliers).
 
 How well it is determined: the formal covariance ``sigma^2 (J^T J)^-1`` of
@@ -72,8 +73,8 @@ class MountingFit:
     """The fitted DVL rotation and how well the recording determines it.
 
     ``R_b_dvl``: DVL frame to body; ``sigma_deg``: 1-sigma of the rotation
-    about body x, y, z (deg, inf where not determined); ``residual_m_s``: RMS of the velocity residuals;
-    ``windows`` and ``samples`` used; ``gyro_bias`` (rad/s) and
+    about body x, y, z (deg, inf where not determined); ``residual_m_s``: RMS
+    of the velocity residuals; ``windows`` and ``samples`` used; ``gyro_bias`` (rad/s) and
     ``accel_bias`` (m/s^2): body axes.
     """
 
@@ -186,6 +187,7 @@ def _preintegrate(
     t_ns: Int64Array,
     omega_b: FloatArray,
     f_b: FloatArray,
+    *,
     starts: Int64Array,
     length: int,
     pairs: _Pairs,
@@ -299,7 +301,9 @@ def fit_dvl_mounting(
     M: FloatArray | None = None
     result: tuple[FloatArray, FloatArray, FloatArray] | None = None
     for iteration in range(ITERATIONS + 1):
-        pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts, length, pairs)
+        pre = _preintegrate(
+            imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, length=length, pairs=pairs
+        )
         lever = np.cross(pre.omega, arm)
         if M is None:
             # free 3x3 M (and an accelerometer bias) by linear least squares
@@ -336,9 +340,13 @@ def fit_dvl_mounting(
     if result is None or M is None:
         return None
     residual, normal, cols = result
-    sigma_dvl = _covariance(pairs, cols, residual, normal, keep)
-    cov_b = M @ sigma_dvl @ M.T
-    sigma = np.rad2deg(np.sqrt(np.maximum(np.diag(cov_b), 0.0)))
+    sigma = np.max(
+        [
+            np.rad2deg(np.sqrt(np.maximum(np.diag(M @ cov @ M.T), 0.0)))
+            for cov in _covariances(pairs, cols, residual, normal, keep)
+        ],
+        axis=0,
+    )
     sigma[~(sigma <= UNDETERMINED_DEG)] = np.inf
     return MountingFit(
         R_b_dvl=M,
@@ -386,14 +394,14 @@ def _solve(
     return x, residual, normal
 
 
-def _covariance(
+def _covariances(
     pairs: _Pairs,
     cols: FloatArray,
     residual: FloatArray,
     normal: FloatArray,
     keep: NDArray[np.bool_],
-) -> FloatArray:
-    """3x3 covariance of ``dtheta`` (DVL axes): the larger of formal and block jackknife."""
+) -> tuple[FloatArray, FloatArray]:
+    """3x3 covariances of ``dtheta`` (DVL axes): formal and block jackknife."""
     p = normal.shape[0]
     dof = max(1, 3 * int(np.count_nonzero(keep)) - p)
     sigma2 = float(np.sum(residual[keep] ** 2)) / dof
@@ -402,7 +410,7 @@ def _covariance(
     windows = np.unique(pairs.window[keep])
     groups = np.array_split(windows, min(JACKKNIFE_GROUPS, windows.shape[0]))
     if len(groups) < 3:
-        return formal
+        return formal, formal
     estimates = []
     for group in groups:
         rows = keep & ~np.isin(pairs.window, group)
@@ -411,8 +419,9 @@ def _covariance(
         estimates.append(np.linalg.lstsq(J, r, rcond=None)[0][:3])
     deltas = np.array(estimates)
     g = len(groups)
-    jackknife = (g - 1) / g * (deltas - deltas.mean(axis=0)).T @ (deltas - deltas.mean(axis=0))
-    return np.where(np.abs(jackknife) > np.abs(formal), jackknife, formal)
+    centred = deltas - deltas.mean(axis=0)
+    jackknife = (g - 1) / g * centred.T @ centred
+    return formal, jackknife
 
 
 def rotation_error_deg(R_a: FloatArray, R_b: FloatArray) -> float:
@@ -467,7 +476,8 @@ def rpy_deg_of(R: FloatArray) -> FloatArray:
     if abs(R[2, 0]) < 1.0 - 1e-9:
         return np.asarray(np.rad2deg(R_to_rpy(R)), dtype=np.float64)
     pitch = -np.pi / 2.0 * np.sign(R[2, 0])
-    return np.rad2deg(np.array([0.0, pitch, np.arctan2(-R[0, 1], R[1, 1])]))
+    yaw = float(np.arctan2(-R[0, 1], R[1, 1]))
+    return np.asarray(np.rad2deg([0.0, pitch, yaw]), dtype=np.float64)
 
 
 def _angles(rpy_deg: FloatArray) -> str:

@@ -170,7 +170,7 @@ def _fit(
 def report_gyro_unit(
     fit: UnitFit | None, configured: str, findings: Findings, *, topic: str, reference: str
 ) -> None:
-    """A failing finding with the fix when another gyro unit explains ``reference`` clearly better."""
+    """A failing finding with the fix when another unit explains ``reference`` clearly better."""
     if fit is None:
         return
     best = fit.best()

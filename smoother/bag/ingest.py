@@ -365,7 +365,9 @@ def _validated(
         return check_dvl(stream, findings, topic=topic)
     stream = drop_non_finite(stream, findings, role=role.value, topic=topic)
     if isinstance(stream, ImuSamples):
-        check_imu(stream, findings, conversion, topic=topic, accel_unit=imu_unit(spec, "accel_unit"))
+        check_imu(
+            stream, findings, conversion, topic=topic, accel_unit=imu_unit(spec, "accel_unit")
+        )
     elif isinstance(stream, MagSamples):
         check_mag(stream, findings, topic=topic, unit=spec.unit)
     elif isinstance(stream, ThrusterInputs):

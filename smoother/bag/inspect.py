@@ -20,8 +20,8 @@ from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_moun
 from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
-from smoother.bag.reader import open_bags
 from smoother.bag.probe import topic_probe
+from smoother.bag.reader import open_bags
 from smoother.bag.suggest import suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
 from smoother.config.model import Config, Mounting, TopicSpec

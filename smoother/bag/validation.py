@@ -191,9 +191,7 @@ def check_imu(
     if not low * g <= norm <= high * g:
         units = UNITS[Quantity.ACCELERATION]
         published = norm / units[accel_unit]  # the median as the driver publishes it
-        fits = [
-            u for u in IMU_UNITS["accel_unit"] if low * g <= published * units[u] <= high * g
-        ]
+        fits = [u for u in IMU_UNITS["accel_unit"] if low * g <= published * units[u] <= high * g]
         hint = (
             f'set accel_unit = "{fits[0]}" in [topics.imu]'
             if fits

@@ -222,12 +222,15 @@ def _imu_unit(t: Table, key: str, quantity: Quantity) -> str:
     units = IMU_UNITS[key]
     if unit not in units or unit_factor(quantity, unit) is None:
         listing = ", ".join(f'"{u}"' for u in units)
-        raise t.error(key, f"{unit!r} is not a {quantity.value} unit of an IMU driver: use {listing}")
+        raise t.error(
+            key,
+            f"{unit!r} is not one of the {quantity.value} units IMU drivers publish: use {listing}",
+        )
     return unit
 
 
 def imu_unit(spec: TopicSpec, key: str) -> str:
-    """The unit of ``key`` (``gyro_unit`` or ``accel_unit``) in ``spec`` (the SI default when unset)."""
+    """The unit of ``key`` (``gyro_unit`` or ``accel_unit``) in ``spec`` (SI when unset)."""
     value = spec.options.get(key)
     return value if isinstance(value, str) else IMU_UNITS[key][0]
 

@@ -213,9 +213,7 @@ def _clock_offset(value: str) -> tuple[str, float]:
     try:
         return role.strip(), float(seconds)
     except ValueError:
-        raise ScenarioError(
-            f"--clock-offset {value!r}: give ROLE=SECONDS, e.g. dvl=1000"
-        ) from None
+        raise ScenarioError(f"--clock-offset {value!r}: give ROLE=SECONDS, e.g. dvl=1000") from None
 
 
 def _angles(value: str) -> tuple[float, float, float]:

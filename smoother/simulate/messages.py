@@ -152,9 +152,7 @@ class MessageFactory:
         else:
             self._imu_orientation_cov[0] = -1.0
         self._gyro_cov = np.diag(np.full(3, (s.imu.gyro_sigma * self._gyro_per_si) ** 2)).ravel()
-        self._accel_cov = np.diag(
-            np.full(3, (s.imu.accel_sigma * self._accel_per_si) ** 2)
-        ).ravel()
+        self._accel_cov = np.diag(np.full(3, (s.imu.accel_sigma * self._accel_per_si) ** 2)).ravel()
         self._mag_cov = np.diag(np.full(3, mag.noise_sigma**2)).ravel()
         twist_cov = np.zeros((6, 6))
         twist_cov[:3, :3] = np.eye(3) * dvl.noise_sigma**2

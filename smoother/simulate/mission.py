@@ -164,7 +164,9 @@ class MissionRun:
         thruster_delay_ns = round(delays.thrusters * 1e9)
         sensors = base.sensors
         if self.quirks.state_true_mounting and self.quirks.dvl_rotated:
-            true_mounting = Mounting(dvl_spec.mounting.R_b_s @ R_dvl_rotation, dvl_spec.mounting.t_b_s)
+            true_mounting = Mounting(
+                dvl_spec.mounting.R_b_s @ R_dvl_rotation, dvl_spec.mounting.t_b_s
+            )
             sensors = replace(sensors, dvl=replace(dvl_spec, mounting=true_mounting))
         self.config = Config(
             vehicle=base.vehicle,
@@ -266,9 +268,7 @@ class MissionRun:
             "quirks": self.quirks.to_json(),
             "dvl": {
                 "message": self.dvl_message.value,
-                "true_mounting_rpy_deg": np.rad2deg(
-                    R_to_rpy(s.dvl_truth_mounting.R_b_s)
-                ).tolist(),
+                "true_mounting_rpy_deg": np.rad2deg(R_to_rpy(s.dvl_truth_mounting.R_b_s)).tolist(),
                 "scale_error": s.dvl_scale_error,
                 "misalignment_rpy_deg": np.rad2deg(s.dvl_misalignment_rpy).tolist(),
                 "outage_segments_s": [list(seg) for seg in self.outages_s],

@@ -105,7 +105,7 @@ NO_QUIRKS = Quirks()
 
 
 def checked_quirks(quirks: Quirks) -> Quirks:
-    """``quirks`` if every value is one the simulator can write; ScenarioError naming the bad one."""
+    """``quirks`` if the simulator can write every value; else ScenarioError naming the bad one."""
     from smoother.config.topics import IMU_UNITS
     from smoother.config.units import UNITS, Quantity
 

@@ -43,7 +43,7 @@ def test_suggestion_for_a_mission_with_a_camera_and_a_second_imu(tmp_path):
     text = result.suggested_toml
     section = _section(text)
     assert section["imu"]["topic"] == "/imu/data"
-    assert "other candidates: /xsens/imu (sensor_msgs/msg/Imu, 20 messages)" in text
+    assert "other candidates: /xsens/imu (sensor_msgs/msg/Imu, 20 messages; name has imu" in text
     assert section["dvl"]["topic"] == "/dvl/twist"
     assert section["depth"] == {
         "topic": "/pressure",

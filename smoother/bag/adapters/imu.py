@@ -84,7 +84,9 @@ class ImuAdapter(Adapter):
             omega_imu=to_frd(omega, self.spec.convention),
         )
 
-    def _check_gyro_unit(self, t_ns: Int64Array, omega: FloatArray, orientation: FloatArray) -> None:
+    def _check_gyro_unit(
+        self, t_ns: Int64Array, omega: FloatArray, orientation: FloatArray
+    ) -> None:
         """The gyro against the message orientation, where the driver provides one."""
         provided = orientation[:, 4] != -1.0
         if np.count_nonzero(provided) * 2 <= len(t_ns):
@@ -102,4 +104,3 @@ class ImuAdapter(Adapter):
         report_gyro_unit(
             fit, configured, self.findings, topic=self.spec.topic, reference="its orientation"
         )
-
