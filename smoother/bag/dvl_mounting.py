@@ -494,21 +494,25 @@ def report_mounting(
     In between: a misalignment (keep) with the fitted angles to set.
     """
     if fit is None:
-        findings.add(
-            Check.DVL_MOUNTING,
-            Decision.KEEP,
+        message, decision, count = (
             f"topic {topic}: too few DVL reports over IMU data to fit the DVL mounting",
-            role=Role.DVL.value,
-            topic=topic,
+            Decision.KEEP,
+            0,
         )
-        return
+    else:
+        message, decision = _judged(fit, configured, topic)
+        count = fit.samples
+    findings.add(
+        Check.DVL_MOUNTING, decision, message, role=Role.DVL.value, topic=topic, count=count
+    )
+
+
+def _judged(fit: MountingFit, configured: Mounting, topic: str) -> tuple[str, Decision]:
+    """The finding's message and decision for ``fit`` against ``configured``."""
     sigma = ", ".join(f"{s:.2g}" if np.isfinite(s) else "not determined" for s in fit.sigma_deg)
     apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
-    proposal = proposed_rotation(fit, configured.R_b_s)
-    rpy = rpy_deg_of(proposal)
+    rpy = rpy_deg_of(proposed_rotation(fit, configured.R_b_s))
     t_b = ", ".join(f"{v:g}" for v in configured.t_b_s)
-    fix = f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"
-    determined = bool(np.all(np.isfinite(fit.sigma_deg)))
     what = (
         f"topic {topic}: the DVL's rotation fitted from IMU and DVL (rpy "
         f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg; "
@@ -518,22 +522,8 @@ def report_mounting(
     )
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else 1.0)
+    determined = finite.size == 3
     if apart <= tolerance or (not determined and apart <= FAIL_DEG):
-        findings.add(
-            Check.DVL_MOUNTING,
-            Decision.KEEP,
-            f"{what}: agrees",
-            role=Role.DVL.value,
-            topic=topic,
-            count=fit.samples,
-        )
-        return
-    decision = Decision.FAIL if apart > FAIL_DEG else Decision.KEEP
-    findings.add(
-        Check.DVL_MOUNTING,
-        decision,
-        f"{what}: {fix}",
-        role=Role.DVL.value,
-        topic=topic,
-        count=fit.samples,
-    )
+        return f"{what}: agrees", Decision.KEEP
+    fix = f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"
+    return f"{what}: {fix}", Decision.FAIL if apart > FAIL_DEG else Decision.KEEP

@@ -240,7 +240,7 @@ def test_imu_plausibility(tmp_path, maker):
         acc = in_g[i].msg.linear_acceleration
         acc.x, acc.y, acc.z = acc.x / 9.81, acc.y / 9.81, acc.z / 9.81
     with pytest.raises(
-        BagError, match='is 1 m/s\\^2 read as m/s\\^2, not gravity .*: set accel_unit = "g"'
+        BagError, match=r'is 1 m/s\^2 read as m/s\^2, not gravity .*: set accel_unit = "g"'
     ):
         _read(tmp_path / "g", in_g)
 
