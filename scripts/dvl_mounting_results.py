@@ -42,7 +42,7 @@ def main() -> None:
     args = parser.parse_args()
     print(
         "| scenario | DVL rotation | true rpy deg | fitted rpy deg | error deg "
-        "| sigma x, y, z deg | fit s |"
+        "| sigma x, y, z deg | inspect s |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for scenario in SCENARIOS:
