@@ -18,6 +18,8 @@ FloatArray = NDArray[np.float64]
 
 #: FRD body vectors to FLU body vectors (and back: the matrix is its own inverse).
 R_FLU_FRD: FloatArray = np.diag([1.0, -1.0, -1.0])
+#: ENU vectors to NED vectors (and back: the matrix is its own inverse).
+R_NED_ENU: FloatArray = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
 
 def skew(a: FloatArray) -> FloatArray:
@@ -112,6 +114,28 @@ def R_to_rpy(R: FloatArray) -> FloatArray:
     pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
     yaw = np.arctan2(R[1, 0], R[0, 0])
     return np.array([roll, pitch, yaw])
+
+
+def so3_exp(phi: FloatArray) -> FloatArray:
+    """Rodrigues' formula: the rotation ``exp(S(phi))`` of a rotation vector (radians)."""
+    angle = float(np.linalg.norm(phi))
+    K = skew(phi)
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    a = float(np.sin(angle) / angle)
+    b = float((1.0 - np.cos(angle)) / angle**2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def so3_log(R: FloatArray) -> FloatArray:
+    """Rotation vector (radians) of a rotation matrix; inverse of :func:`so3_exp`."""
+    q = R_to_quat_wxyz(R)
+    s = float(np.linalg.norm(q[1:]))
+    if s < 1e-12:
+        return 2.0 * q[1:]
+    angle = 2.0 * float(np.arctan2(s, q[0]))
+    result: FloatArray = (angle / s) * q[1:]
+    return result
 
 
 def wrap_angle(angle: FloatArray | float) -> FloatArray | float:

@@ -11,16 +11,22 @@ result.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from smoother.bag.adapters import Conversion
-from smoother.bag.findings import ValidationReport
+from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
+from smoother.bag.findings import Finding, Findings, ValidationReport
+from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
+from smoother.bag.probe import topic_probe
 from smoother.bag.reader import open_bags
 from smoother.bag.suggest import suggest_topics, suggestion_toml
-from smoother.config.model import Config, TopicSpec
+from smoother.bag.validation import Stream
+from smoother.config.model import Config, Mounting, TopicSpec
+from smoother.roles import Role
+from smoother.streams import DvlSamples, ImuSamples
 
 
 @dataclass(frozen=True)
@@ -50,7 +56,9 @@ class InspectionResult:
 
     ``mapping``: the roles read (from the config, or detected: ``mapping_from``
     says which); ``report``: their validation; ``suggested_toml``: the detected
-    ``[topics]`` section as TOML text.
+    ``[topics]`` section as TOML text; ``passed_over``: per role, the other
+    candidate topics detection saw and why it did not choose them;
+    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL).
     """
 
     paths: tuple[Path, ...]
@@ -63,6 +71,8 @@ class InspectionResult:
     mapping_from: str
     report: ValidationReport
     suggested_toml: str
+    passed_over: dict[str, list[str]] = field(default_factory=dict)
+    dvl_mounting: MountingFit | None = None
 
     @property
     def duration_s(self) -> float:
@@ -89,6 +99,8 @@ class InspectionResult:
             "topics": [t.to_json() for t in self.topics],
             "validation": self.report.to_json(),
             "suggested_toml": self.suggested_toml,
+            "passed_over": self.passed_over,
+            "dvl_mounting": None if self.dvl_mounting is None else self.dvl_mounting.to_json(),
         }
 
 
@@ -101,13 +113,21 @@ def inspect_bags(
     with open_bags(bag_paths, msg_dir=msg_dir) as bags:
         infos = bags.topics()
         suggestion = suggest_topics(
-            infos, source=bags.label, thruster_count=conversion.thruster_count
+            infos,
+            source=bags.label,
+            thruster_count=conversion.thruster_count,
+            probe=topic_probe(bags, conversion),
         )
         if config is not None and config.topics:
             mapping, mapping_from = dict(config.topics), "config"
         else:
             mapping, mapping_from = suggestion.topics, "detected"
-        report = ingest(bags, mapping, conversion).report
+        ingested = ingest(bags, mapping, conversion)
+        report = ingested.report.with_findings(
+            check_gyro_against_field(ingested.streams, mapping, conversion)
+        )
+        fit, mounting_findings = _mounting(ingested.streams, mapping, report, config)
+        report = report.with_findings(mounting_findings)
         roles = {name: role for role, spec in mapping.items() for name in _topic_names(spec)}
         duration_s = max(0, bags.end_ns - bags.start_ns) * 1e-9
         topics = tuple(
@@ -131,7 +151,36 @@ def inspect_bags(
             mapping_from=mapping_from,
             report=report,
             suggested_toml=suggestion_toml(suggestion),
+            passed_over=suggestion.passed_over,
+            dvl_mounting=fit,
         )
+
+
+def _mounting(
+    streams: dict[str, Stream],
+    mapping: dict[str, TopicSpec],
+    report: ValidationReport,
+    config: Config | None,
+) -> tuple[MountingFit | None, tuple[Finding, ...]]:
+    """The DVL mounting fitted from the data, and its finding against the configured one."""
+    imu, dvl = streams.get(Role.IMU.value), streams.get(Role.DVL.value)
+    if not isinstance(imu, ImuSamples) or not isinstance(dvl, DvlSamples):
+        return None, ()
+    if any(f.role == Role.IMU.value for f in report.failures):
+        return None, ()  # an IMU in the wrong unit or convention cannot be fitted with
+    sensors = config.sensors if config is not None else None
+    imu_mounting = sensors.imu.mounting if sensors is not None else Mounting()
+    dvl_mounting = sensors.dvl.mounting if sensors is not None and sensors.dvl else Mounting()
+    fit = fit_dvl_mounting(
+        imu,
+        dvl,
+        R_b_imu=imu_mounting.R_b_s,
+        t_b_imu=imu_mounting.t_b_s,
+        t_b_dvl=dvl_mounting.t_b_s,
+    )
+    findings = Findings()
+    report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
+    return fit, tuple(findings.items)
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:
