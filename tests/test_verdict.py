@@ -65,16 +65,21 @@ def test_gyro_in_degrees_fails_naming_the_unit(sample) -> None:
     assert verdict.checks["depth_scale"] is None  # attitude not trusted: no depth unit guess
 
 
-def test_dvl_pitched_90_degrees_fails_naming_the_mounting(sample) -> None:
+@pytest.mark.parametrize(
+    ("rpy_deg", "proposed"),
+    [((0.0, 90.0, 0.0), "rpy_deg = [0.0, 90.0, 45.0]"), ((0.0, 0.0, 180.0), "[0.0, 0.0, -135.0]")],
+)
+def test_dvl_mounted_otherwise_fails_naming_the_mounting(sample, rpy_deg, proposed: str) -> None:
+    """The DVL really sits rotated by ``rpy_deg`` from its configured mounting (rpy 0, 0, 45)."""
     data, config = sample
-    R_extra = rpy_to_R(0.0, np.pi / 2, 0.0)
+    R_extra = rpy_to_R(*np.radians(rpy_deg))
     assert data.dvl is not None
-    pitched = dataclasses.replace(data.dvl, v_dvl=data.dvl.v_dvl @ R_extra)
-    verdict = _verdict(dataclasses.replace(data, dvl=pitched), config, "isam2")
+    rotated = dataclasses.replace(data.dvl, v_dvl=data.dvl.v_dvl @ R_extra)
+    verdict = _verdict(dataclasses.replace(data, dvl=rotated), config, "isam2")
     assert verdict.status is Status.FAILED
-    rejected = [r for r in verdict.reasons if r.check == "dvl_rejected"]
-    assert rejected and "mounting" in rejected[0].cause
-    assert verdict.checks["dvl_rejected"] > 0.5
+    mounting = [r for r in verdict.reasons if r.check == "dvl_mounting"]
+    assert mounting and proposed in mounting[0].cause, [r.line() for r in verdict.reasons]
+    assert verdict.checks["dvl_mounting_deg"] == pytest.approx(max(map(abs, rpy_deg)), abs=2.0)
 
 
 def test_kpa_read_as_pa_is_suspect(sample) -> None:

@@ -511,8 +511,6 @@ def _judged(fit: MountingFit, configured: Mounting, topic: str) -> tuple[str, De
     """The finding's message and decision for ``fit`` against ``configured``."""
     sigma = ", ".join(f"{s:.2g}" if np.isfinite(s) else "not determined" for s in fit.sigma_deg)
     apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
-    rpy = rpy_deg_of(proposed_rotation(fit, configured.R_b_s))
-    t_b = ", ".join(f"{v:g}" for v in configured.t_b_s)
     what = (
         f"topic {topic}: the DVL's rotation fitted from IMU and DVL (rpy "
         f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg; "
@@ -525,5 +523,14 @@ def _judged(fit: MountingFit, configured: Mounting, topic: str) -> tuple[str, De
     determined = finite.size == 3
     if apart <= tolerance or (not determined and apart <= FAIL_DEG):
         return f"{what}: agrees", Decision.KEEP
-    fix = f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"
-    return f"{what}: {fix}", Decision.FAIL if apart > FAIL_DEG else Decision.KEEP
+    return f"{what}: {mounting_fix(fit, configured)}", (
+        Decision.FAIL if apart > FAIL_DEG else Decision.KEEP
+    )
+
+
+def mounting_fix(fit: MountingFit, configured: Mounting) -> str:
+    """``set mounting = { rpy_deg = [...], t_b = [...] } in [sensors.dvl]``: the proposed
+    rotation (:func:`proposed_rotation`) with the configured lever arm."""
+    rpy = rpy_deg_of(proposed_rotation(fit, configured.R_b_s))
+    t_b = ", ".join(f"{v:g}" for v in configured.t_b_s)
+    return f"set mounting = {{ rpy_deg = {_angles(rpy)}, t_b = [{t_b}] }} in [sensors.dvl]"

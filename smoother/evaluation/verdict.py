@@ -29,6 +29,16 @@ only where its inputs were used:
   velocity (rotated into NED with the estimated attitude) integrated over the
   same 10 s windows, fitted as a scale; far from 1 is a pressure unit error
   (the fix names the unit that brings it to 1).
+- ``dvl_boresight_deg``, ``<axis>_thrust_scale``: where the estimator calibrates them
+  (the smoother's ``calibration``), a DVL boresight beyond 3 times its prior sigma
+  (the mounting is off by more than a misalignment) and a hydrodynamic model whose
+  thrust or drag scale came out not positive (failed) or outside
+  ``[1/MODEL_SCALE_SUSPECT, MODEL_SCALE_SUSPECT]`` (suspect).
+- ``dvl_mounting_deg``: only when a DVL check above is not ``ok`` (it costs about
+  6 ms per second of mission), the DVL's rotation fitted from the IMU and the DVL
+  alone (:func:`smoother.bag.dvl_mounting.fit_dvl_mounting`) against the configured
+  one; further than ``FAIL_DEG`` failed, beyond its own 3 sigma suspect, with the
+  mounting to set.
 - ``depth_residual_m``: median ``|depth - (p_n_z + (R_nb t_b_depth)_z)|``; and
   ``depth_max_m``: a whole mission within :data:`SHALLOW_M` of the surface is suspect
   (kPa or bar read as Pa), unless the vehicle really stayed at the surface.
@@ -47,10 +57,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.bag.dvl_mounting import (
+    FAIL_DEG,
+    fit_dvl_mounting,
+    mounting_fix,
+    rotation_error_deg,
+)
 from smoother.config.model import Config
 from smoother.config.units import Quantity, unit_factor
 from smoother.estimate import Estimate, EstimatorOptions, InnovationLog, InnovationStatus
 from smoother.quaternions import to_rotation_matrices
+from smoother.rotations import rpy_to_R, so3_log
 from smoother.streams import SensorData
 
 FloatArray = NDArray[np.float64]
@@ -64,6 +81,8 @@ HEADING_SCALE_FAILED = 0.25  # |k - 1|
 DEPTH_SCALE_FAILED = 0.5  # |k - 1|
 DEPTH_RESIDUAL_SUSPECT_M = 0.5
 DEPTH_RESIDUAL_FAILED_M = 2.0
+BORESIGHT_PRIOR_SIGMAS = 3.0
+MODEL_SCALE_SUSPECT = 2.0
 SHALLOW_M = 0.3  # a whole mission within this of the surface: the pressure unit?
 
 _WINDOW_NS = 10_000_000_000
@@ -73,6 +92,10 @@ _MOVING_M_S = 0.1
 _HALF_SPAN_NS = 500_000_000
 _DEG_PER_RAD = math.degrees(1.0)
 _NIS_SENSORS = {"dvl": "DVL", "mag": "magnetometer", "depth": "depth sensor"}
+#: Checks whose failure makes the DVL's mounting worth fitting from the data.
+_DVL_CHECKS = frozenset(
+    {"dvl_rejected", "dvl_nis", "speed_ratio", "dvl_boresight", "surge_model", "sway_model"}
+)
 
 
 class Status(StrEnum):
@@ -147,6 +170,9 @@ def judge(
             reasons += _nis(sensor, log, checks, paper_mode=estimate.summary.get("mode") == "paper")
     if dvl_fused:
         reasons += _speed(estimate, data, options, checks)
+    reasons += _calibration(estimate.summary.get("calibration"), checks)
+    if any(r.check in _DVL_CHECKS for r in reasons):
+        reasons += _mounting(data, config, checks)
     attitude_trusted = True
     if mag_fused:
         heading = _heading(data, config, checks)
@@ -212,6 +238,71 @@ def _nis(
     return [Reason(f"{sensor}_nis", Status.SUSPECT, finding, cause)]
 
 
+def _calibration(calibration: Any, checks: dict[str, float | None]) -> list[Reason]:
+    """The estimator's own calibration (the smoother's): DVL boresight and model scales."""
+    if not isinstance(calibration, Mapping):
+        return []
+    reasons: list[Reason] = []
+    boresight = calibration.get("dvl_boresight")
+    if isinstance(boresight, Mapping):
+        angle = math.degrees(float(np.linalg.norm(_rotation_vector(boresight["rpy_deg"]))))
+        checks["dvl_boresight_deg"] = angle
+        limit = BORESIGHT_PRIOR_SIGMAS * float(boresight["prior_sigma_deg"])
+        if angle > limit:
+            finding = (
+                f"the DVL boresight estimated online is {angle:.1f} deg (prior "
+                f"{boresight['prior_sigma_deg']:.1f} deg): more than a misalignment"
+            )
+            cause = "the configured DVL mounting is wrong (see dvl_mounting, or `hydronav inspect`)"
+            reasons.append(Reason("dvl_boresight", Status.FAILED, finding, cause))
+    for axis in ("surge", "sway"):
+        model = calibration.get(f"{axis}_model")
+        if not isinstance(model, Mapping):
+            continue
+        thrust, drag = float(model["thrust_scale"]), float(model["drag_scale"])
+        checks[f"{axis}_thrust_scale"] = thrust
+        if thrust > 0 and drag > 0 and max(thrust, 1 / thrust) <= MODEL_SCALE_SUSPECT:
+            continue
+        status = Status.FAILED if thrust <= 0 or drag <= 0 else Status.SUSPECT
+        finding = (
+            f"the {axis} model's thrust scale came out {thrust:.2f} and its drag scale "
+            f"{drag:.2f} (identified model: 1)"
+        )
+        cause = (
+            "the DVL's mounting (a yaw of 180 deg reverses the speed), the thrusters' "
+            "directions or input units in [vehicle], or a vehicle model far from this one"
+        )
+        reasons.append(Reason(f"{axis}_model", status, finding, cause))
+    return reasons
+
+
+def _rotation_vector(rpy_deg: Any) -> FloatArray:
+    R = rpy_to_R(*np.radians(np.asarray(rpy_deg, dtype=np.float64)))
+    return so3_log(R)
+
+
+def _mounting(data: SensorData, config: Config, checks: dict[str, float | None]) -> list[Reason]:
+    """The DVL's rotation fitted from the IMU and the DVL against the configured one."""
+    spec = config.sensors.dvl
+    if data.dvl is None or spec is None:
+        return []
+    imu = config.sensors.imu.mounting
+    fit = fit_dvl_mounting(
+        data.imu, data.dvl, R_b_imu=imu.R_b_s, t_b_imu=imu.t_b_s, t_b_dvl=spec.mounting.t_b_s
+    )
+    if fit is None:
+        return []
+    apart = rotation_error_deg(spec.mounting.R_b_s, fit.R_b_dvl)
+    checks["dvl_mounting_deg"] = apart
+    finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
+    tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else FAIL_DEG)
+    if apart <= tolerance:
+        return []
+    status = Status.FAILED if apart > FAIL_DEG else Status.SUSPECT
+    finding = f"the DVL's rotation fitted from IMU and DVL is {apart:.1f} deg from the configured"
+    return [Reason("dvl_mounting", status, finding, mounting_fix(fit, spec.mounting))]
+
+
 def _interp_rows(t_ns: NDArray[np.int64], t_ref: NDArray[np.int64], rows: FloatArray) -> FloatArray:
     x = (t_ns - t_ref[0]).astype(np.float64)
     xp = (t_ref - t_ref[0]).astype(np.float64)
@@ -253,7 +344,7 @@ def _speed(
         f"({np.mean(speed_track):.2f} against {np.mean(speed_dvl[use]):.2f} m/s)"
     )
     cause = (
-        "the estimate does not follow its DVL: a gyro or accelerometer unit (see the heading "
+        "the estimate does not follow its DVL: a gyro or accelerometer unit (see the gyro "
         "check), the DVL's mounting, or DVL reports rejected"
     )
     return [Reason("speed_ratio", status, finding, cause)]

@@ -285,6 +285,7 @@ def _calibration(
         out["dvl_boresight"] = {
             "rpy_deg": np.degrees(values.atRot3(DVL_BORESIGHT_KEY).rpy()).tolist(),
             "sigma_deg": [math.degrees(_sigma(cov, i)) for i in range(3)],
+            "prior_sigma_deg": math.degrees(builder.options.dvl_boresight_prior_sigma),
             "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
         }
     last = KeyframeKeys.at(len(builder.schedule) - 1)
