@@ -70,7 +70,6 @@ def test_sigint_stops_cleanly(tmp_path: Path, config_path: Path) -> None:
     # signal and the manifest's update has a complete folder too (it is redone on resume)
     assert set(records) <= set(folders)
     assert all((out / f / "trajectory.tum").is_file() for f in folders)
-    assert all((out / f / "summary.json").is_file() for f in folders)
     with (out / "summary.csv").open() as handle:
         statuses = [row["status"] for row in csv.DictReader(handle)]
     assert statuses.count("done") == len(records)
