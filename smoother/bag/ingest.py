@@ -32,7 +32,7 @@ from smoother.bag.decoders import (
     has_header,
 )
 from smoother.bag.findings import Check, Decision, Findings, TopicStats, ValidationReport
-from smoother.bag.reader import ROSBAGS_ERRORS, BagSet
+from smoother.bag.reader import DAMAGE_ERRORS, BagSet, describe_damage
 from smoother.bag.selective import selected_messages
 from smoother.bag.timebase import Timing, resolve_time
 from smoother.bag.validation import (
@@ -54,7 +54,7 @@ from smoother.streams import DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 ProgressCallback = Callable[[int, int], None]
 #: Messages between two progress callbacks.
 PROGRESS_EVERY = 8192
-_READ_ERRORS: tuple[type[Exception], ...] = (*ROSBAGS_ERRORS, OSError)
+_READ_ERRORS: tuple[type[Exception], ...] = (*DAMAGE_ERRORS, OSError)
 
 
 @dataclass(frozen=True)
@@ -273,8 +273,8 @@ def _read(bags: BagSet, plans: list[_TopicPlan], progress: ProgressCallback | No
                 progress(done, total)
     except _READ_ERRORS as err:
         raise BagError(
-            f"{bags.label}: reading stopped after {done} of {total} messages: {err}: the bag is "
-            "damaged or truncated; re-index or recover it"
+            f"{bags.label}: reading stopped after {done} of {total} messages: "
+            f"{describe_damage(err)}"
         ) from err
     except (struct.error, IndexError, ValueError, TypeError, UnicodeDecodeError) as err:
         raise BagError(

@@ -14,21 +14,25 @@ store after opening.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import apsw
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import Connection, Nodetype
 from rosbags.interfaces.typing import Typesdict
 from rosbags.rosbag1 import ReaderError as Ros1ReaderError
 from rosbags.rosbag2 import ReaderError as Ros2ReaderError
+from rosbags.rosbag2 import storage_mcap
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from smoother.bag.framing import check_framing
 from smoother.errors import BagError
 
 #: Errors rosbags raises for unreadable or damaged input.
@@ -39,8 +43,24 @@ ROSBAGS_ERRORS: tuple[type[Exception], ...] = (
     SerdeError,
     TypesysError,
 )
-#: Errors opening a bag can raise (rosbags' own, file system, malformed metadata).
-_OPEN_ERRORS: tuple[type[Exception], ...] = (*ROSBAGS_ERRORS, OSError, KeyError, ValueError)
+#: Errors the libraries under rosbags raise on damaged bytes: sqlite3 (apsw), zstd, and
+#: rosbags' own parsers where a damaged field breaks an assumption (an assert, a length
+#: that does not fit an index, a string that is not UTF-8, a record cut short).
+DAMAGE_ERRORS: tuple[type[Exception], ...] = (
+    *ROSBAGS_ERRORS,
+    apsw.Error,
+    getattr(storage_mcap.zstd, "ZstdError"),  # noqa: B009 (untyped module)
+    AssertionError,
+    OverflowError,
+    MemoryError,
+    struct.error,
+    IndexError,
+    UnicodeDecodeError,
+)
+#: Characters of a library's error text quoted in a message.
+_MAX_DETAIL = 160
+#: Errors opening a bag can raise (the above, file system, malformed metadata).
+_OPEN_ERRORS: tuple[type[Exception], ...] = (*DAMAGE_ERRORS, OSError, KeyError, ValueError)
 
 
 @dataclass(frozen=True)
@@ -188,6 +208,8 @@ def _checked_path(path: Path) -> Path:
 
 def _open_reader(paths: tuple[Path, ...]) -> AnyReader:
     default_store = get_typestore(Stores.ROS2_HUMBLE)
+    for path in paths:
+        check_framing(path)
     try:
         reader = AnyReader(list(paths), default_typestore=default_store)
         reader.open()
@@ -213,6 +235,11 @@ def _explain(err: Exception) -> str:
     text = " ".join(str(a) for a in err.args) or type(err).__name__
     text = " ".join(text.split())
     lowered = text.lower()
+    if "database files are missing" in lowered:
+        return (
+            f"the bag folder lists storage files that are not there ({text}): copy the whole "
+            "bag folder, or fix relative_file_paths in metadata.yaml"
+        )
     if "magic" in lowered and "end" in lowered:
         return (
             f"the mcap file is truncated ({text}): the recording was interrupted; "
@@ -225,7 +252,7 @@ def _explain(err: Exception) -> str:
             f"the bag is truncated or its index is damaged ({text}): "
             "re-index it with `rosbag reindex` and retry"
         )
-    if "malformed" in lowered or "database" in lowered:
+    if isinstance(err, apsw.Error) or "malformed" in lowered or "database" in lowered:
         return f"the sqlite3 database is damaged ({text}): use another copy of the bag"
     if isinstance(err, KeyError) and err.args == ("unknown",):
         return (
@@ -243,7 +270,27 @@ def _explain(err: Exception) -> str:
             f"unsupported bag metadata (key {text}): the bag was written by a recorder "
             "this rosbags version cannot read"
         )
+    if isinstance(err, DAMAGE_ERRORS):
+        return describe_damage(err)
     return f"cannot read the bag: {text}"
+
+
+def describe_damage(err: BaseException) -> str:
+    """What a damage error (:data:`DAMAGE_ERRORS`) says about the bytes, and the fix."""
+    text = " ".join(" ".join(str(a) for a in err.args).split())
+    if len(text) > _MAX_DETAIL:
+        text = text[: _MAX_DETAIL - 3] + "..."
+    what = {
+        "ZstdError": "a zstd-compressed chunk is corrupt",
+        "CorruptError": "the sqlite3 database is damaged",
+        "MemoryError": "a record claims more memory than the machine has",
+        "OverflowError": "a record length or count is out of range",
+        "AssertionError": "a record's header does not hold what its type requires",
+    }.get(type(err).__name__, "a record is damaged")
+    if isinstance(err, apsw.Error):
+        what = "the sqlite3 database is damaged"
+    detail = f"{type(err).__name__}: {text}" if text else type(err).__name__
+    return f"{what} ({detail}): the file is damaged; use another copy of the bag"
 
 
 def load_msg_dir(msg_dir: Path) -> Typesdict:

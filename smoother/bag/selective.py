@@ -14,6 +14,12 @@ indexes, already parsed by rosbags when the bag was opened:
 - compressed chunks (ROS 1 bz2/lz4, MCAP zstd/lz4) are decompressed once each
   (unavoidable) and only the selected records are sliced out of them.
 
+Every record read through an index is checked against it: the record must be a
+message that fits in its chunk, and its own log time must equal the index's (a
+damaged index entry would otherwise move a message by days); a mismatch, like a
+chunk that does not decompress, raises :class:`~smoother.errors.BagError`
+naming the file and the chunk.
+
 Messages come out in log-time order over all files, as rosbags' own
 ``AnyReader.messages`` gives them. Storages without such indexes (ROS 2 sqlite3,
 whose query already skips other topics cheaply; unchunked MCAP) are read by
@@ -46,7 +52,8 @@ from rosbags.rosbag1.reader import decompressors as ros1_decompressors
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.rosbag2.storage_mcap import decompress as mcap_decompress
 
-from smoother.bag.reader import BagSet
+from smoother.bag.reader import DAMAGE_ERRORS, BagSet, describe_damage
+from smoother.errors import BagError
 
 Int64Array = NDArray[np.int64]
 Buffer = bytes | memoryview
@@ -56,6 +63,9 @@ _U64 = struct.Struct("<Q")
 _MCAP_INDEX_HEAD = struct.Struct("<BQHI")  # op, length, channel id, records length
 _MCAP_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # op, length, channel, sequence, log, publish
 _ROS1_OP_MESSAGE = b"op=\x02"
+_ROS1_TIME = struct.Struct("<II")  # the message header's time field: sec, nsec
+#: Errors of decompressing a damaged chunk (lz4 raises RuntimeError, bz2 OSError).
+_DECOMPRESS_ERRORS: tuple[type[Exception], ...] = (*DAMAGE_ERRORS, RuntimeError, OSError)
 #: Decompressed chunks kept per file (chunks are read in time order; a few cover overlaps).
 _CHUNK_CACHE = 4
 
@@ -69,7 +79,7 @@ class _Source:
     offset: Int64Array
     connection: list[Connection]
     connection_index: Int64Array
-    read: Callable[[int, int], bytes]
+    read: Callable[[int, int, int], bytes]
 
 
 def selected_messages(
@@ -122,14 +132,18 @@ def _merged(sources: list[_Source]) -> Iterator[tuple[Connection, int, bytes]]:
         log[order].tolist(),
         strict=True,
     ):
-        yield connections[f][k], t, readers[f](c, o)
+        yield connections[f][k], t, readers[f](c, o, t)
 
 
 class _ChunkCache:
-    """Chunk payloads by key: a memory-mapped view, or a decompressed copy (a few kept)."""
+    """Chunk payloads by key: a memory-mapped view, or a decompressed copy (a few kept).
 
-    def __init__(self, load: Callable[[int], Buffer]) -> None:
+    ``where(key)`` names a chunk in messages (file and byte offset).
+    """
+
+    def __init__(self, load: Callable[[int], Buffer], where: Callable[[int], str]) -> None:
         self._load = load
+        self.where = where
         self._chunks: OrderedDict[int, Buffer] = OrderedDict()
         self._last_key = -1
         self._last: Buffer = b""
@@ -139,7 +153,10 @@ class _ChunkCache:
             return self._last
         chunk = self._chunks.get(key)
         if chunk is None:
-            chunk = self._load(key)
+            try:
+                chunk = self._load(key)
+            except _DECOMPRESS_ERRORS as err:
+                raise BagError(f"{self.where(key)}: {describe_damage(err)}") from err
             self._chunks[key] = chunk
             if len(self._chunks) > _CHUNK_CACHE:
                 self._chunks.popitem(last=False)
@@ -181,18 +198,29 @@ def _ros1_source(reader: Ros1Reader, connections: list[Connection]) -> _Source |
             return view
         return bytes(info.decompressor(bytes(view)))
 
-    cache = _ChunkCache(load)
+    cache = _ChunkCache(load, lambda pos: f"{reader.path}: the chunk at byte {pos}")
 
-    def read(chunk_pos: int, offset: int) -> bytes:
+    def read(chunk_pos: int, offset: int, log_ns: int) -> bytes:
         data = cache.get(chunk_pos)
-        while True:
-            (header_len,) = _U32.unpack_from(data, offset)
-            header = bytes(data[offset + 4 : offset + 4 + header_len])
-            body = offset + 4 + header_len
-            (data_len,) = _U32.unpack_from(data, body)
-            if _ROS1_OP_MESSAGE in header:
-                return bytes(data[body + 4 : body + 4 + data_len])
-            offset = body + 4 + data_len  # a connection record precedes the message
+        try:
+            while True:
+                (header_len,) = _U32.unpack_from(data, offset)
+                header = bytes(data[offset + 4 : offset + 4 + header_len])
+                body = offset + 4 + header_len
+                (data_len,) = _U32.unpack_from(data, body)
+                if body + 4 + data_len > len(data):
+                    raise _IndexMismatch("the message runs past the end of its chunk")
+                if _ROS1_OP_MESSAGE in header:
+                    if _ros1_time(header) != log_ns:
+                        raise _IndexMismatch("its time differs from the index's")
+                    return bytes(data[body + 4 : body + 4 + data_len])
+                offset = body + 4 + data_len  # a connection record precedes the message
+        except (struct.error, _IndexMismatch) as err:
+            raise BagError(
+                f"{cache.where(chunk_pos)}: the message the index puts at offset {offset} "
+                f"does not match it ({err}): the file is damaged; re-index it with "
+                "`rosbag reindex` or use another copy"
+            ) from err
 
     return _Source(
         log_ns=entries[:, 0].copy(),
@@ -242,13 +270,28 @@ def _mcap_source(reader: McapReader, connections: list[Connection]) -> _Source |
         (crc,) = _U32.unpack_from(mapped, info.chunk_start_offset + 9 + 24)
         return mcap_decompress(bytes(view), info.compression, info.uncompressed_size, crc)
 
-    cache = _ChunkCache(load)
+    cache = _ChunkCache(
+        load, lambda k: f"{reader.path}: the chunk at byte {chunks[k].chunk_start_offset}"
+    )
 
-    def read(chunk_id: int, offset: int) -> bytes:
+    def read(chunk_id: int, offset: int, log_ns: int) -> bytes:
         data = cache.get(chunk_id)
-        op, length, *_ = _MCAP_MESSAGE_HEAD.unpack_from(data, offset)
-        if op != 0x05:
-            raise ValueError(f"MCAP message index points at record 0x{op:02x}, not a message")
+        try:
+            op, length, _, _, record_log_ns, _ = _MCAP_MESSAGE_HEAD.unpack_from(data, offset)
+            if op != 0x05:
+                raise _IndexMismatch(f"it is a record of op 0x{op:02x}, not a message")
+            if length < 22 or offset + 9 + length > len(data):
+                raise _IndexMismatch(f"its length {length} does not fit in the chunk")
+            if record_log_ns != log_ns:
+                raise _IndexMismatch(
+                    f"its log time {record_log_ns} differs from the index's {log_ns}"
+                )
+        except (struct.error, _IndexMismatch) as err:
+            raise BagError(
+                f"{cache.where(chunk_id)}: the message the index puts at offset {offset} "
+                f"does not match it ({err}): the file is damaged; use another copy or "
+                "recover it with `mcap recover`"
+            ) from err
         start = offset + _MCAP_MESSAGE_HEAD.size
         return bytes(data[start : start + length - 22])
 
@@ -261,3 +304,20 @@ def _mcap_source(reader: McapReader, connections: list[Connection]) -> _Source |
         connection_index=np.repeat(np.array(which, dtype=np.int64), repeats),
         read=read,
     )
+
+
+class _IndexMismatch(Exception):  # noqa: N818 (internal: always turned into a BagError)
+    """An indexed record is not what its index entry says."""
+
+
+def _ros1_time(header: bytes) -> int:
+    """The ``time`` field of a ROS 1 message record header, ns (-1 when absent)."""
+    at = 0
+    while at + 4 <= len(header):
+        (length,) = _U32.unpack_from(header, at)
+        name, _, value = header[at + 4 : at + 4 + length].partition(b"=")
+        if name == b"time" and len(value) == _ROS1_TIME.size:
+            sec, nsec = _ROS1_TIME.unpack(value)
+            return int(sec) * 1_000_000_000 + int(nsec)
+        at += 4 + length
+    return -1
