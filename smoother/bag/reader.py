@@ -49,7 +49,7 @@ ROSBAGS_ERRORS: tuple[type[Exception], ...] = (
 DAMAGE_ERRORS: tuple[type[Exception], ...] = (
     *ROSBAGS_ERRORS,
     apsw.Error,
-    getattr(storage_mcap.zstd, "ZstdError"),  # noqa: B009 (untyped module)
+    getattr(storage_mcap, "zstd").ZstdError,  # noqa: B009 (zstd is not re-exported)
     AssertionError,
     OverflowError,
     MemoryError,
