@@ -24,7 +24,6 @@ from rosbags.interfaces import Connection
 from smoother.bag.adapters import Adapter, Conversion, adapter_class, types_for_role
 from smoother.bag.adapters.float_stamped import merge_zero_order_hold
 from smoother.bag.decoders import (
-    Decoded,
     Decoder,
     FieldDecoder,
     FixedLayoutDecoder,
@@ -41,7 +40,7 @@ from smoother.bag.validation import (
     check_imu,
     check_mag,
     check_thrusters,
-    drop_implausible_depth,
+    drop_implausible,
     drop_non_finite,
     order,
     stream_stats,
@@ -216,17 +215,9 @@ def _plan_topic(
             f"pass --msg-dir DIR with DIR/{package}/msg/{msgtype.split('/')[-1]}.msg",
         )
         return None
+    # The count is the metadata's (a damaged metadata.yaml may say 0): emptiness is
+    # decided by what is read.
     messages = sum(c.msgcount for c in connections)
-    if messages == 0:
-        findings.add(
-            Check.EMPTY_TOPIC,
-            Decision.FAIL if role == Role.IMU else Decision.KEEP,
-            f"topic {topic} of [topics.{role}] has no messages"
-            + ("" if role == Role.IMU else f": the mission has no {role} data"),
-            role=role,
-            topic=topic,
-        )
-        return None
     adapter = adapter_type(spec, conversion, findings)
     return _TopicPlan(
         role=role,
@@ -296,8 +287,19 @@ def _process_role(
 ) -> tuple[Stream, TopicStats, float] | None:
     """The validated stream of one role, its statistics and its median latency."""
     parts: list[tuple[Stream, Timing]] = []
-    for plan in plans:
-        decoded: Decoded = plan.decoder.finish()
+    finished = [plan.decoder.finish() for plan in plans]
+    for plan, decoded in zip(plans, finished, strict=True):
+        if len(decoded) == 0:
+            findings.add(
+                Check.EMPTY_TOPIC,
+                Decision.FAIL if role is Role.IMU else Decision.KEEP,
+                f"topic {plan.topic} of [topics.{role.value}] has no messages"
+                + ("" if role is Role.IMU else f": the mission has no {role.value} data"),
+                role=role.value,
+                topic=plan.topic,
+            )
+            return None
+    for plan, decoded in zip(plans, finished, strict=True):
         timing = resolve_time(
             decoded,
             spec,
@@ -344,7 +346,7 @@ def _process_role(
         role=role.value,
         topic=label,
         msgtype=plans[0].msgtype,
-        messages=sum(p.messages for p in plans),
+        messages=sum(len(d) for d in finished),
         nominal_rate_hz=conversion.nominal_rate_hz.get(role.value),
         stamp=timing.stamp.value,
         latency_ns=timing.latency_ns,
@@ -362,14 +364,14 @@ def _validated(
     topic: str,
 ) -> Stream:
     if isinstance(stream, DvlSamples):
-        return check_dvl(stream, findings, topic=topic)
+        return check_dvl(stream, findings, conversion.limits, topic=topic)
     stream = drop_non_finite(stream, findings, role=role.value, topic=topic)
+    # The stream checks (wrong unit, convention) first: they name the fix, where the
+    # per-sample limits would drop every sample of a stream in the wrong unit.
     if isinstance(stream, ImuSamples):
         check_imu(stream, findings, conversion, topic=topic)
     elif isinstance(stream, MagSamples):
         check_mag(stream, findings, topic=topic, unit=spec.unit)
     elif isinstance(stream, ThrusterInputs):
         check_thrusters(stream, findings, conversion, topic=topic)
-    else:
-        stream = drop_implausible_depth(stream, findings, topic=topic)
-    return stream
+    return drop_implausible(stream, findings, conversion, topic=topic)

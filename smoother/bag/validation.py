@@ -8,16 +8,21 @@ conversion, in this order:
    with different values keeps the first (drop).
 2. non-finite values: IMU, magnetometer, depth and thruster samples with NaN
    or Inf are dropped; DVL reports are flagged invalid and kept.
-3. DVL sentinels: a component equal to +-32.768 (lost track), an exact
-   (0, 0, 0) velocity (drivers after losing bottom lock), a speed above
-   :data:`MAX_DVL_SPEED`: flagged invalid.
-4. plausibility: an IMU whose median specific force is not gravity (wrong
-   unit) or points up in the body (wrong convention or mounting) fails; an
-   axis repeatedly at its extreme value is reported saturated (keep); a
-   magnetometer whose median field is not geomagnetic fails with the unit that
-   fits; depth samples outside the possible range are dropped; thruster
-   inputs outside the vehicle's range are reported (keep).
-5. statistics and gaps longer than :data:`GAP_PERIODS` nominal periods (keep).
+3. physical limits (``[limits]``, :mod:`smoother.config.limits`): IMU,
+   magnetometer, depth and thruster samples with a value no working sensor
+   gives (an angular rate above the gyro range, a depth below the deepest
+   ocean, ...) are dropped.
+4. DVL sentinels: a component equal to +-32.768 (lost track), an exact
+   (0, 0, 0) velocity (drivers after losing bottom lock), a speed above the
+   ``dvl_speed`` limit, a covariance that is not finite and positive: flagged
+   invalid.
+5. plausibility of the whole stream: an IMU whose median specific force is not
+   gravity (wrong unit) or points up in the body (wrong convention or
+   mounting) fails; an axis repeatedly at its extreme value is reported
+   saturated (keep); a magnetometer whose median field is not geomagnetic
+   fails with the unit that fits; thruster inputs outside the vehicle's range
+   are reported (keep).
+6. statistics and gaps longer than :data:`GAP_PERIODS` nominal periods (keep).
 """
 
 from __future__ import annotations
@@ -29,8 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.adapters.base import Conversion
-from smoother.bag.adapters.depth import PLAUSIBLE_DEPTH_M
 from smoother.bag.findings import MAX_LISTED_GAPS, Check, Decision, Findings, Gap, TopicStats
+from smoother.config.limits import Limits, thruster_limit
 from smoother.config.topics import Role
 from smoother.config.units import UNITS, Quantity
 from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
@@ -42,8 +47,6 @@ BoolArray = NDArray[np.bool_]
 
 #: A pause longer than this many nominal periods is a gap.
 GAP_PERIODS = 3.0
-#: DVL speeds above this (m/s) are not a vehicle's: flagged invalid.
-MAX_DVL_SPEED = 10.0
 #: Lost-track sentinel of many DVLs: -32768 mm/s.
 DVL_SENTINEL = 32.768
 #: Median |specific force| must lie within this range of g for an IMU in m/s^2.
@@ -137,20 +140,87 @@ def drop_non_finite(samples: S, findings: Findings, *, role: str, topic: str) ->
     return take(samples, finite)
 
 
-def check_dvl(samples: DvlSamples, findings: Findings, *, topic: str) -> DvlSamples:
+def drop_implausible(samples: S, findings: Findings, conversion: Conversion, *, topic: str) -> S:
+    """Samples whose values lie within the physical limits (module doc, step 3); DVL reports
+    are checked by :func:`check_dvl` instead."""
+    limits = conversion.limits
+    tests: list[tuple[FloatArray, float, str]]
+    if isinstance(samples, ImuSamples):
+        role = Role.IMU
+        tests = [
+            (_max_abs(samples.omega_imu), limits.angular_rate, "an angular rate (rad/s)"),
+            (_max_abs(samples.f_imu), limits.specific_force, "a specific force (m/s^2)"),
+        ]
+    elif isinstance(samples, MagSamples):
+        role = Role.MAGNETOMETER
+        tests = [(_max_abs(samples.m_mag), limits.magnetic_field, "a magnetic field (T)")]
+    elif isinstance(samples, ThrusterInputs):
+        role = Role.THRUSTERS
+        limit = thruster_limit(limits, conversion.thruster_input_range)
+        tests = [(_max_abs(samples.u), limit, "an input")]
+    elif isinstance(samples, DepthSamples):
+        role = Role.DEPTH
+        low, high = limits.depth_m
+        tests = [
+            (-samples.depth, -low, "a height above the surface (m)"),
+            (samples.depth, high, "a depth (m)"),
+        ]
+    else:
+        return samples
+    ok = np.ones(len(samples), dtype=bool)
+    for value, limit, what in tests:
+        bad = ok & ~(value <= limit)
+        count = int(bad.sum())
+        if count:
+            findings.add(
+                Check.IMPLAUSIBLE,
+                Decision.DROP,
+                f"topic {topic}: {count} samples with {what} beyond the limit {abs(limit):.4g} "
+                f"(worst {float(value[bad][np.argmax(np.abs(value[bad]))]):.3g}; "
+                "[limits] in the configuration): dropped",
+                role=role.value,
+                topic=topic,
+                count=count,
+                t_ns=int(samples.t_ns[bad][0]),
+            )
+            ok &= ~bad
+    return samples if bool(ok.all()) else take(samples, ok)
+
+
+def _max_abs(values: FloatArray) -> FloatArray:
+    """``max_i |v_i|`` per row (no sum of squares that could overflow)."""
+    flat = np.abs(values.reshape(values.shape[0], int(np.prod(values.shape[1:]))))
+    return np.asarray(np.max(flat, axis=1, initial=0.0), dtype=np.float64)
+
+
+def _norm(values: FloatArray) -> FloatArray:
+    """Row norms of finite (N, 3) values, scaled so that no square overflows."""
+    scale = _max_abs(values)
+    safe = np.where(scale > 0.0, scale, 1.0)
+    return scale * np.sqrt(np.sum((values / safe[:, None]) ** 2, axis=1))
+
+
+def check_dvl(samples: DvlSamples, findings: Findings, limits: Limits, *, topic: str) -> DvlSamples:
     """Flag non-finite, sentinel, zero and implausible reports invalid (kept in the stream)."""
     v = samples.v_dvl
     valid = samples.valid.copy()
-    speed = np.linalg.norm(np.where(np.isfinite(v), v, 0.0), axis=1)
+    finite = np.all(np.isfinite(v), axis=1)
+    # The norm only where every component is within the limit, so it cannot overflow.
+    within = finite & (_max_abs(np.where(np.isfinite(v), v, 0.0)) <= limits.dvl_speed)
+    speed = np.where(within, np.linalg.norm(np.where(within[:, None], v, 0.0), axis=1), np.inf)
     reasons = (
-        (~np.all(np.isfinite(v), axis=1), Check.NON_FINITE, "hold NaN or Inf velocities"),
+        (~finite, Check.NON_FINITE, "hold NaN or Inf velocities"),
         (
             np.any(np.isclose(np.abs(v), DVL_SENTINEL, rtol=0.0, atol=1e-6), axis=1),
             Check.DVL_SENTINEL,
             f"hold the lost-track value +-{DVL_SENTINEL}",
         ),
         (np.all(v == 0.0, axis=1), Check.DVL_ZERO, "are exactly (0, 0, 0) (lost bottom lock)"),
-        (speed > MAX_DVL_SPEED, Check.DVL_IMPLAUSIBLE, f"are faster than {MAX_DVL_SPEED:g} m/s"),
+        (
+            speed > limits.dvl_speed,
+            Check.DVL_IMPLAUSIBLE,
+            f"are faster than {limits.dvl_speed:g} m/s ([limits] dvl_speed)",
+        ),
     )
     for mask, check, what in reasons:
         hit = mask & valid
@@ -166,7 +236,39 @@ def check_dvl(samples: DvlSamples, findings: Findings, *, topic: str) -> DvlSamp
                 t_ns=int(samples.t_ns[hit][0]),
             )
             valid &= ~hit
-    return dataclasses.replace(samples, valid=valid)
+    return _repair_dvl_covariance(
+        dataclasses.replace(samples, valid=valid), findings, limits, topic
+    )
+
+
+def _repair_dvl_covariance(
+    samples: DvlSamples, findings: Findings, limits: Limits, topic: str
+) -> DvlSamples:
+    """Covariances that are partly NaN, infinite, not positive on the diagonal or larger than
+    the speed limit squared become "none given" (NaN: the configured DVL noise is used)."""
+    cov = samples.cov_dvl
+    given = ~np.all(np.isnan(cov), axis=(1, 2))
+    variances = np.diagonal(cov, axis1=1, axis2=2)
+    sane = np.all(np.isfinite(cov), axis=(1, 2)) & np.all(
+        (variances > 0.0) & (variances <= limits.dvl_speed**2), axis=1
+    )
+    broken = given & ~sane
+    count = int(broken.sum())
+    if not count:
+        return samples
+    findings.add(
+        Check.DVL_IMPLAUSIBLE,
+        Decision.REPAIR,
+        f"topic {topic}: {count} reports carry a covariance that is not finite, not positive "
+        f"or above {limits.dvl_speed:g}^2 m^2/s^2: the configured DVL noise is used for them",
+        role=Role.DVL.value,
+        topic=topic,
+        count=count,
+        t_ns=int(samples.t_ns[broken][0]),
+    )
+    repaired = cov.copy()
+    repaired[broken] = np.nan
+    return dataclasses.replace(samples, cov_dvl=repaired)
 
 
 def check_imu(
@@ -177,7 +279,7 @@ def check_imu(
         return
     role = Role.IMU.value
     g = conversion.gravity
-    norm = float(np.median(np.linalg.norm(samples.f_imu, axis=1)))
+    norm = float(np.median(_norm(samples.f_imu)))
     low, high = GRAVITY_RATIO_RANGE
     if not low * g <= norm <= high * g:
         findings.add(
@@ -190,7 +292,8 @@ def check_imu(
             count=len(samples),
         )
     else:
-        f_b_z = float(np.median(samples.f_imu @ conversion.R_b_imu[2]))
+        plausible = _max_abs(samples.f_imu) <= conversion.limits.specific_force
+        f_b_z = float(np.median(samples.f_imu[plausible] @ conversion.R_b_imu[2]))
         if f_b_z > 0.5 * g:
             findings.add(
                 Check.UPSIDE_DOWN,
@@ -224,7 +327,7 @@ def check_mag(samples: MagSamples, findings: Findings, *, topic: str, unit: str 
     """Fail when the median field is not geomagnetic, naming the unit that would fit."""
     if len(samples) == 0:
         return
-    norm = float(np.median(np.linalg.norm(samples.m_mag, axis=1)))
+    norm = float(np.median(_norm(samples.m_mag)))
     low, high = PLAUSIBLE_FIELD_T
     if low <= norm <= high:
         return
@@ -242,26 +345,6 @@ def check_mag(samples: MagSamples, findings: Findings, *, topic: str, unit: str 
         topic=topic,
         count=len(samples),
     )
-
-
-def drop_implausible_depth(
-    samples: DepthSamples, findings: Findings, *, topic: str
-) -> DepthSamples:
-    """Depth samples outside the possible range are spikes: dropped."""
-    low, high = PLAUSIBLE_DEPTH_M
-    ok = (samples.depth >= low) & (samples.depth <= high)
-    bad = int((~ok).sum())
-    if bad:
-        findings.add(
-            Check.IMPLAUSIBLE,
-            Decision.DROP,
-            f"topic {topic}: {bad} depth samples outside {low:g}..{high:g} m: dropped",
-            role=Role.DEPTH.value,
-            topic=topic,
-            count=bad,
-            t_ns=int(samples.t_ns[~ok][0]),
-        )
-    return take(samples, ok)
 
 
 def check_thrusters(

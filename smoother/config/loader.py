@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from smoother.config.limits import limits_to_toml, parse_limits
 from smoother.config.model import (
     Config,
     DepthSpec,
@@ -67,6 +68,7 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
     origin_table = root.optional_table("origin")
     origin = None if origin_table is None else _origin(origin_table)
     tuning = parse_tuning(root)
+    limits = parse_limits(root)
     root.finish()
     return Config(
         vehicle=vehicle,
@@ -74,6 +76,7 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
         topics=topics,
         origin=origin,
         tuning=tuning,
+        limits=limits,
         source=path,
         raw=data,
     )
@@ -383,6 +386,7 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             "surface_height": config.origin.height_m,
         }
     document.update(tuning_to_toml(config.tuning))
+    document.update(limits_to_toml(config.limits))
     return document
 
 

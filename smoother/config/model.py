@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.config.limits import Limits
+
 FloatArray = NDArray[np.float64]
 
 
@@ -249,5 +251,6 @@ class Config:
     topics: dict[str, TopicSpec]
     origin: GeodeticOrigin | None = None
     tuning: Tuning = field(default_factory=Tuning)
+    limits: Limits = field(default_factory=Limits)
     source: Path | None = None
     raw: dict[str, object] = field(default_factory=dict, repr=False, compare=False)

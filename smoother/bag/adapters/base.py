@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.findings import Findings
+from smoother.config.limits import Limits
 from smoother.config.model import Config, Convention, TopicSpec
 from smoother.config.topics import Role
 from smoother.config.units import Quantity, accepted_units, unit_factor
@@ -39,8 +40,9 @@ class Conversion:
     give depth from pressure; ``thruster_count`` (None: unknown) and
     ``thruster_input_range`` (min, max in the vehicle's input unit) check the
     thruster stream; ``nominal_rate_hz`` per role sets the gap threshold;
-    ``R_b_imu`` rotates IMU vectors into the body for the upright check.
-    ``configured`` says whether the values are the user's or defaults.
+    ``R_b_imu`` rotates IMU vectors into the body for the upright check;
+    ``limits`` are the plausibility limits of the values. ``configured`` says
+    whether the values are the user's or defaults.
     """
 
     water_density: float = 1000.0
@@ -51,6 +53,7 @@ class Conversion:
     dvl_beam_count: int = 4
     nominal_rate_hz: Mapping[str, float] = field(default_factory=dict)
     R_b_imu: FloatArray = field(default_factory=lambda: np.eye(3))
+    limits: Limits = field(default_factory=Limits)
     configured: bool = False
 
     @classmethod
@@ -81,6 +84,7 @@ class Conversion:
             dvl_beam_count=sensors.dvl.beam_count if sensors.dvl else 4,
             nominal_rate_hz=rates,
             R_b_imu=sensors.imu.mounting.R_b_s,
+            limits=config.limits,
             configured=True,
         )
 

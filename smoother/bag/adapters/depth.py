@@ -20,8 +20,6 @@ from smoother.config.topics import Role
 from smoother.config.units import UNITS, Quantity
 from smoother.streams import DepthSamples
 
-#: Depths a vehicle can have, m: a little above the surface to the deepest ocean.
-PLAUSIBLE_DEPTH_M = (-5.0, 11000.0)
 #: Median depths a whole mission can have, m.
 PLAUSIBLE_MEDIAN_DEPTH_M = (-2.0, 11000.0)
 
