@@ -197,7 +197,7 @@ def _norm(values: FloatArray) -> FloatArray:
     """Row norms of finite (N, 3) values, scaled so that no square overflows."""
     scale = _max_abs(values)
     safe = np.where(scale > 0.0, scale, 1.0)
-    return scale * np.sqrt(np.sum((values / safe[:, None]) ** 2, axis=1))
+    return np.asarray(scale * np.sqrt(np.sum((values / safe[:, None]) ** 2, axis=1)))
 
 
 def check_dvl(samples: DvlSamples, findings: Findings, limits: Limits, *, topic: str) -> DvlSamples:
