@@ -42,6 +42,7 @@ from smoother.bag.validation import (
     check_thrusters,
     drop_implausible,
     drop_non_finite,
+    drop_outside_span,
     order,
     stream_stats,
 )
@@ -108,6 +109,7 @@ def ingest(
     streams: dict[str, Stream] = {}
     stats: list[TopicStats] = []
     reference: float | None = None
+    imu_span: tuple[int, int] | None = None
     for role in Role:
         role_plans = plans.get(role.value)
         if not role_plans:
@@ -119,12 +121,14 @@ def ingest(
             conversion=conversion,
             findings=findings,
             reference_latency_ns=reference,
+            imu_span_ns=imu_span,
         )
         if result is None:
             continue
         stream, topic_stats, latency = result
         if role is Role.IMU:
             reference = latency if np.isfinite(latency) else 0.0
+            imu_span = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
         streams[role.value] = stream
         stats.append(topic_stats)
     report = ValidationReport(
@@ -284,6 +288,7 @@ def _process_role(
     conversion: Conversion,
     findings: Findings,
     reference_latency_ns: float | None,
+    imu_span_ns: tuple[int, int] | None = None,
 ) -> tuple[Stream, TopicStats, float] | None:
     """The validated stream of one role, its statistics and its median latency."""
     parts: list[tuple[Stream, Timing]] = []
@@ -329,6 +334,8 @@ def _process_role(
         stream = merged
     else:
         stream = parts[0][0]
+    if imu_span_ns is not None:
+        stream = drop_outside_span(stream, findings, imu_span_ns, role=role.value, topic=label)
     stream = _validated(role, spec, stream, findings=findings, conversion=conversion, topic=label)
     if len(stream) == 0:
         findings.add(

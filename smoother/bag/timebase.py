@@ -9,7 +9,9 @@ reference a driver's clock must follow:
 1. zero stamps: a topic that is mostly zero-stamped falls back to log time
    (repair); a few zero stamps are dropped.
 2. isolated header stamps more than :data:`CLOCK_STEP_NS` away from both
-   neighbours' clock (compared through ``latency = log - header``) are dropped.
+   neighbours' clock (compared through ``latency = log - header``) are dropped,
+   and so are the first and last stamps when they are that far from the next
+   one's clock.
 3. a clock jump, a step of the latency by more than :data:`CLOCK_STEP_NS`
    where the header stamps themselves step abnormally, is repaired: later
    stamps are shifted so the latency stays continuous. A recorder stall (late
@@ -175,6 +177,17 @@ def _log_timing(
     add: _TopicFindings,
 ) -> Timing:
     """Log time (+ offset), put on the IMU's clock when the recorder's clock is another one."""
+    outliers = keep & _end_outliers(log, keep)
+    if np.any(outliers):
+        add(
+            Check.STAMP_SPIKE,
+            Decision.DROP,
+            f"topic {add.topic}: {int(outliers.sum())} log times at the start or end lie more than "
+            f"{CLOCK_STEP_NS * 1e-9:.0f} s away from the others (damaged): dropped",
+            int(outliers.sum()),
+            int(log[outliers][0]),
+        )
+        keep = keep & ~outliers
     shift = 0
     if reference_latency_ns is not None and abs(reference_latency_ns) > CLOCK_DISAGREEMENT_NS:
         shift = round(reference_latency_ns)
@@ -194,22 +207,44 @@ def _log_timing(
 
 
 def _isolated_spikes(header: Int64Array, log: Int64Array) -> BoolArray:
-    """Single header stamps a clock step away from both neighbours (whose clocks agree).
+    """Single header stamps a clock step away from their neighbours (whose clocks agree).
 
     Compared through the latency ``log - header``, and only where the header
     itself steps abnormally: one late log time is a recorder delay, not a bad stamp.
+    The first and the last stamp have one neighbour: they are spikes when they
+    step away from it while the next two agree (a clock jump there would move a
+    single stamp, which is no jump: it is dropped like a spike).
     """
-    spikes = np.zeros(header.shape[0], dtype=bool)
-    if header.shape[0] < 3:
+    n = header.shape[0]
+    spikes = np.zeros(n, dtype=bool)
+    if n < 3:
         return spikes
     latency = log - header
-    before = np.abs(latency[1:-1] - latency[:-2]) > CLOCK_STEP_NS
-    after = np.abs(latency[2:] - latency[1:-1]) > CLOCK_STEP_NS
-    neighbours = np.abs(latency[2:] - latency[:-2]) <= CLOCK_STEP_NS
+    jump = np.abs(np.diff(latency)) > CLOCK_STEP_NS  # between k and k + 1
     header_step = np.diff(header)
-    odd_header = np.abs(header_step[:-1] - np.median(header_step)) > CLOCK_STEP_NS
-    spikes[1:-1] = before & after & neighbours & odd_header
+    odd = np.abs(header_step - np.median(header_step)) > CLOCK_STEP_NS
+    neighbours = np.abs(latency[2:] - latency[:-2]) <= CLOCK_STEP_NS
+    spikes[1:-1] = jump[:-1] & jump[1:] & neighbours & odd[:-1]
+    spikes[0] = jump[0] & odd[0] & ~jump[1]
+    spikes[-1] = jump[-1] & odd[-1] & ~jump[-2]
     return spikes
+
+
+def _end_outliers(t: Int64Array, keep: BoolArray) -> BoolArray:
+    """The earliest and latest kept times when they step away from the rest by a clock step
+    more than the median step (the next step inward being normal); as a mask over ``t``."""
+    outliers = np.zeros(t.shape[0], dtype=bool)
+    kept = np.flatnonzero(keep)
+    if kept.shape[0] < 3:
+        return outliers
+    order = kept[np.argsort(t[kept], kind="stable")]
+    step = np.diff(t[order])
+    odd = np.abs(step - np.median(step)) > CLOCK_STEP_NS
+    if odd[0] and not odd[1]:
+        outliers[order[0]] = True
+    if odd[-1] and not odd[-2]:
+        outliers[order[-1]] = True
+    return outliers
 
 
 def _clock_jumps(header: Int64Array, log: Int64Array) -> list[tuple[int, int]]:
@@ -235,11 +270,11 @@ class _TopicFindings:
     def __init__(self, findings: Findings, role: str, topic: str) -> None:
         self._findings = findings
         self._role = role
-        self._topic = topic
+        self.topic = topic
 
     def __call__(
         self, check: Check, decision: Decision, message: str, count: int, t_ns: int | None = None
     ) -> None:
         self._findings.add(
-            check, decision, message, role=self._role, topic=self._topic, count=count, t_ns=t_ns
+            check, decision, message, role=self._role, topic=self.topic, count=count, t_ns=t_ns
         )

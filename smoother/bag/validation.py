@@ -123,6 +123,35 @@ def order(samples: S, findings: Findings, *, role: str, topic: str) -> S:
     return take(samples, keep)
 
 
+#: Samples of other sensors this long before the IMU's first or after its last sample are
+#: kept (a sensor that starts a little earlier), ns; beyond it they are stamp outliers.
+SPAN_MARGIN_NS = 1_000_000_000
+
+
+def drop_outside_span(
+    samples: S, findings: Findings, imu_span_ns: tuple[int, int], *, role: str, topic: str
+) -> S:
+    """Samples stamped within the IMU's span (+-:data:`SPAN_MARGIN_NS`): a stamp far outside
+    it is damaged (a sensor cannot measure days before or after the mission), and no
+    estimator could use it."""
+    start, end = imu_span_ns[0] - SPAN_MARGIN_NS, imu_span_ns[1] + SPAN_MARGIN_NS
+    inside = (samples.t_ns >= start) & (samples.t_ns <= end)
+    outside = int((~inside).sum())
+    if not outside:
+        return samples
+    findings.add(
+        Check.STAMP_SPIKE,
+        Decision.DROP,
+        f"topic {topic}: {outside} samples stamped more than {SPAN_MARGIN_NS * 1e-9:g} s "
+        "outside the IMU's time span (damaged stamps): dropped",
+        role=role,
+        topic=topic,
+        count=outside,
+        t_ns=int(samples.t_ns[~inside][0]),
+    )
+    return take(samples, inside)
+
+
 def drop_non_finite(samples: S, findings: Findings, *, role: str, topic: str) -> S:
     """Samples without NaN/Inf values (IMU, magnetometer, depth, thrusters)."""
     finite = np.all(np.isfinite(_values(samples)), axis=1)
