@@ -78,6 +78,10 @@ class Prediction(NamedTuple):
     F: FloatArray
 
 
+#: Longest interval one time update crosses, s (a bound on the sub-steps of any input).
+MAX_TIME_UPDATE_S = 60.0
+
+
 def normalise_quaternion(x: FloatArray, P: FloatArray, q: slice) -> None:
     """Normalise the quaternion of ``x`` in place and map ``P`` through the Jacobian."""
     kernels.normalise(x, P, q.start)
@@ -104,12 +108,21 @@ def time_update(
     """Eq. 36 over ``dt`` seconds with the input held, quaternion normalised.
 
     Intervals longer than ``max_step_s`` (data gaps) are split into equal Euler
-    sub-steps; ``F`` is then the product of the sub-steps' Jacobians and ``P``
-    accumulates each sub-step's ``Q_D``. ``P`` is symmetric up to rounding (the
-    measurement update symmetrises it).
+    sub-steps; an interval over :data:`MAX_TIME_UPDATE_S` is an error (the
+    estimators' shared data check, :mod:`smoother.navigable`, already rejects
+    IMU pauses that long, so only a caller bypassing it reaches this bound,
+    which keeps any input from looping through millions of sub-steps). ``F`` is
+    the product of the sub-steps' Jacobians and ``P`` accumulates each
+    sub-step's ``Q_D``. ``P`` is symmetric up to rounding (the measurement
+    update symmetrises it).
     """
     if dt <= 0.0:
         raise EstimationError(f"time update over a non-positive interval ({dt} s)")
+    if dt > MAX_TIME_UPDATE_S:
+        raise EstimationError(
+            f"time update over {dt:.1f} s, more than {MAX_TIME_UPDATE_S:g} s without any "
+            "measurement: the data has a pause the filter cannot cross; split the mission there"
+        )
     steps = 1 if dt <= max_step_s else int(np.ceil(dt / max_step_s - 1e-9))
     h = dt / steps
     x, P, F_total = _euler_step(model, x, P, tau_b, h)

@@ -36,6 +36,7 @@ from smoother.ekf.tuning import (
 )
 from smoother.errors import ConfigError, EstimationError
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.navigable import check_minimum_data
 from smoother.progress import Progress
 from smoother.streams import SensorData
 from smoother.vehicle import HydrodynamicModel
@@ -180,6 +181,7 @@ def run_ekf(
     progress: Progress | None = None,
 ) -> Estimate:
     """Run one EKF (and its RTS smoother when ``settings.smooth``) over a mission."""
+    check_minimum_data(data)
     started = time.perf_counter()
     runner = build_runner(data, config, settings)
     initial = initial_state(runner, data, config, settings)

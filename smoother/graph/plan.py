@@ -42,6 +42,7 @@ from smoother.config.model import Config
 from smoother.errors import EstimationError
 from smoother.graph.keyframes import usable_dvl_rows
 from smoother.graph.options import SmootherOptions
+from smoother.navigable import check_minimum_data
 from smoother.streams import DepthSamples, DvlSamples, MagSamples, SensorData, ThrusterInputs
 
 Int64Array = NDArray[np.int64]
@@ -79,28 +80,9 @@ class SensorPlan:
         return self.dvl is not None and self.dvl_rows.size > 0
 
 
-def check_imu(data: SensorData, options: SmootherOptions) -> None:
-    """EstimationError if the IMU stream is too short or has a gap over ``max_imu_gap_s``."""
-    t = data.imu.t_ns
-    if len(t) < 2:
-        raise EstimationError(
-            f"{data.source}: the IMU stream has {len(t)} sample(s): at least two are needed"
-        )
-    gaps = np.diff(t)
-    worst = int(np.argmax(gaps))
-    gap_s = float(gaps[worst]) / _NS_PER_S
-    if gap_s > options.max_imu_gap_s:
-        at_s = float(t[worst] - t[0]) / _NS_PER_S
-        raise EstimationError(
-            f"{data.source}: the IMU stream has a gap of {gap_s:.1f} s at {at_s:.1f} s from its "
-            f"start (more than {options.max_imu_gap_s} s): the motion over it is unknown; "
-            "split the mission at the gap and navigate each part"
-        )
-
-
 def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> SensorPlan:
     """Decide what to fuse (see the module docstring); raises EstimationError if unnavigable."""
-    check_imu(data, options)
+    check_minimum_data(data, max_imu_gap_s=options.max_imu_gap_s)
     t_start, t_end = int(data.imu.t_ns[0]), int(data.imu.t_ns[-1])
     notes: list[str] = []
     sensors = config.sensors
