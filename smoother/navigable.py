@@ -21,7 +21,7 @@ from smoother.streams import SensorData
 #: Fewest IMU samples a mission must have.
 MIN_IMU_SAMPLES = 10
 #: Shortest IMU span a mission must have, s.
-MIN_DURATION_S = 1.0
+MIN_DURATION_S = 0.5
 #: Longest pause of the IMU an estimator crosses by default, s.
 MAX_IMU_GAP_S = 1.0
 _NS_PER_S = 1e9

@@ -55,6 +55,8 @@ def parse_config(text: str, *, source: str, path: Path | None = None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{source}: not valid TOML: {err}") from err
+    except ValueError as err:  # an integer over Python's 4300-digit conversion limit
+        raise ConfigError(f"{source}: a number is out of range: {err}") from err
     return config_from_dict(data, source=source, path=path)
 
 

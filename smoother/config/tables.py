@@ -20,6 +20,26 @@ from smoother.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
 _MISSING = object()
+#: Largest integer a configuration value may be (counts, indices).
+MAX_INTEGER = 2**31 - 1
+#: Characters of a bad value quoted in an error message.
+_BRIEF = 60
+
+
+def _finite(value: float) -> bool:
+    """Whether a TOML number is finite as a float (a 400-digit integer is not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def _brief(value: Any) -> str:
+    """``repr(value)``, cut to :data:`_BRIEF` characters (a hostile value may be huge)."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10**_BRIEF else ""
+    if not text:
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    return text if len(text) <= _BRIEF else text[: _BRIEF - 3] + "..."
 
 
 class Table:
@@ -75,12 +95,8 @@ class Table:
     ) -> float:
         """A finite number; ``unit`` is only used in messages."""
         value = self.raw(name, _MISSING if default is None else default)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.error(name, f"must be a finite number ({unit}), got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not _finite(value):
+            raise self.error(name, f"must be a finite number ({unit}), got {_brief(value)}")
         if positive and value <= 0:
             raise self.error(name, f"must be positive ({unit}), got {value}")
         if nonnegative and value < 0:
@@ -91,7 +107,9 @@ class Table:
         """An integer not below ``minimum``."""
         value = self.raw(name, _MISSING if default is None else default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.error(name, f"must be an integer >= {minimum}, got {value!r}")
+            raise self.error(name, f"must be an integer >= {minimum}, got {_brief(value)}")
+        if value > MAX_INTEGER:
+            raise self.error(name, f"must be at most {MAX_INTEGER}, got {_brief(value)}")
         return int(value)
 
     def string(self, name: str, *, default: str | None = None) -> str:
@@ -135,11 +153,13 @@ class Table:
     def _as_array(self, name: str, value: Any, shape: tuple[int, ...], unit: str) -> FloatArray:
         try:
             array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             array = np.empty(0)
         if array.shape != shape or not np.all(np.isfinite(array)):
             expected = "x".join(str(s) for s in shape)
-            raise self.error(name, f"must be {expected} finite numbers ({unit}), got {value!r}")
+            raise self.error(
+                name, f"must be {expected} finite numbers ({unit}), got {_brief(value)}"
+            )
         return array
 
     def quantity(
