@@ -32,29 +32,50 @@ def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     On any exception the staging folder is removed and ``path`` is untouched.
     """
     path = Path(path)
-    if path.exists() and not overwrite:
-        raise OutputError(
-            f"output folder {path} exists already: choose another -o, or remove it first"
-        )
     parent = path.parent if str(path.parent) else Path(".")
     try:
+        if path.exists() and not overwrite:
+            raise OutputError(
+                f"output folder {path} exists already: choose another -o, or remove it first"
+            )
         parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=parent))
+        staging = Path(tempfile.mkdtemp(prefix=_hidden(path, "partial"), dir=parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the result is not
     except OSError as err:
-        raise OutputError(f"cannot create output folder {path}: {err.strerror}") from err
+        raise OutputError(f"cannot create output folder {_short(path)}: {err.strerror}") from err
     try:
         yield staging
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=parent))
-            os.replace(path, old / path.name)
-            os.replace(staging, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(staging, path)
+        try:
+            if path.exists():
+                old = Path(tempfile.mkdtemp(prefix=_hidden(path, "old"), dir=parent))
+                os.replace(path, old / path.name)
+                os.replace(staging, path)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(staging, path)
+        except OSError as err:
+            raise OutputError(
+                f"cannot move the results into {_short(path)}: {err.strerror}"
+            ) from err
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+
+
+#: Characters of the output name kept in the hidden staging folder's name (its suffixes
+#: and mkdtemp's random part must fit the 255-byte name limit too).
+_STAGING_NAME = 100
+
+
+def _hidden(path: Path, kind: str) -> str:
+    """The prefix of a hidden sibling of ``path``: ``.NAME.KIND-`` (NAME cut if long)."""
+    return f".{path.name[:_STAGING_NAME]}.{kind}-"
+
+
+def _short(path: Path) -> str:
+    """``path`` for a message, its name cut when it is too long to be one."""
+    text = str(path)
+    return text if len(text) <= 2 * _STAGING_NAME else f"{text[:_STAGING_NAME]}..."
 
 
 def write_text_atomic(path: Path, text: str) -> None:
