@@ -174,6 +174,7 @@ def reconstruct_mission(
     one (``command``: the command line it names as its origin).
     """
     from smoother.bag import read_mission
+    from smoother.bag.findings import repair_records
     from smoother.evaluation.reference import resolve_reference
 
     options = EstimatorOptions() if options is None else options
@@ -222,6 +223,7 @@ def reconstruct_mission(
         **estimate.summary,
         **mission_summary(estimate, mission.data, config, options),
         "estimator": estimator,
+        "repairs": repair_records(mission.report),
         "options": options.to_json(),
         "tuning": tuning_to_toml(config.tuning),
         "inputs": {
@@ -281,6 +283,7 @@ def reconstruct(
 
     from rich.console import Console
 
+    from smoother.bag.findings import repairs_line
     from smoother.config.loader import load_config
     from smoother.output import atomic_output_dir
     from smoother.progress import configure_logging
@@ -308,6 +311,8 @@ def reconstruct(
             report=not no_report,
             command=command,
         )
+    if repairs := repairs_line(summary["repairs"]):
+        click.echo(repairs, err=True)
     if as_json:
         click.echo(json.dumps(summary, sort_keys=True, default=str))
     elif not quiet:

@@ -185,6 +185,10 @@ def _finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+#: Decisions that changed the data the estimators see (the mission's repairs, in a wide sense).
+DATA_CHANGES = (Decision.REPAIR, Decision.DROP, Decision.FLAG)
+
+
 @dataclass(frozen=True)
 class ValidationReport:
     """Per-topic statistics and every finding of one mission's ingestion."""
@@ -210,3 +214,26 @@ class ValidationReport:
             "topics": [t.to_json() for t in self.topics],
             "findings": [f.to_json() for f in self.findings],
         }
+
+
+def repair_records(report: ValidationReport) -> list[dict[str, Any]]:
+    """The findings of ``report`` that changed the data (repairs, drops, flags), as the JSON
+    records ``hydronav inspect --json`` shows them: ``summary.json``'s ``repairs``."""
+    return [f.to_json() for f in report.findings if f.decision in DATA_CHANGES]
+
+
+def repairs_line(records: list[dict[str, Any]]) -> str | None:
+    """One line for stderr that counts ``records`` (of :func:`repair_records`) by decision
+    and names the kinds, or None when there are none."""
+    if not records:
+        return None
+    counts = {d: sum(r["decision"] == d.value for r in records) for d in DATA_CHANGES}
+    done = {Decision.REPAIR: "repaired", Decision.DROP: "dropped", Decision.FLAG: "flagged"}
+    parts = [f"{n} {done[d]}" for d, n in counts.items() if n]
+    kinds = sorted({f"{r['check']} ({r['topic']})" for r in records})
+    shown = ", ".join(kinds[:_LINE_KINDS]) + (", ..." if len(kinds) > _LINE_KINDS else "")
+    return f"hydronav: data repairs: {', '.join(parts)}: {shown}; summary.json lists them"
+
+
+#: Kinds of repair named in the stderr line.
+_LINE_KINDS = 4

@@ -106,6 +106,7 @@ class ReportContent:
     inputs: ReportInputs
     figures: tuple[figures.Figure, ...]
     notes: tuple[str, ...] = field(default=())
+    repairs: tuple[str, ...] = field(default=())
 
 
 def evaluate_all(
@@ -175,6 +176,7 @@ def build_content(
         inputs=inputs,
         figures=tuple(drawn),
         notes=tuple(notes),
+        repairs=data.notes,
     )
 
 

@@ -128,6 +128,7 @@ def render_report(content: ReportContent) -> str:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')
         parts.extend(f"<li>{escape(note)}</li>" for note in content.notes)
         parts.append("</ul></section>")
+    parts.append(_repairs(content))
     parts.extend([_inputs_table(content), "</main>", "</body>", "</html>"])
     return "\n".join(parts) + "\n"
 
@@ -155,8 +156,23 @@ def _contents(content: ReportContent) -> str:
     )
     if content.notes:
         items.append('<li><a href="#notes">Notes</a></li>')
+    items.append('<li><a href="#repairs">Data repairs</a></li>')
     items.append('<li><a href="#inputs">Inputs</a></li>')
     return '<nav><ol class="toc">' + "".join(items) + "</ol></nav>"
+
+
+def _repairs(content: ReportContent) -> str:
+    """What ingestion repaired, dropped or flagged in the data (``summary.json``'s
+    ``repairs``), or that it changed nothing."""
+    if not content.repairs:
+        body = "<p>The data was used as recorded: nothing was repaired, dropped or flagged.</p>"
+    else:
+        items = "".join(f"<li>{escape(note)}</li>" for note in content.repairs)
+        body = (
+            f"<p>{len(content.repairs)} changes to the recorded data before estimation "
+            f"(<code>hydronav inspect</code> lists them with their counts):</p><ul>{items}</ul>"
+        )
+    return f'<section id="repairs"><h2>Data repairs</h2>{body}</section>'
 
 
 def _metrics_table(content: ReportContent) -> str:
