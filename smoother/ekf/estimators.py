@@ -27,13 +27,14 @@ from smoother.ekf.hydrodynamic import HydrodynamicProcess, thrust_from_inputs
 from smoother.ekf.initial import FilterState, align
 from smoother.ekf.kinematic import KinematicModel
 from smoother.ekf.rts import smooth
-from smoother.ekf.runner import EkfRunner, Outputs, RunSettings
+from smoother.ekf.runner import EkfRunner, ForwardRun, Outputs, RunSettings
 from smoother.ekf.tuning import (
     EkfTuning,
     hydrodynamic_noise,
     kinematic_noise,
     measurement_noise,
 )
+from smoother.ekf.unaided import with_unaided_growth
 from smoother.errors import ConfigError, EstimationError
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.navigable import check_minimum_data
@@ -223,12 +224,26 @@ def run_ekf(
         q_nb_wxyz=outputs.q_nb_wxyz,
         v_n=outputs.v_n,
         v_b=outputs.v_b,
-        cov_p_n=outputs.cov_p_n,
+        cov_p_n=_honest_position_covariance(outputs, forward, config, settings),
         cov_v_n=outputs.cov_v_n,
         cov_theta_b=outputs.cov_theta_b,
         innovations=forward.innovations,
         summary=summary,
     )
+
+
+def _honest_position_covariance(
+    outputs: Outputs, forward: ForwardRun, config: Config, settings: EkfSettings
+) -> np.ndarray:
+    """The kinematic filters' position covariance with the IMU's free-inertial growth over
+    the intervals without a fused DVL report (:mod:`smoother.ekf.unaided`); the
+    hydrodynamic filters' velocity rests on the model, their covariance is their own."""
+    if settings.kind is not FilterKind.KINEMATIC:
+        return outputs.cov_p_n
+    dvl = forward.innovations.get("dvl")
+    fixes = dvl.t_ns[dvl.accepted] if dvl is not None else np.empty(0, np.int64)
+    imu = config.sensors.imu
+    return with_unaided_growth(outputs.t_ns, outputs.cov_p_n, fixes, imu, config.vehicle.gravity)
 
 
 def _mean_or_none(values: np.ndarray) -> float | None:
