@@ -55,6 +55,7 @@ DAMAGE_ERRORS: tuple[type[Exception], ...] = (
     MemoryError,
     struct.error,
     IndexError,
+    TypeError,  # ord() of the empty read at the end of a cut file
     UnicodeDecodeError,
 )
 #: Characters of a library's error text quoted in a message.

@@ -116,7 +116,7 @@ class Table:
         """A non-empty string."""
         value = self.raw(name, _MISSING if default is None else default)
         if not isinstance(value, str) or not value.strip():
-            raise self.error(name, f"must be a non-empty string, got {value!r}")
+            raise self.error(name, f"must be a non-empty string, got {_brief(value)}")
         return value
 
     def choice(self, name: str, choices: tuple[str, ...], *, default: str | None = None) -> str:
@@ -124,14 +124,14 @@ class Table:
         value = self.string(name, default=default)
         if value not in choices:
             options = ", ".join(f'"{c}"' for c in choices)
-            raise self.error(name, f"must be one of {options}, got {value!r}")
+            raise self.error(name, f"must be one of {options}, got {_brief(value)}")
         return value
 
     def boolean(self, name: str, *, default: bool) -> bool:
         """A TOML boolean."""
         value = self.raw(name, default)
         if not isinstance(value, bool):
-            raise self.error(name, f"must be true or false, got {value!r}")
+            raise self.error(name, f"must be true or false, got {_brief(value)}")
         return value
 
     def vector(
@@ -226,7 +226,7 @@ class Table:
     def subtable_of(self, name: str, value: Any) -> Table:
         """Wrap a nested table value, checking it is a table."""
         if not isinstance(value, dict):
-            raise self.error(name, f"must be a table {{ ... }}, got {value!r}")
+            raise self.error(name, f"must be a table {{ ... }}, got {_brief(value)}")
         return Table(value, self.key(name), self._source)
 
     def table(self, name: str) -> Table:
