@@ -38,6 +38,12 @@ def atomic_output_dir(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
             raise OutputError(
                 f"output folder {path} exists already: choose another -o, or remove it first"
             )
+        blocker = next((p for p in (parent, *parent.parents) if p.exists()), None)
+        if blocker is not None and not blocker.is_dir():
+            raise OutputError(
+                f"cannot create output folder {_short(path)}: {_short(blocker)} is a file, "
+                "not a folder; choose another -o"
+            )
         parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=_hidden(path, "partial"), dir=parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the result is not

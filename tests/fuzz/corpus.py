@@ -394,7 +394,7 @@ CASES: tuple[Case, ...] = (
         "c2-mcap-zstd-chunk",
         "16 zero bytes inside a zstd chunk",
         Status.ERROR,
-        "zstd",
+        "the file is damaged",
         _mcap_zstd_chunk,
     ),
     Case(

@@ -17,4 +17,4 @@ def test_corpus_case(tmp_path, case: Case):
     outcome = verdict(run, output=prepared.output)
     assert outcome.status is case.expect, outcome.detail or run.stderr
     shown = outcome.detail if outcome.status is Status.ERROR else run.stdout + run.stderr
-    assert case.contains in shown, shown
+    assert case.contains in shown.replace(str(tmp_path), "..."), shown
