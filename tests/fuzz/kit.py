@@ -21,6 +21,7 @@ import math
 import shutil
 import signal
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -182,18 +183,21 @@ class Run:
 
 
 def run_cli(args: Sequence[str], *, bound_s: float) -> Run:
-    """``hydronav ARGS`` in-process, stopped after ``bound_s`` seconds."""
+    """``hydronav ARGS`` in-process, stopped after ``bound_s`` seconds; numpy's
+    RuntimeWarnings (every one, not only the first per place) are added to stderr."""
     runner = CliRunner()
     started = time.perf_counter()
-    try:
-        with time_bound(bound_s):
-            result = runner.invoke(main, list(args), catch_exceptions=True)
-    except RunTimeout as err:
-        return Run(-1, "", "", err, time.perf_counter() - started)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            with time_bound(bound_s):
+                result = runner.invoke(main, list(args), catch_exceptions=True)
+        except RunTimeout as err:
+            return Run(-1, "", "", err, time.perf_counter() - started)
     exception = result.exception if not isinstance(result.exception, SystemExit) else None
-    return Run(
-        result.exit_code, result.stdout, result.stderr, exception, time.perf_counter() - started
-    )
+    shown = [f"{w.category.__name__}: {w.message}" for w in caught if w.category is RuntimeWarning]
+    stderr = "\n".join([*shown, result.stderr]) if shown else result.stderr
+    return Run(result.exit_code, result.stdout, stderr, exception, time.perf_counter() - started)
 
 
 def verdict(run: Run, *, output: Path | None = None) -> Outcome:
