@@ -24,7 +24,6 @@ from rosbags.interfaces import Connection
 from smoother.bag.adapters import Adapter, Conversion, adapter_class
 from smoother.bag.adapters.float_stamped import merge_zero_order_hold
 from smoother.bag.decoders import (
-    Decoded,
     Decoder,
     FieldDecoder,
     FixedLayoutDecoder,
@@ -32,7 +31,7 @@ from smoother.bag.decoders import (
     has_header,
 )
 from smoother.bag.findings import Check, Decision, Findings, TopicStats, ValidationReport
-from smoother.bag.reader import ROSBAGS_ERRORS, BagSet
+from smoother.bag.reader import DAMAGE_ERRORS, BagSet, describe_damage
 from smoother.bag.selective import selected_messages
 from smoother.bag.timebase import Timing, resolve_time
 from smoother.bag.validation import (
@@ -41,8 +40,9 @@ from smoother.bag.validation import (
     check_imu,
     check_mag,
     check_thrusters,
-    drop_implausible_depth,
+    drop_implausible,
     drop_non_finite,
+    drop_outside_span,
     order,
     stream_stats,
 )
@@ -55,7 +55,7 @@ from smoother.streams import DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 ProgressCallback = Callable[[int, int], None]
 #: Messages between two progress callbacks.
 PROGRESS_EVERY = 8192
-_READ_ERRORS: tuple[type[Exception], ...] = (*ROSBAGS_ERRORS, OSError)
+_READ_ERRORS: tuple[type[Exception], ...] = (*DAMAGE_ERRORS, OSError)
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,7 @@ def ingest(
     streams: dict[str, Stream] = {}
     stats: list[TopicStats] = []
     reference: float | None = None
+    imu_span: tuple[int, int] | None = None
     for role in Role:
         role_plans = plans.get(role.value)
         if not role_plans:
@@ -121,12 +122,14 @@ def ingest(
             conversion=conversion,
             findings=findings,
             reference_latency_ns=reference,
+            imu_span_ns=imu_span,
         )
         if result is None:
             continue
         stream, topic_stats, latency = result
         if role is Role.IMU:
             reference = latency if np.isfinite(latency) else 0.0
+            imu_span = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
         streams[role.value] = stream
         stats.append(topic_stats)
     report = ValidationReport(
@@ -217,17 +220,9 @@ def _plan_topic(
             f"pass --msg-dir DIR with DIR/{package}/msg/{msgtype.split('/')[-1]}.msg",
         )
         return None
+    # The count is the metadata's (a damaged metadata.yaml may say 0): emptiness is
+    # decided by what is read.
     messages = sum(c.msgcount for c in connections)
-    if messages == 0:
-        findings.add(
-            Check.EMPTY_TOPIC,
-            Decision.FAIL if role == Role.IMU else Decision.KEEP,
-            f"topic {topic} of [topics.{role}] has no messages"
-            + ("" if role == Role.IMU else f": the mission has no {role} data"),
-            role=role,
-            topic=topic,
-        )
-        return None
     adapter = adapter_type(spec, conversion, findings)
     return _TopicPlan(
         role=role,
@@ -274,8 +269,8 @@ def _read(bags: BagSet, plans: list[_TopicPlan], progress: ProgressCallback | No
                 progress(done, total)
     except _READ_ERRORS as err:
         raise BagError(
-            f"{bags.label}: reading stopped after {done} of {total} messages: {err}: the bag is "
-            "damaged or truncated; re-index or recover it"
+            f"{bags.label}: reading stopped after {done} of {total} messages: "
+            f"{describe_damage(err)}"
         ) from err
     except (struct.error, IndexError, ValueError, TypeError, UnicodeDecodeError) as err:
         raise BagError(
@@ -294,11 +289,23 @@ def _process_role(
     conversion: Conversion,
     findings: Findings,
     reference_latency_ns: float | None,
+    imu_span_ns: tuple[int, int] | None = None,
 ) -> tuple[Stream, TopicStats, float] | None:
     """The validated stream of one role, its statistics and its median latency."""
     parts: list[tuple[Stream, Timing]] = []
-    for plan in plans:
-        decoded: Decoded = plan.decoder.finish()
+    finished = [plan.decoder.finish() for plan in plans]
+    for plan, decoded in zip(plans, finished, strict=True):
+        if len(decoded) == 0:
+            findings.add(
+                Check.EMPTY_TOPIC,
+                Decision.FAIL if role is Role.IMU else Decision.KEEP,
+                f"topic {plan.topic} of [topics.{role.value}] has no messages"
+                + ("" if role is Role.IMU else f": the mission has no {role.value} data"),
+                role=role.value,
+                topic=plan.topic,
+            )
+            return None
+    for plan, decoded in zip(plans, finished, strict=True):
         timing = resolve_time(
             decoded,
             spec,
@@ -328,6 +335,8 @@ def _process_role(
         stream = merged
     else:
         stream = parts[0][0]
+    if imu_span_ns is not None:
+        stream = drop_outside_span(stream, findings, imu_span_ns, role=role.value, topic=label)
     stream = _validated(role, spec, stream, findings=findings, conversion=conversion, topic=label)
     if len(stream) == 0:
         findings.add(
@@ -345,7 +354,7 @@ def _process_role(
         role=role.value,
         topic=label,
         msgtype=plans[0].msgtype,
-        messages=sum(p.messages for p in plans),
+        messages=sum(len(d) for d in finished),
         nominal_rate_hz=conversion.nominal_rate_hz.get(role.value),
         stamp=timing.stamp.value,
         latency_ns=timing.latency_ns,
@@ -363,8 +372,10 @@ def _validated(
     topic: str,
 ) -> Stream:
     if isinstance(stream, DvlSamples):
-        return check_dvl(stream, findings, topic=topic)
+        return check_dvl(stream, findings, conversion.limits, topic=topic)
     stream = drop_non_finite(stream, findings, role=role.value, topic=topic)
+    # The stream checks (wrong unit, convention) first: they name the fix, where the
+    # per-sample limits would drop every sample of a stream in the wrong unit.
     if isinstance(stream, ImuSamples):
         check_imu(
             stream, findings, conversion, topic=topic, accel_unit=imu_unit(spec, "accel_unit")
@@ -373,6 +384,4 @@ def _validated(
         check_mag(stream, findings, topic=topic, unit=spec.unit)
     elif isinstance(stream, ThrusterInputs):
         check_thrusters(stream, findings, conversion, topic=topic)
-    else:
-        stream = drop_implausible_depth(stream, findings, topic=topic)
-    return stream
+    return drop_implausible(stream, findings, conversion, topic=topic)

@@ -68,6 +68,7 @@ def reconstruct(
     fails). A result that disagrees with its own sensors prints one line per
     reason on stderr (summary.json: verdict); --strict makes that exit status 1.
     """
+    from smoother.bag.findings import repairs_line
     from smoother.config.loader import load_config
     from smoother.output import atomic_output_dir
     from smoother.pipeline.reconstruct import reconstruct_mission
@@ -95,6 +96,8 @@ def reconstruct(
             report=None if no_report else MissionReport(command=command_line()),
         )
     summary = result.summary
+    if repairs := repairs_line(summary["repairs"]):
+        click.echo(repairs, err=True)
     if as_json:
         click.echo(json.dumps(summary, sort_keys=True, default=str))
     elif not quiet:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from smoother.config.limits import limits_to_toml, parse_limits
 from smoother.config.model import (
     Config,
     DepthSpec,
@@ -54,6 +55,8 @@ def parse_config(text: str, *, source: str, path: Path | None = None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{source}: not valid TOML: {err}") from err
+    except ValueError as err:  # an integer over Python's 4300-digit conversion limit
+        raise ConfigError(f"{source}: a number is out of range: {err}") from err
     return config_from_dict(data, source=source, path=path)
 
 
@@ -67,6 +70,7 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
     origin_table = root.optional_table("origin")
     origin = None if origin_table is None else _origin(origin_table)
     tuning = parse_tuning(root)
+    limits = parse_limits(root)
     root.finish()
     return Config(
         vehicle=vehicle,
@@ -74,6 +78,7 @@ def config_from_dict(data: dict[str, Any], *, source: str, path: Path | None = N
         topics=topics,
         origin=origin,
         tuning=tuning,
+        limits=limits,
         source=path,
         raw=data,
     )
@@ -383,6 +388,7 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             "surface_height": config.origin.height_m,
         }
     document.update(tuning_to_toml(config.tuning))
+    document.update(limits_to_toml(config.limits))
     return document
 
 

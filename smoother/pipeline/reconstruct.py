@@ -6,8 +6,9 @@ registered estimator, optionally has a report written
 (:data:`ReportWriter`: the report layer provides one, the pipeline does not
 import it), writes the folder (:func:`smoother.pipeline.folder.write_estimator_folder`)
 and returns a :class:`Reconstruction`. Its summary adds to the folder's common facts
-the tuning the run used (``tuning``), the inputs (``inputs``: bags, config,
-hydronav version) and the time per stage (``timing_s``: read, estimate, verdict,
+the repairs and drops ingestion made to the recorded data (``repairs``, the records
+``hydronav inspect`` shows), the tuning the run used (``tuning``), the inputs
+(``inputs``: bags, config, hydronav version) and the time per stage (``timing_s``: read, estimate, verdict,
 report, write, total; s).
 """
 
@@ -73,6 +74,7 @@ def reconstruct_mission(
     """Read ``paths`` (one mission), estimate with ``estimator``, write the outputs into the
     existing folder ``out_dir`` (with ``report``, ``report.html`` too) and return them."""
     from smoother.bag import read_mission
+    from smoother.bag.findings import repair_records
 
     options = EstimatorOptions() if options is None else options
     estimate_fn = get_estimator(estimator)
@@ -104,6 +106,7 @@ def reconstruct_mission(
         config=config,
         options=options,
         fields={
+            "repairs": repair_records(mission.report),
             "tuning": tuning_to_toml(config.tuning),
             "inputs": {
                 "bags": [str(p) for p in bags],

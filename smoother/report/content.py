@@ -108,6 +108,7 @@ class ReportContent:
     figures: tuple[figures.Figure, ...]
     notes: tuple[str, ...] = field(default=())
     verdicts: Mapping[str, Verdict] = field(default_factory=dict)
+    repairs: tuple[str, ...] = field(default=())
 
 
 def evaluate_all(
@@ -181,6 +182,7 @@ def build_content(
         inputs=inputs,
         figures=tuple(drawn),
         notes=tuple(notes),
+        repairs=data.notes,
     )
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.findings import Findings
+from smoother.config.limits import Limits
 from smoother.config.model import Config, Convention, TopicSpec
 from smoother.config.units import Quantity, accepted_units, unit_factor
 from smoother.errors import ConfigError
@@ -40,8 +41,9 @@ class Conversion:
     ``thruster_input_range`` (min, max in the vehicle's input unit) check the
     thruster stream; ``nominal_rate_hz`` per role sets the gap threshold;
     ``R_b_imu`` rotates IMU vectors into the body for the upright check,
-    ``R_b_mag`` magnetometer vectors for the gyro's unit check.
-    ``configured`` says whether the values are the user's or defaults.
+    ``R_b_mag`` magnetometer vectors for the gyro's unit check; ``limits`` are the
+    plausibility limits of the values. ``configured`` says whether the values are the
+    user's or defaults.
     """
 
     water_density: float = 1000.0
@@ -53,6 +55,7 @@ class Conversion:
     nominal_rate_hz: Mapping[str, float] = field(default_factory=dict)
     R_b_imu: FloatArray = field(default_factory=lambda: np.eye(3))
     R_b_mag: FloatArray = field(default_factory=lambda: np.eye(3))
+    limits: Limits = field(default_factory=Limits)
     configured: bool = False
 
     @classmethod
@@ -84,6 +87,7 @@ class Conversion:
             nominal_rate_hz=rates,
             R_b_imu=sensors.imu.mounting.R_b_s,
             R_b_mag=sensors.mag.mounting.R_b_s if sensors.mag else sensors.imu.mounting.R_b_s,
+            limits=config.limits,
             configured=True,
         )
 
