@@ -8,8 +8,8 @@ import it), writes the folder (:func:`smoother.pipeline.folder.write_estimator_f
 and returns a :class:`Reconstruction`. Its summary adds to the folder's common facts
 the repairs and drops ingestion made to the recorded data (``repairs``, the records
 ``hydronav inspect`` shows), the tuning the run used (``tuning``), the inputs
-(``inputs``: bags, config, hydronav version) and the time per stage (``timing_s``: read, estimate, verdict,
-report, write, total; s).
+(``inputs``: bags, config, hydronav version) and the time per stage (``timing_s``:
+read, estimate, verdict, report, write, total; s).
 """
 
 from __future__ import annotations
