@@ -34,8 +34,9 @@ only where its inputs were used:
   (the mounting is off by more than a misalignment) and a hydrodynamic model whose
   thrust or drag scale came out not positive (failed) or outside
   ``[1/MODEL_SCALE_SUSPECT, MODEL_SCALE_SUSPECT]`` (suspect).
-- ``dvl_mounting_deg``: only when a DVL check above is not ``ok`` (it costs about
-  6 ms per second of mission), the DVL's rotation fitted from the IMU and the DVL
+- ``dvl_mounting_deg``: only when a DVL check above is not ``ok`` or the DVL's NIS
+  exceeds :data:`DVL_NIS_DIAGNOSE` times its expectation (the fit costs about 6 ms per
+  second of mission), the DVL's rotation fitted from the IMU and the DVL
   alone (:func:`smoother.bag.dvl_mounting.fit_dvl_mounting`) against the configured
   one; further than ``FAIL_DEG`` failed, beyond its own 3 sigma suspect, with the
   mounting to set.
@@ -82,6 +83,7 @@ DEPTH_SCALE_FAILED = 0.5  # |k - 1|
 DEPTH_RESIDUAL_SUSPECT_M = 0.5
 DEPTH_RESIDUAL_FAILED_M = 2.0
 BORESIGHT_PRIOR_SIGMAS = 3.0
+DVL_NIS_DIAGNOSE = 5.0
 MODEL_SCALE_SUSPECT = 2.0
 SHALLOW_M = 0.3  # a whole mission within this of the surface: the pressure unit?
 
@@ -171,7 +173,10 @@ def judge(
     if dvl_fused:
         reasons += _speed(estimate, data, options, checks)
     reasons += _calibration(estimate.summary.get("calibration"), checks)
-    if any(r.check in _DVL_CHECKS for r in reasons):
+    dvl_nis = checks.get("dvl_nis")
+    if any(r.check in _DVL_CHECKS for r in reasons) or (
+        dvl_nis is not None and dvl_nis > DVL_NIS_DIAGNOSE
+    ):
         reasons += _mounting(data, config, checks)
     attitude_trusted = True
     if mag_fused:
