@@ -42,6 +42,12 @@ from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout.")
 @click.option(
+    "--adapt-noise",
+    is_flag=True,
+    help="Scale the configured noise to fit the recording (the IMU's from its samples, the "
+    "aiding sensors' from the residuals) and run again; the scales go to summary.json.",
+)
+@click.option(
     "--strict",
     is_flag=True,
     help="Exit with status 1 when the verdict is suspect or failed (the outputs are kept).",
@@ -57,6 +63,7 @@ def reconstruct(
     output: Path,
     quiet: bool,
     as_json: bool,
+    adapt_noise: bool,
     strict: bool,
     verbose: int,
 ) -> None:
@@ -94,6 +101,7 @@ def reconstruct(
             options=options,
             progress=progress,
             report=None if no_report else MissionReport(command=command_line()),
+            adapt_noise=adapt_noise,
         )
     summary = result.summary
     if repairs := repairs_line(summary["repairs"]):

@@ -40,6 +40,10 @@ only where its inputs were used:
   alone (:func:`smoother.bag.dvl_mounting.fit_dvl_mounting`) against the configured
   one; further than ``FAIL_DEG`` failed, beyond its own 3 sigma suspect, with the
   mounting to set.
+- ``gyro_noise``, ``accel_noise``: the IMU's per-sample noise measured from its own
+  samples over the configured one (:func:`smoother.evaluation.noise.measured_imu_noise`);
+  above :data:`IMU_NOISE_SUSPECT` the configured IMU noise is too small for this
+  recording (a datasheet figure on a vehicle that vibrates or rolls in waves).
 - ``depth_residual_m``: median ``|depth - (p_n_z + (R_nb t_b_depth)_z)|``; and
   ``depth_max_m``: a whole mission within :data:`SHALLOW_M` of the surface is suspect
   (kPa or bar read as Pa), unless the vehicle really stayed at the surface.
@@ -67,6 +71,7 @@ from smoother.bag.dvl_mounting import (
 from smoother.config.model import Config
 from smoother.config.units import Quantity, unit_factor
 from smoother.estimate import Estimate, EstimatorOptions, InnovationLog, InnovationStatus
+from smoother.evaluation.noise import measured_imu_noise
 from smoother.quaternions import to_rotation_matrices
 from smoother.rotations import rpy_to_R, so3_log
 from smoother.streams import SensorData
@@ -84,11 +89,14 @@ DEPTH_RESIDUAL_SUSPECT_M = 0.5
 DEPTH_RESIDUAL_FAILED_M = 2.0
 BORESIGHT_PRIOR_SIGMAS = 3.0
 DVL_NIS_DIAGNOSE = 5.0
+IMU_NOISE_SUSPECT = 3.0
 MODEL_SCALE_SUSPECT = 2.0
 SHALLOW_M = 0.3  # a whole mission within this of the surface: the pressure unit?
 
 _WINDOW_NS = 10_000_000_000
 _MIN_TURN_RAD = math.radians(90.0)  # total rotation needed to judge the gyro's scale
+_FIELD_WINDOW_S = 0.5
+_FIELD_WINDOW_RAD = 0.2
 _MIN_VERTICAL_M = 2.0  # total vertical travel needed to judge the depth's scale
 _MOVING_M_S = 0.1
 _HALF_SPAN_NS = 500_000_000
@@ -179,6 +187,7 @@ def judge(
     ):
         reasons += _mounting(data, config, checks)
     attitude_trusted = True
+    reasons += _imu_noise(data, config, checks)
     if mag_fused:
         heading = _heading(data, config, checks)
         attitude_trusted = not heading
@@ -308,6 +317,30 @@ def _mounting(data: SensorData, config: Config, checks: dict[str, float | None])
     return [Reason("dvl_mounting", status, finding, mounting_fix(fit, spec.mounting))]
 
 
+def _imu_noise(data: SensorData, config: Config, checks: dict[str, float | None]) -> list[Reason]:
+    """The IMU's noise measured from its samples against the configured densities."""
+    measured = measured_imu_noise(data.imu, config)
+    if measured is None:
+        return []
+    reasons: list[Reason] = []
+    for name, ratio, key in (
+        ("gyro", measured[0], "gyro_noise"),
+        ("accelerometer", measured[1], "accel_noise"),
+    ):
+        checks[f"{key}"] = ratio
+        if ratio <= IMU_NOISE_SUSPECT:
+            continue
+        finding = f"the {name}'s sample-to-sample noise is {ratio:.1f} times its configured density"
+        cause = (
+            f"the configured noise is too small for this recording: raise [sensors.imu] {key} "
+            f"density {ratio:.0f} times, or run with --adapt-noise"
+        )
+        if key == "gyro_noise" and abs(ratio / _DEG_PER_RAD - 1.0) < 0.2:
+            cause = 'the gyroscope likely publishes deg/s: set [topics.imu] gyro_unit = "deg/s"'
+        reasons.append(Reason(key, Status.SUSPECT, finding, cause))
+    return reasons
+
+
 def _interp_rows(t_ns: NDArray[np.int64], t_ref: NDArray[np.int64], rows: FloatArray) -> FloatArray:
     x = (t_ns - t_ref[0]).astype(np.float64)
     xp = (t_ref - t_ref[0]).astype(np.float64)
@@ -324,14 +357,15 @@ def _speed(
     if dvl is None:
         return []
     t0, t1 = int(estimate.t_ns[0]) + _HALF_SPAN_NS, int(estimate.t_ns[-1]) - _HALF_SPAN_NS
-    speed_dvl = np.linalg.norm(dvl.v_dvl, axis=1)
     use = (
         dvl.valid
         & ~dvl.in_outages(data.t_start_ns, options.dvl_outages_s)
         & (dvl.t_ns >= t0)
         & (dvl.t_ns <= t1)
-        & (speed_dvl > _MOVING_M_S)
     )
+    speed_dvl = np.zeros(len(dvl))
+    speed_dvl[use] = np.linalg.norm(dvl.v_dvl[use], axis=1)  # only valid reports are bounded
+    use &= speed_dvl > _MOVING_M_S
     if np.count_nonzero(use) < 10:
         return []
     t = dvl.t_ns[use]
@@ -379,12 +413,18 @@ def _heading(data: SensorData, config: Config, checks: dict[str, float | None]) 
     """The gyro against the rotation of the magnetometer's field in the body frame.
 
     A field fixed in NED seen from a rotating body changes as ``dm_b/dt = -omega_b x m_b``.
-    Between consecutive magnetometer samples ``k, k+1`` the gyro predicts
-    ``dm_pred = -(omega_bar x m_bar) dt`` (``omega_bar`` the gyro's mean rate over the
-    interval, ``m_bar`` the mean calibrated field, both in body axes); the scale
-    ``k = sum <dm, dm_pred> / sum |dm_pred|^2`` is 1 for consistent sensors, whatever the
-    attitude estimate: ``1/57.3`` for a gyro in deg/s read as rad/s, -1 for opposite yaw
-    conventions.
+    Over :data:`_FIELD_WINDOW_S` windows the gyro's integrated rotation ``theta`` predicts
+    ``dm_pred = Exp(-theta) m_0 - m_0 ~ -theta x m_0 + 1/2 theta x (theta x m_0)`` (body
+    axes, the calibrated field ``m_0`` at the window's start); the scale of the field's
+    change against the gyro's, fitted with the gyro's noise on the regressor's side,
+    ``k = (sum |dm|^2 - 6 n sigma_m^2) / sum <dm, dm_pred>`` (``n`` windows, ``sigma_m`` the
+    magnetometer's configured noise: its share of ``|dm|^2`` taken out), is 1 for
+    consistent sensors, whatever the attitude estimate: ``1/57.3`` for a gyro in deg/s
+    read as rad/s, -1 for opposite yaw conventions. Windows, not consecutive samples: the
+    field's change grows with the window while the magnetometer's noise does not; a window
+    is shortened (to one sample at the least) where the gyro's fast rotations (90th
+    percentile) would turn more than :data:`_FIELD_WINDOW_RAD` in it, so
+    the second-order prediction holds even for a gyro 57 times too large.
     """
     mag, spec = data.mag, config.sensors.mag
     if mag is None or spec is None or len(mag) < 10 or len(data.imu) < 10:
@@ -400,17 +440,26 @@ def _heading(data: SensorData, config: Config, checks: dict[str, float | None]) 
     angle = _integral(imu_t, omega_b)
     x_imu = (imu_t - imu_t[0]).astype(np.float64)
     x_mag = (t_mag - imu_t[0]).astype(np.float64)
-    rotated = np.diff(
+    per_sample = np.diff(
         np.stack([np.interp(x_mag, x_imu, angle[:, i]) for i in range(3)], axis=1), axis=0
     )
-    m_bar = 0.5 * (m_b[1:] + m_b[:-1])
-    dm_pred = -np.cross(rotated, m_bar)
-    dm_obs = np.diff(m_b, axis=0)
+    fast = float(np.percentile(np.linalg.norm(per_sample, axis=1), 90))
+    longest = max(1, round(_FIELD_WINDOW_S / (float(np.median(np.diff(t_mag))) * 1e-9)))
+    step = int(np.clip(_FIELD_WINDOW_RAD / fast, 1, longest)) if fast > 0 else longest
+    at = np.arange(0, t_mag.shape[0], step)
+    x_mag = x_mag[at]
+    m_0 = m_b[at][:-1]
+    theta = np.diff(
+        np.stack([np.interp(x_mag, x_imu, angle[:, i]) for i in range(3)], axis=1), axis=0
+    )
+    first = np.cross(theta, m_0)
+    dm_pred = -first + 0.5 * np.cross(theta, first)
+    dm_obs = np.diff(m_b[at], axis=0)
     field = float(np.median(np.linalg.norm(m_b, axis=1)))
     turned = float(np.sum(np.linalg.norm(dm_pred, axis=1)) / field) if field > 0 else 0.0
-    k = _scale_check(
-        "gyro_field_scale", dm_obs, dm_pred, enough=turned >= _MIN_TURN_RAD, checks=checks
-    )
+    observed = float(np.sum(dm_obs * dm_obs)) - 6.0 * dm_obs.shape[0] * spec.noise_sigma**2
+    k = float(observed / np.sum(dm_obs * dm_pred)) if turned >= _MIN_TURN_RAD else None
+    checks["gyro_field_scale"] = k
     if k is None or abs(k - 1.0) <= HEADING_SCALE_FAILED:
         return []
     finding = (

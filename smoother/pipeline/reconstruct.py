@@ -24,6 +24,7 @@ from smoother.config.model import Config
 from smoother.config.tuning import tuning_to_toml
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.evaluation.verdict import Verdict, judge
+from smoother.pipeline.adapt import estimate_with_adapted_noise
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
 from smoother.pipeline.timing import StageClock
@@ -70,9 +71,15 @@ def reconstruct_mission(
     options: EstimatorOptions | None = None,
     progress: Progress | None = None,
     report: ReportWriter | None = None,
+    adapt_noise: bool = False,
 ) -> Reconstruction:
     """Read ``paths`` (one mission), estimate with ``estimator``, write the outputs into the
-    existing folder ``out_dir`` (with ``report``, ``report.html`` too) and return them."""
+    existing folder ``out_dir`` (with ``report``, ``report.html`` too) and return them.
+
+    ``adapt_noise``: the noise scaled to fit the recording
+    (:func:`smoother.pipeline.adapt.estimate_with_adapted_noise`); the summary then has
+    ``noise_scales`` and ``noise_runs``, and the verdict judges the adapted run.
+    """
     from smoother.bag import read_mission
     from smoother.bag.findings import repair_records
 
@@ -84,15 +91,22 @@ def reconstruct_mission(
         progress.stage("read", total=None)
     with clock.stage("read"):
         mission = read_mission(list(bags), config)
+    data, used_config = mission.data, config
+    adapted: dict[str, Any] = {}
     with clock.stage("estimate"):
-        estimate = estimate_fn(mission.data, config, options, progress=progress)
+        if adapt_noise:
+            run = estimate_with_adapted_noise(data, config, estimator, options, progress=progress)
+            estimate, data, used_config = run.estimate, run.data, run.config
+            adapted = {"noise_scales": run.scales.to_json(), "noise_runs": run.runs}
+        else:
+            estimate = estimate_fn(data, config, options, progress=progress)
     with clock.stage("verdict"):
-        verdict = judge(estimate, mission.data, config, options)
+        verdict = judge(estimate, data, used_config, options)
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)
         job = ReportJob(
-            estimator, estimate, verdict, mission.data, config, bags, clock.seconds("estimate")
+            estimator, estimate, verdict, data, used_config, bags, clock.seconds("estimate")
         )
         with clock.stage("report"):
             report(out_dir, job)
@@ -102,10 +116,11 @@ def reconstruct_mission(
         out_dir,
         estimate,
         estimator=estimator,
-        data=mission.data,
-        config=config,
+        data=data,
+        config=used_config,
         options=options,
         fields={
+            **adapted,
             "repairs": repair_records(mission.report),
             "tuning": tuning_to_toml(config.tuning),
             "inputs": {
