@@ -1,0 +1,95 @@
+"""The smoother's online DVL boresight against the truth (docs/results.md, run by hand).
+
+    .venv/bin/python scripts/boresight_results.py --seeds 1 2 3
+
+Simulates the 30 min survey and the lake transect with the DVL mounted rotated from its
+configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of its own
+0.1 deg misalignment), runs the smoother with the configured mounting and prints, per run,
+the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), the estimate
+(calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from smoother.bag import read_mission
+from smoother.config.loader import load_config
+from smoother.estimate import EstimatorOptions
+from smoother.pipeline.registry import run_estimator
+from smoother.rotations import rpy_to_R, so3_log
+from smoother.simulate.options import Quirks
+from smoother.simulate.recording import write_mission
+
+ROTATIONS_DEG: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (1.0, -1.0, 2.0))
+SCENARIOS = (("survey", 1800.0), ("lake-transect", None))
+
+
+def _R(rpy_deg: Sequence[float]) -> np.ndarray:
+    return rpy_to_R(*np.radians(rpy_deg))
+
+
+def run(
+    scenario: str, duration_s: float | None, seed: int, rotation: tuple[float, float, float]
+) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "sim"
+        quirks = Quirks(dvl_rotation_rpy_deg=rotation)
+        write_mission(folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks)
+        config = load_config(folder / "config.toml")
+        data = read_mission([folder / "mission"], config).data
+        estimate = run_estimator(data, config, "isam2", EstimatorOptions())
+        info = json.loads((folder / "scenario.json").read_text())["dvl"]
+    assert config.sensors.dvl is not None
+    B_true = config.sensors.dvl.mounting.R_b_s.T @ _R(info["true_mounting_rpy_deg"])
+    boresight = estimate.summary["calibration"]["dvl_boresight"]
+    B_est = _R(boresight["rpy_deg"])
+    error = np.degrees(np.linalg.norm(so3_log(B_est.T @ B_true)))
+    true_rpy = np.degrees(np.array([*_rpy(B_true)]))
+    cells = [
+        scenario,
+        str(seed),
+        _fmt(rotation),
+        _fmt(true_rpy),
+        _fmt(boresight["rpy_deg"]),
+        f"{error:.3f}",
+        _fmt(boresight["sigma_deg"]),
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def _rpy(R: np.ndarray) -> tuple[float, float, float]:
+    return (
+        float(np.arctan2(R[2, 1], R[2, 2])),
+        float(-np.arcsin(np.clip(R[2, 0], -1.0, 1.0))),
+        float(np.arctan2(R[1, 0], R[0, 0])),
+    )
+
+
+def _fmt(values: Sequence[float] | np.ndarray) -> str:
+    return "[" + ", ".join(f"{float(v):.2f}" for v in values) + "]"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    args = parser.parse_args()
+    print(
+        "| scenario | seed | applied rpy (deg) | true boresight rpy (deg) | estimated rpy (deg) "
+        "| error (deg) | 1-sigma (deg) |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for scenario, duration_s in SCENARIOS:
+        for seed in args.seeds:
+            for rotation in ROTATIONS_DEG:
+                print(run(scenario, duration_s, seed, rotation), flush=True)
+
+
+if __name__ == "__main__":
+    main()
