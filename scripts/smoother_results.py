@@ -16,6 +16,10 @@ extended mode) on the same data, and prints markdown tables:
 - the survey with the DVL lost for its last 20 minutes, with the scenario's
   slowly turning current and with a constant one.
 
+Every row ends with the verdict on the smoother's result against its own inputs
+(:func:`smoother.evaluation.verdict.judge`; the with-DVL rows also the two EKFs'):
+``ok`` on every clean scenario is the verdict's no-false-alarm check.
+
     python scripts/smoother_results.py --seeds 1 2 3
 """
 
@@ -29,8 +33,9 @@ import numpy as np
 
 from smoother.calibration import ModelCalibration
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.evaluation.verdict import judge
 from smoother.graph.options import SmootherOptions, with_model_calibration
-from smoother.graph.run import run_isam2
+from smoother.graph.run import SmootherResult, run_isam2
 from smoother.pipeline.registry import run_estimator
 from smoother.simulate import Simulation, run_scenario
 from smoother.simulate.scenarios import SCENARIOS, Current
@@ -95,42 +100,60 @@ CONSTANT_CURRENT_SURVEY = dataclasses.replace(
 )
 
 
-def ekf_rms(sim: Simulation, extended: bool) -> float:
+def verdict(
+    estimate: Estimate, sim: Simulation, outages_s: tuple[tuple[float, float], ...] = ()
+) -> str:
+    """The verdict's status on ``estimate`` against the simulated recording."""
+    options = EstimatorOptions(dvl_outages_s=outages_s)
+    return judge(estimate, sim.sensor_data, sim.config, options).status.value
+
+
+def smoothed_with_summary(result: SmootherResult) -> Estimate:
+    """The smoothed estimate with the run's summary (its calibration, for the verdict)."""
+    return dataclasses.replace(result.smoothed, summary=result.summary)
+
+
+def ekf_run(sim: Simulation, extended: bool) -> tuple[float, str]:
     options = EstimatorOptions(extended=extended, output_rate_hz=None)
     estimate = run_estimator(sim.sensor_data, sim.config, "ekf-kinematic", options)
-    return rms(horizontal_error(estimate, sim))
+    return rms(horizontal_error(estimate, sim)), verdict(estimate, sim)
 
 
 def with_dvl_row(name: str, seed: int, sim: Simulation) -> str:
-    smoothed = run_isam2(sim.sensor_data, sim.config).smoothed
+    smoothed = smoothed_with_summary(run_isam2(sim.sensor_data, sim.config))
     error = rms(horizontal_error(smoothed, sim))
     path = distance(sim, smoothed.t_ns)
-    paper, extended = ekf_rms(sim, False), ekf_rms(sim, True)
+    (paper, paper_verdict), (extended, extended_verdict) = ekf_run(sim, False), ekf_run(sim, True)
     return (
         f"| {name} | {seed} | {path:.0f} | {error:.3f} | {100 * error / path:.3f} | "
         f"{paper:.3f} | {error / paper:.2f} | {extended:.3f} | {error / extended:.2f} | "
-        f"{nees(smoothed, sim):.2f} | {current_rms(smoothed, sim):.4f} |"
+        f"{nees(smoothed, sim):.2f} | {current_rms(smoothed, sim):.4f} | "
+        f"{verdict(smoothed, sim)} / {paper_verdict} / {extended_verdict} |"
     )
 
 
 def outage_row(seed: int, sim: Simulation) -> str:
-    growths = []
+    growths, verdicts = [], []
     for hydro in (True, False):
         options = SmootherOptions(
             dvl_outages_s=(LAKE_OUTAGE_S,), use_hydro=hydro, compute_marginals=False
         )
-        smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
+        smoothed = smoothed_with_summary(run_isam2(sim.sensor_data, sim.config, options))
         growths.append(growth_after(smoothed, sim, *LAKE_OUTAGE_S)[0])
-    return f"| {seed} | {growths[0]:.3f} | {growths[1]:.3f} | {growths[0] / growths[1]:.3f} |"
+        verdicts.append(verdict(smoothed, sim, (LAKE_OUTAGE_S,)))
+    return (
+        f"| {seed} | {growths[0]:.3f} | {growths[1]:.3f} | {growths[0] / growths[1]:.3f} | "
+        f"{' / '.join(verdicts)} |"
+    )
 
 
 def no_dvl_row(label: str, seed: int, sim: Simulation, options: SmootherOptions) -> str:
-    smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
+    smoothed = smoothed_with_summary(run_isam2(sim.sensor_data, sim.config, options))
     error = horizontal_error(smoothed, sim)
     path = distance(sim, smoothed.t_ns)
     return (
         f"| {label} | {seed} | {path:.1f} | {rms(error):.2f} | {100 * rms(error) / path:.2f} | "
-        f"{error[-1]:.2f} | {nees(smoothed, sim):.2f} |"
+        f"{error[-1]:.2f} | {nees(smoothed, sim):.2f} | {verdict(smoothed, sim)} |"
     )
 
 
@@ -155,9 +178,12 @@ def no_dvl_rows(lakes: dict[int, Simulation]) -> Iterator[str]:
 
 def lost_row(label: str, seed: int, sim: Simulation) -> str:
     options = SmootherOptions(dvl_outages_s=((SURVEY_LOST_FROM_S, 1.0e6),), compute_marginals=False)
-    smoothed = run_isam2(sim.sensor_data, sim.config, options).smoothed
+    smoothed = smoothed_with_summary(run_isam2(sim.sensor_data, sim.config, options))
     growth, path = growth_after(smoothed, sim, SURVEY_LOST_FROM_S, 1.0e6)
-    return f"| {label} | {seed} | {path:.0f} | {growth:.2f} | {100 * growth / path:.2f} |"
+    status = verdict(smoothed, sim, options.dvl_outages_s)
+    return (
+        f"| {label} | {seed} | {path:.0f} | {growth:.2f} | {100 * growth / path:.2f} | {status} |"
+    )
 
 
 def table(header: str, rows: Callable[[], Iterator[str]]) -> None:
@@ -182,15 +208,17 @@ def main() -> None:
 
     table(
         "| scenario | seed | path (m) | smoother RMS (m) | % of path | EKF paper RMS (m) | "
-        "ratio | EKF extended RMS (m) | ratio | position NEES (3) | current RMS (m/s) |",
+        "ratio | EKF extended RMS (m) | ratio | position NEES (3) | current RMS (m/s) | "
+        "verdict (smoother / EKF paper / extended) |",
         dvl_rows,
     )
     table(
-        "| seed | growth with surge model (m) | without (m) | ratio |",
+        "| seed | growth with surge model (m) | without (m) | ratio | verdict (with / without) |",
         lambda: (outage_row(seed, sim) for seed, sim in lakes.items()),
     )
     table(
-        "| model | seed | path (m) | RMS (m) | % of path | final error (m) | position NEES (3) |",
+        "| model | seed | path (m) | RMS (m) | % of path | final error (m) | position NEES (3) "
+        "| verdict |",
         lambda: no_dvl_rows(lakes),
     )
 
@@ -203,7 +231,8 @@ def main() -> None:
             )
 
     table(
-        "| survey current | seed | path without DVL (m) | error growth (m) | % of that path |",
+        "| survey current | seed | path without DVL (m) | error growth (m) | % of that path "
+        "| verdict |",
         lost_rows,
     )
 
