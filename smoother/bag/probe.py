@@ -16,6 +16,8 @@ Other roles and types get no verdict (None): name and count decide.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -26,14 +28,27 @@ from smoother.bag.adapters.depth import (
     plausible_pressure_unit,
 )
 from smoother.bag.decoders import compile_getter
-from smoother.bag.reader import BagSet, TopicInfo
+from smoother.bag.reader import DAMAGE_ERRORS, BagSet, TopicInfo
 from smoother.bag.selective import selected_messages
 from smoother.bag.suggest import Plausibility, Probe
 from smoother.bag.validation import GRAVITY_RATIO_RANGE
 from smoother.config.units import UNITS, Quantity
+from smoother.errors import BagError
 from smoother.roles import Role
 
 FloatArray = NDArray[np.float64]
+
+#: What reading or decoding a damaged message raises (as :mod:`smoother.bag.ingest` reads).
+_UNREADABLE: tuple[type[Exception], ...] = (
+    *DAMAGE_ERRORS,
+    OSError,
+    BagError,
+    struct.error,
+    IndexError,
+    ValueError,
+    TypeError,
+    UnicodeDecodeError,
+)
 
 #: Messages read from a candidate topic at most.
 SAMPLE_MESSAGES = 2000
@@ -47,13 +62,21 @@ _ACCEL = ("linear_acceleration.x", "linear_acceleration.y", "linear_acceleration
 
 
 def sample_values(bags: BagSet, info: TopicInfo, paths: tuple[str, ...]) -> FloatArray:
-    """(N, len(paths)) values of every k-th message of ``info.topic`` (N <= SAMPLE_MESSAGES)."""
+    """(N, len(paths)) values of every k-th message of ``info.topic`` (N <= SAMPLE_MESSAGES).
+
+    A damaged bag ends the sample where the damage starts: the probe only ranks
+    candidates, and reading the chosen topics reports the damage as one line.
+    """
     every = max(1, info.count // SAMPLE_MESSAGES)
     get = compile_getter(paths)
     rows: list[tuple[float, ...]] = []
-    for index, (_, _, raw) in enumerate(selected_messages(bags, bags.connections(info.topic))):
-        if index % every == 0:
-            rows.append(get(bags.deserialize(raw, info.msgtype)))
+    messages = selected_messages(bags, bags.connections(info.topic))
+    try:
+        for index, (_, _, raw) in enumerate(messages):
+            if index % every == 0:
+                rows.append(get(bags.deserialize(raw, info.msgtype)))
+    except _UNREADABLE:
+        pass
     return np.array(rows, dtype=np.float64).reshape(-1, len(paths))
 
 
