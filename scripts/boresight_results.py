@@ -4,7 +4,8 @@
 
 Simulates the 30 min survey and the lake transect with the DVL mounted rotated from its
 configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of its own
-0.1 deg misalignment), runs the smoother with the configured mounting and prints, per run,
+0.1 deg misalignment), runs the smoother with the configured mounting and the boresight
+on (``calibrate_dvl_boresight``, off by default) and prints, per run,
 the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), the estimate
 (calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma.
 """
@@ -12,6 +13,7 @@ the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), th
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import tempfile
 from collections.abc import Sequence
@@ -21,8 +23,8 @@ import numpy as np
 
 from smoother.bag import read_mission
 from smoother.config.loader import load_config
-from smoother.estimate import EstimatorOptions
-from smoother.pipeline.registry import run_estimator
+from smoother.graph.options import SmootherOptions
+from smoother.graph.run import run_isam2
 from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
@@ -44,7 +46,8 @@ def run(
         write_mission(folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks)
         config = load_config(folder / "config.toml")
         data = read_mission([folder / "mission"], config).data
-        estimate = run_estimator(data, config, "isam2", EstimatorOptions())
+        result = run_isam2(data, config, SmootherOptions(calibrate_dvl_boresight=True))
+        estimate = dataclasses.replace(result.smoothed, summary=result.summary)
         info = json.loads((folder / "scenario.json").read_text())["dvl"]
     assert config.sensors.dvl is not None
     B_true = config.sensors.dvl.mounting.R_b_s.T @ _R(info["true_mounting_rpy_deg"])

@@ -199,7 +199,7 @@ SMOOTHER_TUNING = TuningTable(
         _smoother("model_scale_prior_sigma", "1", 0.3),
         _switch("calibrate_dvl_scale", True),
         _smoother("dvl_scale_prior_sigma", "1", 0.003),
-        _switch("calibrate_dvl_boresight", True),
+        _switch("calibrate_dvl_boresight", False),
         _smoother("dvl_boresight_prior_sigma", "rad", math.radians(2.0)),
         _smoother("initial_position_sigma", "m", 0.01),
         _smoother("initial_roll_pitch_sigma", "rad", math.radians(2.0)),

@@ -129,7 +129,7 @@ class SmootherOptions:
     model_scale_prior_sigma: float = 0.3
     calibrate_dvl_scale: bool = True
     dvl_scale_prior_sigma: float = 0.003
-    calibrate_dvl_boresight: bool = True
+    calibrate_dvl_boresight: bool = False
     dvl_boresight_prior_sigma: float = math.radians(2.0)
 
     initial_position_sigma: float = 0.01
