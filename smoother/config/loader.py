@@ -271,12 +271,34 @@ def _mag(t: Table) -> MagSpec:
 
 
 def _dvl(t: Table) -> DvlSpec:
+    count = t.integer("beam_count", default=4, minimum=3)
+    azimuths = None
+    if t.has("beam_azimuths_deg"):
+        values = t.raw("beam_azimuths_deg")
+        size = len(values) if isinstance(values, list) else 0
+        if size != count:
+            raise t.error("beam_azimuths_deg", f"must give one azimuth per beam ({count} beams)")
+        azimuths = tuple(np.deg2rad(t.vector("beam_azimuths_deg", count, unit="deg")).tolist())
+    directions = None
+    if t.has("beam_directions"):
+        values = t.raw("beam_directions")
+        rows = len(values) if isinstance(values, list) else 0
+        if rows != count:
+            raise t.error("beam_directions", f"must give one [x, y, z] per beam ({count} beams)")
+        directions = t.array("beam_directions", (count, 3), unit="1")
+        if np.any(np.linalg.norm(directions, axis=1) < 1e-6) or np.any(directions[:, 2] <= 0.0):
+            raise t.error("beam_directions", "each beam needs a direction pointing down (z > 0)")
     spec = DvlSpec(
         rate_hz=t.number("rate_hz", unit="Hz", positive=True),
         mounting=_mounting(t),
         noise_sigma=t.noise("noise", sigma=Quantity.VELOCITY),
         beam_tilt=math.radians(t.number("beam_tilt_deg", unit="deg", default=22.5, positive=True)),
-        beam_count=t.integer("beam_count", default=4, minimum=3),
+        beam_count=count,
+        beam_azimuths=azimuths,
+        beam_directions=directions,
+        range_sigma=(
+            t.noise("range_noise", sigma=Quantity.LENGTH) if t.has("range_noise") else 0.01
+        ),
     )
     t.finish()
     return spec
@@ -367,7 +389,12 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             "noise": {"sigma": s.dvl.noise_sigma, "unit": "m/s"},
             "beam_tilt_deg": math.degrees(s.dvl.beam_tilt),
             "beam_count": s.dvl.beam_count,
+            "range_noise": {"sigma": s.dvl.range_sigma, "unit": "m"},
         }
+        if s.dvl.beam_azimuths is not None:
+            sensors["dvl"]["beam_azimuths_deg"] = np.rad2deg(s.dvl.beam_azimuths).tolist()
+        if s.dvl.beam_directions is not None:
+            sensors["dvl"]["beam_directions"] = np.asarray(s.dvl.beam_directions).tolist()
     if s.depth is not None:
         sensors["depth"] = {
             "rate_hz": s.depth.rate_hz,

@@ -143,15 +143,53 @@ class MagSpec:
     soft_iron: FloatArray = field(default_factory=lambda: np.eye(3))
 
 
+#: Azimuth of beam id 0 in the DVL frame (rad): the Water Linked A50's first beam points
+#: aft and to starboard; the others follow clockwise seen from above (docs/mapping.md).
+FIRST_BEAM_AZIMUTH = float(np.deg2rad(135.0))
+
+
 @dataclass(frozen=True)
 class DvlSpec:
-    """DVL: nominal rate, mounting, per-axis velocity sigma (m/s), beam geometry."""
+    """DVL: nominal rate, mounting, per-axis velocity sigma (m/s), beam geometry.
+
+    Beam ``i`` (the order the DVL's message lists its beams) points from the DVL
+    towards the seabed along the unit vector ``u_i`` in the DVL frame (FRD axes):
+    ``beam_directions`` (B, 3) when given, else ``[sin(tilt) cos(a_i),
+    sin(tilt) sin(a_i), cos(tilt)]`` with the azimuths ``a_i`` (rad, clockwise
+    from the DVL's x axis seen from above) of ``beam_azimuths``, by default
+    ``135 deg + i 360 deg / B`` (the Water Linked A50 for B = 4).
+    ``range_sigma``: slant-range noise of one beam, m.
+    """
 
     rate_hz: float
     mounting: Mounting
     noise_sigma: float
     beam_tilt: float = float(np.deg2rad(22.5))
     beam_count: int = 4
+    beam_azimuths: tuple[float, ...] | None = None
+    beam_directions: FloatArray | None = None
+    range_sigma: float = 0.01
+
+    def beam_unit_dvl(self) -> FloatArray:
+        """(B, 3) unit vectors of the beams in the DVL frame (FRD axes), beam id order."""
+        if self.beam_directions is not None:
+            directions = np.asarray(self.beam_directions, dtype=float)
+            result: FloatArray = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+            return result
+        azimuths = np.asarray(
+            self.beam_azimuths
+            if self.beam_azimuths is not None
+            else FIRST_BEAM_AZIMUTH + 2.0 * np.pi * np.arange(self.beam_count) / self.beam_count
+        )
+        tilt = self.beam_tilt
+        return np.stack(
+            [
+                np.sin(tilt) * np.cos(azimuths),
+                np.sin(tilt) * np.sin(azimuths),
+                np.full(azimuths.shape, np.cos(tilt)),
+            ],
+            axis=1,
+        )
 
 
 @dataclass(frozen=True)

@@ -150,6 +150,10 @@ class Table:
             return np.diag(self._as_array(name, value, (size,), unit))
         return self._as_array(name, value, (size, size), unit)
 
+    def array(self, name: str, shape: tuple[int, ...], *, unit: str) -> FloatArray:
+        """Nested lists of finite numbers of exactly ``shape``."""
+        return self._as_array(name, self.raw(name), shape, unit)
+
     def _as_array(self, name: str, value: Any, shape: tuple[int, ...], unit: str) -> FloatArray:
         try:
             array = np.asarray(value, dtype=float)

@@ -25,7 +25,7 @@ from smoother.config.model import Config, DepthSpec, DvlSpec, MagSpec, Mounting
 from smoother.errors import ScenarioError
 from smoother.rotations import R_to_quat_wxyz
 from smoother.simulate.options import DvlMessage
-from smoother.simulate.scenarios import Seabed
+from smoother.simulate.seabed import BEAM_DROPOUT_PROBABILITY, Seabed, beam_echoes
 from smoother.simulate.sensor_errors import (
     DvlPingProcess,
     DvlStatus,
@@ -44,11 +44,6 @@ FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
-#: The A50's altitude range, m: outside it there is no bottom lock.
-DVL_ALTITUDE_RANGE = (0.05, 50.0)
-#: DVL beam azimuths in the DVL frame (rad): an X of four beams.
-DVL_BEAM_AZIMUTHS = np.deg2rad([45.0, 135.0, 225.0, 315.0])
-_BEAM_RANGE_SIGMA = 0.01  # m
 _INVALID_VELOCITY_SIGMA = 0.05  # m/s, what an unlocked DVL still reports
 
 
@@ -216,15 +211,7 @@ class SensorSynthesizer:
         self._depth_period = period_ns(depth_spec.rate_hz, "sensors.depth")
         self._depth_next = timing.epoch_ns + timing.step_ns // 2 + self._depth_period // 4
         self._last_report_ns = timing.epoch_ns
-        tilt = dvl_spec.beam_tilt
-        self._beams_dvl = np.stack(
-            [
-                np.sin(tilt) * np.cos(DVL_BEAM_AZIMUTHS),
-                np.sin(tilt) * np.sin(DVL_BEAM_AZIMUTHS),
-                np.full(4, np.cos(tilt)),
-            ],
-            axis=1,
-        )
+        self._beams_dvl = dvl_spec.beam_unit_dvl()
         self.counts = {status.name.lower(): 0 for status in DvlStatus}
 
     @property
@@ -314,19 +301,20 @@ class SensorSynthesizer:
         R_nb = quaternions.to_rotation_matrices(at.q_nb_wxyz)
         mounting = self._dvl_truth_mounting
         p_dvl_n = at.p_n + R_nb @ mounting.t_b_s
-        altitude = self.seabed.depth_at(p_dvl_n[:, 0], p_dvl_n[:, 1]) - p_dvl_n[:, 2]
-        beams_n = (R_nb @ mounting.R_b_s) @ self._beams_dvl.T  # (n, 3, 4)
-        down = beams_n[:, 2, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ranges = np.where(down > 0.1, altitude[:, None] / down, np.nan)
-        range_noise = self.streams["dvl_noise"].standard_normal((n, 4))
-        if self.levels.dvl_noise:
-            ranges = ranges + range_noise * _BEAM_RANGE_SIGMA
-        low, high = DVL_ALTITUDE_RANGE
-        in_range = (altitude > low) & (altitude < high)
-        valid = ~is_invalid & in_range
-        altitude = np.where(valid, altitude, np.nan)
-        ranges = np.where(valid[:, None], ranges, np.nan)
+        beams_n = np.einsum("nij,bj->nbi", R_nb @ mounting.R_b_s, self._beams_dvl)
+        n_beams = self._beams_dvl.shape[0]
+        range_noise = self.streams["dvl_noise"].standard_normal((n, n_beams))
+        weak = self.streams["dvl_beams"].random((n, n_beams)) < BEAM_DROPOUT_PROBABILITY
+        echoes = beam_echoes(
+            self.seabed,
+            p_dvl_n,
+            beams_n,
+            range_noise=range_noise * (spec.range_sigma if self.levels.dvl_noise else 0.0),
+            weak=weak & self.levels.dvl_noise,
+        )
+        valid = ~is_invalid & echoes.locked
+        altitude = np.where(valid, echoes.altitude, np.nan)
+        ranges = np.where(valid[:, None], echoes.ranges, np.nan)
         beam_velocities = v @ self._beams_dvl.T
         fom = np.where(valid, max(sigma, 1e-4), 10.0 * _INVALID_VELOCITY_SIGMA)
         previous = np.concatenate([[self._last_report_ns], t[:-1]]) if n else t

@@ -276,13 +276,7 @@ class MissionRun:
                     [(a - epoch) * 1e-9, (b - epoch) * 1e-9] for a, b in s.dvl_pings.random_gaps_ns
                 ],
                 "pings": dict(s.counts),
-                "seabed": {
-                    "depth_m": sc.seabed.depth,
-                    "slope_n": sc.seabed.slope_n,
-                    "slope_e": sc.seabed.slope_e,
-                    "undulation_m": sc.seabed.undulation,
-                    "wavelength_m": sc.seabed.wavelength,
-                },
+                "seabed": sc.seabed.to_json(),
             },
             "transport_delays_s": {
                 "imu": list(self._delays.imu),

@@ -2,8 +2,8 @@
 
 A scenario describes what the operator asks of the vehicle (a plan of legs
 with reference speed, heading and depth), the environment (water current
-``c_n``, NED, m/s; a seabed for the DVL altitude) and how the truth vehicle
-differs from the navigation model. Positions are local NED metres from the
+``c_n``, NED, m/s; a seabed for the DVL's beams, :mod:`smoother.simulate.seabed`)
+and how the truth vehicle differs from the navigation model. Positions are local NED metres from the
 start point; headings are degrees clockwise from north.
 
 ``--duration`` stretches a scenario: :meth:`Scenario.plan` repeats the
@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smoother.config.model import Vehicle
 from smoother.errors import ScenarioError
+from smoother.simulate.seabed import RandomMounds, SandWaves, Seabed
 from smoother.vehicle import Mismatch
 
 FloatArray = NDArray[np.float64]
@@ -110,31 +111,6 @@ class Current:
             "period_s": self.period_s,
             "phase_deg": self.phase_deg,
         }
-
-
-@dataclass(frozen=True)
-class Seabed:
-    """Seabed depth (m, positive down) under the vehicle, for the DVL altitude.
-
-    ``d(n, e) = depth + slope_n n + slope_e e + a sin(2 pi n / L) cos(2 pi e / L)``.
-    """
-
-    depth: float
-    slope_n: float = 0.0
-    slope_e: float = 0.0
-    undulation: float = 0.0
-    wavelength: float = 50.0
-
-    def depth_at(self, north: FloatArray, east: FloatArray) -> FloatArray:
-        """Seabed depth (m) at NED positions."""
-        k = 2.0 * math.pi / self.wavelength
-        result: FloatArray = (
-            self.depth
-            + self.slope_n * north
-            + self.slope_e * east
-            + self.undulation * np.sin(k * north) * np.cos(k * east)
-        )
-        return result
 
 
 @dataclass(frozen=True)
@@ -278,6 +254,61 @@ def _survey_legs(cycle: int) -> Sequence[Leg]:
     return legs
 
 
+_GRID_SIZE = 60.0
+_GRID_LINES = (0.0, 20.0, 40.0, 60.0)
+_GRID_CROSS_LINES = (10.0, 30.0, 50.0)
+
+
+def _seabed_survey_legs(cycle: int) -> Sequence[Leg]:
+    """North-south lines 20 m apart over a 60 m block, then east-west cross lines: every
+    cross line crosses every line; each cycle surveys the block again from its corner."""
+    depth = 12.0
+    speed = 0.6
+    legs: list[Leg] = [Hold(duration_s=10.0, depth=depth)] if cycle == 0 else []
+    legs.append(Goto(north=0.0, east=0.0, speed=speed, depth=depth))
+    ends = (0.0, _GRID_SIZE)
+    for j, east in enumerate(_GRID_LINES):
+        start, end = ends if j % 2 == 0 else ends[::-1]
+        legs.append(Goto(north=start, east=east, speed=speed, depth=depth))
+        legs.append(Goto(north=end, east=east, speed=speed, depth=depth))
+    for j, north in enumerate(_GRID_CROSS_LINES):
+        start, end = ends[::-1] if j % 2 == 0 else ends
+        legs.append(Goto(north=north, east=start, speed=speed, depth=depth))
+        legs.append(Goto(north=north, east=end, speed=speed, depth=depth))
+    return legs
+
+
+#: The seabed of ``seabed-survey``: a gentle slope, two sets of sand waves, mounds and
+#: boulders scattered over the block and its surroundings (seeded: the same for every run).
+SURVEY_TERRAIN = Seabed(
+    depth=20.0,
+    slope_n=0.005,
+    slope_e=-0.003,
+    sand_waves=(
+        SandWaves(amplitude=0.2, wavelength=14.0, direction_deg=30.0),
+        SandWaves(amplitude=0.08, wavelength=6.0, direction_deg=100.0, phase_deg=40.0),
+    ),
+    random_mounds=(
+        RandomMounds(
+            count=30,
+            north=(-10.0, 70.0),
+            east=(-10.0, 70.0),
+            height=(0.3, 1.5),
+            radius=(1.5, 5.0),
+            seed=16,
+        ),
+        RandomMounds(
+            count=10,
+            north=(-10.0, 70.0),
+            east=(-10.0, 70.0),
+            height=(0.4, 1.0),
+            radius=(0.4, 0.8),
+            seed=17,
+        ),
+    ),
+)
+
+
 def _mag_calibration_legs(cycle: int) -> Sequence[Leg]:
     """Two slow turns through eight headings (20 s each) at 0.3 m/s: data to fit the iron."""
     depth = 5.0
@@ -321,6 +352,21 @@ SCENARIOS: dict[str, Scenario] = {
         seabed=Seabed(depth=22.0, slope_e=0.01, undulation=0.8, wavelength=80.0),
         mismatch=FIELD_MISMATCH,
         dvl_outages_s=((420.0, 480.0), (1250.0, 1370.0)),
+    ),
+    "seabed-survey": Scenario(
+        name="seabed-survey",
+        description=(
+            "a 60 m block of north-south lines 20 m apart and east-west cross lines at 0.6 m/s "
+            "and 12 m depth, about 8 m above a seabed with sand waves, mounds and boulders: "
+            "twelve crossings for the seabed map's crossover check, 0.1 m/s current"
+        ),
+        base_duration_s=900.0,
+        start_depth=12.0,
+        start_heading_deg=0.0,
+        legs=_seabed_survey_legs,
+        current=Current(speed=0.1, towards_deg=60.0),
+        seabed=SURVEY_TERRAIN,
+        mismatch=FIELD_MISMATCH,
     ),
     "mag-calibration": Scenario(
         name="mag-calibration",

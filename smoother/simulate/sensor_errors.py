@@ -113,6 +113,7 @@ class ErrorStreams:
         "dvl_noise",
         "depth_noise",
         "delays",
+        "dvl_beams",  # appended last: the other streams stay as they were
     )
 
     def __init__(self, seed: int) -> None:

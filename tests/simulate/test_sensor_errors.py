@@ -104,8 +104,11 @@ def test_a50_message_keeps_invalid_reports_flagged() -> None:
     assert dvl.beam_ranges.shape == (len(dvl), 4)
     valid_ranges = dvl.beam_ranges[~invalid]
     tilt = sim.config.sensors.dvl.beam_tilt  # type: ignore[union-attr]
-    slant = dvl.altitude[~invalid, None] / np.cos(tilt)
-    assert np.allclose(valid_ranges, slant, rtol=0.05)  # a nearly level vehicle over a flat bed
+    slant = np.broadcast_to(dvl.altitude[~invalid, None] / np.cos(tilt), valid_ranges.shape)
+    echoes = np.isfinite(valid_ranges)  # weak echoes drop about 1 % of the beams
+    assert 0.95 < np.mean(echoes) < 1.0
+    # a nearly level vehicle over a gently rolling bed
+    assert np.allclose(valid_ranges[echoes], slant[echoes], rtol=0.05)
     assert np.all((dvl.altitude[~invalid] > 3.0) & (dvl.altitude[~invalid] < 7.0))
     assert np.all(np.isnan(dvl.cov_dvl))  # the A50 message has no covariance
 
