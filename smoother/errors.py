@@ -29,3 +29,8 @@ class EstimationError(HydronavError):
 
 class OutputError(HydronavError):
     """An output cannot be written (it exists already, or the disk refused it)."""
+
+
+class MapError(HydronavError):
+    """The seabed cannot be mapped as asked: no beam ranges, no trajectory over them, or an
+    optional package missing (the ``hydronav[3d]`` extra)."""

@@ -15,6 +15,7 @@ input held over the interval before ``t``.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -25,6 +26,16 @@ from numpy.typing import NDArray
 Int64Array = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+#: Metadata key of a stream field that describes the whole stream, not one row per sample.
+PER_STREAM = "per_stream"
+
+
+def per_sample_fields(samples: object) -> tuple[str, ...]:
+    """The names of a stream record's fields with one row per sample."""
+    return tuple(
+        f.name for f in dataclasses.fields(samples) if not f.metadata.get(PER_STREAM)  # type: ignore[arg-type]
+    )
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,8 @@ class DvlSamples:
     report may be fused (the driver's validity flag and the input validation
     agree). ``altitude``: metres above the seabed, NaN if unknown.
     ``beam_ranges``: (N, B) slant ranges in metres, NaN if absent (B may be 0).
+    ``beam_unit_dvl``: (B, 3) unit vectors of the beams in the DVL frame (FRD axes),
+    when the messages carry them (else ``None``: the configuration's).
     """
 
     t_ns: Int64Array
@@ -72,6 +85,7 @@ class DvlSamples:
     valid: BoolArray
     altitude: FloatArray
     beam_ranges: FloatArray
+    beam_unit_dvl: FloatArray | None = field(default=None, metadata={PER_STREAM: True})
 
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])

@@ -39,7 +39,14 @@ from smoother.config.limits import Limits, thruster_limit
 from smoother.config.topics import IMU_UNITS
 from smoother.config.units import UNITS, Quantity
 from smoother.roles import Role
-from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
+from smoother.streams import (
+    DepthSamples,
+    DvlSamples,
+    ImuSamples,
+    MagSamples,
+    ThrusterInputs,
+    per_sample_fields,
+)
 
 Stream = ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs
 S = TypeVar("S", bound=ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs)
@@ -63,8 +70,7 @@ SATURATION_REPEATS = 10
 def take(samples: S, rows: NDArray[np.integer[Any]] | BoolArray) -> S:
     """The samples at ``rows`` (every array field indexed along its first axis)."""
     return dataclasses.replace(
-        samples,
-        **{f.name: getattr(samples, f.name)[rows] for f in dataclasses.fields(samples)},
+        samples, **{name: getattr(samples, name)[rows] for name in per_sample_fields(samples)}
     )
 
 
@@ -72,9 +78,9 @@ def _values(samples: Stream) -> FloatArray:
     """All value fields of a sample stream flattened to (N, K) for comparisons."""
     n = len(samples)
     parts = []
-    for f in dataclasses.fields(samples):
-        if f.name != "t_ns":
-            values = np.asarray(getattr(samples, f.name), dtype=np.float64)
+    for name in per_sample_fields(samples):
+        if name != "t_ns":
+            values = np.asarray(getattr(samples, name), dtype=np.float64)
             parts.append(values.reshape(n, int(np.prod(values.shape[1:], dtype=np.int64))))
     return np.concatenate(parts, axis=1) if parts else np.empty((n, 0))
 

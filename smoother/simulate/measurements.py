@@ -198,6 +198,12 @@ class SensorSynthesizer:
             @ misalignment_matrix(self.dvl_misalignment_rpy),
             t_b_s=dvl_spec.mounting.t_b_s,
         )
+        # the transducers point where the configured mounting (misaligned) puts them: a
+        # rotated DVL frame (a recording quirk) rotates the reported velocity, not the beams
+        self._beam_mounting = Mounting(
+            R_b_s=dvl_spec.mounting.R_b_s @ misalignment_matrix(self.dvl_misalignment_rpy),
+            t_b_s=dvl_spec.mounting.t_b_s,
+        )
         self._depth_spec = depth_spec
         self._mag_every = timing.imu_every * _rate_ratio(s.imu.rate_hz, mag_spec.rate_hz)
         self.outages_s = outages_s
@@ -299,7 +305,7 @@ class SensorSynthesizer:
         v[is_invalid] = v_true[is_invalid] + invalid[is_invalid] * _INVALID_VELOCITY_SIGMA
 
         R_nb = quaternions.to_rotation_matrices(at.q_nb_wxyz)
-        mounting = self._dvl_truth_mounting
+        mounting = self._beam_mounting
         p_dvl_n = at.p_n + R_nb @ mounting.t_b_s
         beams_n = np.einsum("nij,bj->nbi", R_nb @ mounting.R_b_s, self._beams_dvl)
         n_beams = self._beams_dvl.shape[0]

@@ -525,6 +525,9 @@ def assert_same_data(actual: SensorData, expected: SensorData, *, atol: float = 
             continue
         for field in dataclasses.fields(e):
             av, ev = getattr(a, field.name), getattr(e, field.name)
+            if ev is None or av is None:
+                assert av is ev, f"{name}.{field.name}"
+                continue
             assert av.shape == ev.shape, f"{name}.{field.name}: {av.shape} != {ev.shape}"
             if field.name == "t_ns" or av.dtype == bool:
                 np.testing.assert_array_equal(av, ev, err_msg=f"{name}.{field.name}")

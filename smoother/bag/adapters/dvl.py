@@ -5,6 +5,7 @@ the DVL frame (FLU topics turned into FRD with ``R_FLU_FRD``, the covariance
 with ``R cov R^T``), a covariance of NaN where the driver gave none (-1 or
 zeros on the diagonal mark it unknown), altitude NaN where negative (drivers
 send -1 without bottom lock) and beam ranges NaN where a beam is invalid.
+beam directions the message carries become ``beam_unit_dvl`` (FRD axes).
 ``valid`` is the driver's own flag here; the input validation adds its
 checks (sentinels, zeros, NaN, implausible speed) afterwards.
 """
@@ -40,8 +41,11 @@ def dvl_samples(
     valid: NDArray[np.bool_] | None = None,
     altitude: FloatArray | None = None,
     beam_ranges: FloatArray | None = None,
+    beam_unit: FloatArray | None = None,
 ) -> DvlSamples:
-    """A :class:`DvlSamples` in FRD axes from columns in the topic's convention."""
+    """A :class:`DvlSamples` in FRD axes from columns in the topic's convention;
+    ``beam_unit`` (N, B, 3): the beams' directions each message gave (their median,
+    normalised, becomes ``beam_unit_dvl``)."""
     n = len(t_ns)
     cov_frd = np.full((n, 3, 3), np.nan) if cov is None else covariance_to_frd(cov, convention)
     alt = np.full(n, np.nan) if altitude is None else np.where(altitude >= 0.0, altitude, np.nan)
@@ -57,4 +61,18 @@ def dvl_samples(
         valid=np.ones(n, dtype=bool) if valid is None else valid.astype(bool),
         altitude=alt,
         beam_ranges=ranges,
+        beam_unit_dvl=None if beam_unit is None else _median_directions(beam_unit, convention),
     )
+
+
+def _median_directions(beam_unit: FloatArray, convention: Convention) -> FloatArray | None:
+    """(B, 3) unit vectors in FRD axes: the per-beam median of the messages' (N, B, 3)
+    directions; ``None`` when no message gave a usable one."""
+    norms = np.linalg.norm(beam_unit, axis=2)
+    usable = np.isfinite(norms) & (norms > 0.5)
+    if beam_unit.shape[0] == 0 or not usable.any(axis=0).all():
+        return None
+    unit = np.where(usable[..., None], beam_unit / np.where(usable, norms, 1.0)[..., None], np.nan)
+    median = np.nanmedian(unit, axis=0)
+    frd = to_frd(median / np.linalg.norm(median, axis=1, keepdims=True), convention)
+    return frd

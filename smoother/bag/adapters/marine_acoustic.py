@@ -2,12 +2,16 @@
 
 ``velocity`` (m/s, instrument frame), ``velocity_covar`` (row-major 3x3, -1
 unknown), ``altitude`` (m), ``velocity_mode`` (1 bottom track, 2 water track),
-``beam_velocities_valid``, ``beam_ranges_valid`` and ``range[4]`` (m). A
+``beam_velocities_valid``, ``beam_ranges_valid``, ``range[4]`` (m) and
+``beam_unit_vec[4]`` (each beam's direction in the instrument frame). A
 report is valid when its beam velocities are and it tracks the bottom:
 water-track velocity is relative to the water, not the ground.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +41,12 @@ class MarineAcousticDvlAdapter(Adapter):
         "beam_ranges_valid",
         *(f"range[{i}]" for i in range(BEAMS)),
     )
+
+    extra_width = 3 * BEAMS
+
+    def extra(self, msg: Any) -> Sequence[float]:
+        """The four beam unit vectors, x, y, z of each in turn."""
+        return [float(c) for v in msg.beam_unit_vec[:BEAMS] for c in (v.x, v.y, v.z)]
 
     def convert(self, t_ns: Int64Array, values: FloatArray) -> DvlSamples:
         """Velocity and covariance in FRD axes; invalid and water-track reports flagged."""
@@ -72,4 +82,5 @@ class MarineAcousticDvlAdapter(Adapter):
             valid=velocities_valid & bottom,
             altitude=values[:, 12],
             beam_ranges=ranges,
+            beam_unit=values[:, 16 + BEAMS : 16 + 4 * BEAMS].reshape(-1, BEAMS, 3),
         )
