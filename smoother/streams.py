@@ -19,6 +19,7 @@ import dataclasses
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,11 +32,9 @@ BoolArray = NDArray[np.bool_]
 PER_STREAM = "per_stream"
 
 
-def per_sample_fields(samples: object) -> tuple[str, ...]:
+def per_sample_fields(samples: Any) -> tuple[str, ...]:
     """The names of a stream record's fields with one row per sample."""
-    return tuple(
-        f.name for f in dataclasses.fields(samples) if not f.metadata.get(PER_STREAM)  # type: ignore[arg-type]
-    )
+    return tuple(f.name for f in dataclasses.fields(samples) if not f.metadata.get(PER_STREAM))
 
 
 @dataclass(frozen=True)
