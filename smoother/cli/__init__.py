@@ -39,6 +39,7 @@ def _register() -> None:
     from smoother.cli.check_config import check_config
     from smoother.cli.compare import compare
     from smoother.cli.inspect import inspect_command
+    from smoother.cli.map import map_command
     from smoother.cli.reconstruct import reconstruct
     from smoother.cli.simulate import simulate
 
@@ -46,6 +47,7 @@ def _register() -> None:
     main.add_command(check_config)
     main.add_command(compare)
     main.add_command(inspect_command)
+    main.add_command(map_command)
     main.add_command(reconstruct)
     main.add_command(simulate)
 

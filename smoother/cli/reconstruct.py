@@ -32,6 +32,12 @@ from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION
 @estimator_options(sensor_switches=True)
 @click.option("--no-report", is_flag=True, help="Do not write report.html.")
 @click.option(
+    "--map",
+    "seabed",
+    is_flag=True,
+    help="Map the seabed from the DVL's beam ranges (needs the extra hydronav[3d]).",
+)
+@click.option(
     "-o",
     "--output",
     "output",
@@ -54,6 +60,7 @@ def reconstruct(
     estimator: str | None,
     options: EstimatorOptions,
     no_report: bool,
+    seabed: bool,
     output: Path,
     quiet: bool,
     as_json: bool,
@@ -65,11 +72,13 @@ def reconstruct(
     OUTPUT gets trajectory.tum, trajectory.csv, the estimator's own files (the
     smoother's causal estimate, current, residuals, calibration), summary.json
     and report.html, written atomically (nothing is left behind if the run
-    fails). A result that disagrees with its own sensors prints one line per
-    reason on stderr (summary.json: verdict); --strict makes that exit status 1.
+    fails); with --map the seabed map too (docs/mapping.md). A result that
+    disagrees with its own sensors prints one line per reason on stderr
+    (summary.json: verdict); --strict makes that exit status 1.
     """
     from smoother.bag.findings import repairs_line
     from smoother.config.loader import load_config
+    from smoother.mapping.seabed_map import MapOptions
     from smoother.output import atomic_output_dir
     from smoother.pipeline.reconstruct import reconstruct_mission
     from smoother.progress import Progress
@@ -94,6 +103,7 @@ def reconstruct(
             options=options,
             progress=progress,
             report=None if no_report else MissionReport(command=command_line()),
+            seabed=MapOptions() if seabed else None,
         )
     summary = result.summary
     if repairs := repairs_line(summary["repairs"]):

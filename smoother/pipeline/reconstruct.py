@@ -24,6 +24,7 @@ from smoother.config.model import Config
 from smoother.config.tuning import tuning_to_toml
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.evaluation.verdict import Verdict, judge
+from smoother.mapping.seabed_map import MapOptions, SeabedMap
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
 from smoother.pipeline.timing import StageClock
@@ -44,6 +45,7 @@ class ReportJob:
     config: Config
     paths: tuple[Path, ...]
     run_time_s: float
+    seabed: SeabedMap | None = None
 
 
 #: Writes ``report.html`` of a :class:`ReportJob` into the given folder
@@ -70,14 +72,20 @@ def reconstruct_mission(
     options: EstimatorOptions | None = None,
     progress: Progress | None = None,
     report: ReportWriter | None = None,
+    seabed: MapOptions | None = None,
 ) -> Reconstruction:
     """Read ``paths`` (one mission), estimate with ``estimator``, write the outputs into the
-    existing folder ``out_dir`` (with ``report``, ``report.html`` too) and return them."""
+    existing folder ``out_dir`` (with ``report``, ``report.html`` too; with ``seabed``, the
+    seabed map's files and summary entry, :mod:`smoother.pipeline.seabed`) and return
+    them."""
     from smoother.bag import read_mission
     from smoother.bag.findings import repair_records
+    from smoother.pipeline.seabed import check_extra, map_into
 
     options = EstimatorOptions() if options is None else options
     estimate_fn = get_estimator(estimator)
+    if seabed is not None:
+        check_extra()  # fail before the work, in one line
     clock = StageClock()
     bags = tuple(Path(p) for p in paths)
     if progress is not None:
@@ -88,11 +96,27 @@ def reconstruct_mission(
         estimate = estimate_fn(mission.data, config, options, progress=progress)
     with clock.stage("verdict"):
         verdict = judge(estimate, mission.data, config, options)
+    seabed_map: SeabedMap | None = None
+    seabed_fields: dict[str, Any] = {}
+    if seabed is not None:
+        if progress is not None:
+            progress.stage("map", total=None)
+        with clock.stage("map"):
+            seabed_map, seabed_fields["seabed"] = map_into(
+                out_dir, estimate, mission.data, config, seabed
+            )
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)
         job = ReportJob(
-            estimator, estimate, verdict, mission.data, config, bags, clock.seconds("estimate")
+            estimator,
+            estimate,
+            verdict,
+            mission.data,
+            config,
+            bags,
+            clock.seconds("estimate"),
+            seabed_map,
         )
         with clock.stage("report"):
             report(out_dir, job)
@@ -113,6 +137,7 @@ def reconstruct_mission(
                 "config": None if config.source is None else str(config.source),
                 "hydronav_version": __version__,
             },
+            **seabed_fields,
         },
         clock=clock,
         verdict=verdict,

@@ -29,7 +29,9 @@ from smoother.evaluation.model_replay import (
 )
 from smoother.evaluation.reference import Reference
 from smoother.evaluation.verdict import Verdict
+from smoother.mapping.seabed_map import SeabedMap
 from smoother.report import figures
+from smoother.report import seabed as seabed_figures
 from smoother.streams import SensorData
 
 _LOG = logging.getLogger(__name__)
@@ -109,6 +111,8 @@ class ReportContent:
     notes: tuple[str, ...] = field(default=())
     verdicts: Mapping[str, Verdict] = field(default_factory=dict)
     repairs: tuple[str, ...] = field(default=())
+    seabed: Mapping[str, SeabedMap] = field(default_factory=dict)
+    t0_ns: int = 0
 
 
 def evaluate_all(
@@ -138,13 +142,15 @@ def build_content(
     failures: Mapping[str, str] | None = None,
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
+    seabed: Mapping[str, SeabedMap] | None = None,
 ) -> ReportContent:
     """Evaluate ``estimates`` against ``reference`` and draw the report's figures.
 
     ``failures`` are estimators that did not produce an estimate (name -> error);
     ``run_times_s`` their wall times, for the metrics table; ``verdicts`` the verdict on
     each estimate against its own inputs (:func:`smoother.evaluation.verdict.judge`),
-    shown at the top and per row.
+    shown at the top and per row; ``seabed`` the seabed maps per estimator (the map and
+    crossover figures of each, and the crossover table).
     """
     notes: list[str] = []
     failed = dict(failures or {})
@@ -167,6 +173,12 @@ def build_content(
         drawn.append(figures.innovation_histograms(estimates, colours))
     else:
         notes.append("No estimator logged innovations: the histograms are left out.")
+    maps = dict(seabed or {})
+    for name, seabed_map in maps.items():
+        if name in estimates:
+            drawn.append(seabed_figures.bathymetry_figure(seabed_map, estimates[name]))
+            if seabed_map.crossings:
+                drawn.append(seabed_figures.offsets_figure(seabed_map))
     if reference is None:
         notes.append("No reference was given: the metrics are the estimators' own summaries.")
     return ReportContent(
@@ -183,6 +195,8 @@ def build_content(
         figures=tuple(drawn),
         notes=tuple(notes),
         repairs=data.notes,
+        seabed=maps,
+        t0_ns=t0,
     )
 
 

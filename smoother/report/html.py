@@ -22,7 +22,9 @@ from smoother.estimate import Estimate
 from smoother.evaluation.alignment import Alignment
 from smoother.evaluation.reference import Reference, SurveyedPath, TimedReference
 from smoother.evaluation.verdict import Verdict
+from smoother.mapping.seabed_map import SeabedMap
 from smoother.output import write_text_atomic
+from smoother.report import seabed as seabed_figures
 from smoother.report.content import ReportContent, ReportInputs, build_content
 from smoother.report.figures import Figure
 from smoother.report.tables import metric_rows
@@ -79,8 +81,10 @@ def write_report(
     failures: Mapping[str, str] | None = None,
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
+    seabed: Mapping[str, SeabedMap] | None = None,
+    name: str = REPORT_HTML,
 ) -> Path:
-    """Evaluate, draw and write ``out_dir/report.html`` (atomically); returns its path."""
+    """Evaluate, draw and write ``out_dir/<name>`` (atomically); returns its path."""
     content = build_content(
         estimates,
         reference=reference,
@@ -91,13 +95,14 @@ def write_report(
         failures=failures,
         run_times_s=run_times_s,
         verdicts=verdicts,
+        seabed=seabed,
     )
-    return write_report_html(out_dir, content)
+    return write_report_html(out_dir, content, name=name)
 
 
-def write_report_html(out_dir: Path, content: ReportContent) -> Path:
-    """Write an already built report into ``out_dir/report.html``."""
-    path = Path(out_dir) / REPORT_HTML
+def write_report_html(out_dir: Path, content: ReportContent, *, name: str = REPORT_HTML) -> Path:
+    """Write an already built report into ``out_dir/<name>``."""
+    path = Path(out_dir) / name
     try:
         write_text_atomic(path, render_report(content))
     except OSError as err:
@@ -127,6 +132,7 @@ def render_report(content: ReportContent) -> str:
         _metrics_table(content),
         "</section>",
     ]
+    parts.append(_seabed(content))
     parts.extend(_figure_html(i, figure) for i, figure in enumerate(content.figures, start=1))
     if content.notes:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')
@@ -173,8 +179,29 @@ def _verdicts(content: ReportContent) -> str:
     )
 
 
+def _seabed(content: ReportContent) -> str:
+    """The crossover check per estimator and each map's crossings (the figures follow)."""
+    if not content.seabed:
+        return ""
+    parts = [
+        '<section id="seabed"><h2>Seabed and crossovers</h2>',
+        "<p>Where passes cross, two passes see the same seabed: their depth difference "
+        "(height RMS, robust spread) and the registered horizontal offset measure the "
+        "navigation's consistency without a reference (docs/mapping.md).</p>",
+        seabed_figures.crossover_rows(content.seabed),
+    ]
+    for name, seabed_map in content.seabed.items():
+        if seabed_map.crossings:
+            parts.append(f"<h3>Crossings of {escape(name)}</h3>")
+            parts.append(seabed_figures.crossings_table(seabed_map, content.t0_ns))
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
 def _contents(content: ReportContent) -> str:
     items = ['<li><a href="#metrics">Metrics</a></li>']
+    if content.seabed:
+        items.append('<li><a href="#seabed">Seabed and crossovers</a></li>')
     items.extend(
         f'<li><a href="#fig-{escape(f.name)}">{escape(f.title)}</a></li>' for f in content.figures
     )

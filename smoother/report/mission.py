@@ -34,4 +34,5 @@ class MissionReport:
             ),
             run_times_s={job.estimator: job.run_time_s},
             verdicts={job.estimator: job.verdict},
+            seabed=None if job.seabed is None else {job.estimator: job.seabed},
         )
