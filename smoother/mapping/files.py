@@ -5,9 +5,10 @@
   (m); ``seabed_enu.ply`` the same points in ENU, z up (x east, y north, z = -depth), as
   common point-cloud viewers expect.
 - ``seabed_mesh.ply``: a surface in ENU, z up: statistical outlier removal (20
-  neighbours, 2 sigma), voxel down-sampling, normals oriented up, screened Poisson
-  reconstruction (depth 9), vertices of the lowest 5 % density (surface invented far
-  from data) and outside the points' bounds removed.
+  neighbours, 2 sigma), voxel down-sampling, normals from plane fits within
+  :data:`MESH_NORMAL_RADIUS_M` oriented up, screened Poisson reconstruction (depth 8);
+  vertices of the lowest 5 % density, farther than :data:`MESH_MAX_GAP_M` from every
+  point or outside the points' bounds are removed (surface the data does not support).
 - ``bathymetry.tif`` (GeoTIFF, with an ``[origin]``): bands mean depth, standard
   deviation, count, mean per-point vertical sigma; a transverse Mercator projection
   centred on the origin (its grid north is true north there, so the local NED cells
@@ -42,6 +43,13 @@ MESH_PLY = "seabed_mesh.ply"
 GRID_TIF = "bathymetry.tif"
 GRID_NPZ = "bathymetry.npz"
 EXTRA = "hydronav[3d]"
+#: Mesh vertices farther than this from every point (m) are removed: the surface spans a
+#: pass's beam lines (4-5 m apart at 8 m altitude), not the gaps between survey lines, nor
+#: the closed hull Poisson reconstruction puts around an open sheet.
+MESH_MAX_GAP_M = 2.5
+#: Radius of the normals' plane fits, m: wide enough to span both beam lines of a pass
+#: (a single line's neighbours are collinear and leave the normal undetermined).
+MESH_NORMAL_RADIUS_M = 5.0
 
 
 def require(module: str) -> ModuleType:
@@ -130,14 +138,22 @@ def write_mesh(folder: Path, points: SeabedPoints, voxel_m: float) -> MeshSummar
     kept, _ = cloud.remove_statistical_outlier(nb_neighbors=20, std_ratio=2.0)
     outliers = len(cloud.points) - len(kept.points)
     sampled = kept.voxel_down_sample(voxel_m)
-    sampled.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4.0 * voxel_m, max_nn=30))
+    sampled.estimate_normals(
+        o3d.geometry.KDTreeSearchParamHybrid(radius=MESH_NORMAL_RADIUS_M, max_nn=200)
+    )
     sampled.orient_normals_to_align_with_direction(np.array([0.0, 0.0, 1.0]))
     mesh, density = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(
-        sampled, depth=9, linear_fit=True
+        sampled, depth=8, linear_fit=True
     )
     density = np.asarray(density)
     if density.size:
-        mesh.remove_vertices_by_mask(density < np.quantile(density, 0.05))
+        from scipy.spatial import cKDTree
+
+        vertices = np.asarray(mesh.vertices)
+        gap, _ = cKDTree(np.asarray(sampled.points)).query(vertices)
+        mesh.remove_vertices_by_mask(
+            (density < np.quantile(density, 0.05)) | (gap > MESH_MAX_GAP_M)
+        )
     mesh = mesh.crop(sampled.get_axis_aligned_bounding_box())
     mesh.remove_unreferenced_vertices()
     mesh.compute_vertex_normals()
@@ -180,7 +196,7 @@ def write_grid(folder: Path, grid: BathymetryGrid, origin: GeodeticOrigin | None
     )
     rows = spec.shape[0]
     north_top = spec.north0 + rows * spec.cell_m
-    transform = from_origin(spec.east0, north_top, spec.cell_m, spec.cell_m)
+    transform = from_origin(spec.east0, north_top, spec.cell_m, spec.cell_m)  # west, north
     bands = [grid.mean, grid.std, grid.count.astype(float), grid.sigma_v]
     descriptions = ("mean depth [m]", "std [m]", "count", "mean sigma_v [m]")
     path = Path(folder) / GRID_TIF
