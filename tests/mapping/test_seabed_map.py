@@ -70,10 +70,10 @@ def test_files_and_the_mesh_against_the_seabed(survey, tmp_path) -> None:
     seabed = build_map(estimate, survey.sensor_data, survey.config)
     entry = write_map(tmp_path, seabed, survey.config)
     assert entry["files"] == [POINTS_PLY, POINTS_ENU_PLY, MESH_PLY, "bathymetry.npz"]
-    cloud = o3d.t.io.read_point_cloud(str(tmp_path / POINTS_PLY))
+    cloud = o3d.t.io.read_point_cloud(tmp_path / POINTS_PLY)
     np.testing.assert_allclose(cloud.point.positions.numpy(), seabed.points.p_n)
     np.testing.assert_allclose(cloud.point["depth"].numpy()[:, 0], seabed.points.p_n[:, 2])
-    mesh = o3d.io.read_triangle_mesh(str(tmp_path / MESH_PLY))
+    mesh = o3d.io.read_triangle_mesh(tmp_path / MESH_PLY)
     vertices = np.asarray(mesh.vertices)
     assert len(vertices) == entry["mesh"]["vertices"] > 1000
     low, high = seabed.points.p_n.min(axis=0), seabed.points.p_n.max(axis=0)
