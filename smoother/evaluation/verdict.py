@@ -27,8 +27,9 @@ only where its inputs were used:
   was fused.
 - ``depth_scale``: the measured depth change against the DVL's vertical
   velocity (rotated into NED with the estimated attitude) integrated over the
-  same 10 s windows, fitted as a scale; far from 1 is a pressure unit error
-  (the fix names the unit that brings it to 1).
+  same 10 s windows, fitted as a scale over the windows in which the DVL says the
+  vehicle dived or climbed at least ``_MIN_WINDOW_DIVE_M``; far from 1 is a pressure
+  unit error (the fix names the unit that brings it to 1).
 - ``dvl_boresight_deg``, ``<axis>_thrust_scale``: where the estimator calibrates them
   (the smoother's ``calibration``), a DVL boresight beyond 3 times its prior sigma
   (the mounting is off by more than a misalignment) and a hydrodynamic model whose
@@ -98,6 +99,9 @@ _MIN_TURN_RAD = math.radians(90.0)  # total rotation needed to judge the gyro's 
 _FIELD_WINDOW_S = 0.5
 _FIELD_WINDOW_RAD = 0.2
 _MIN_VERTICAL_M = 2.0  # total vertical travel needed to judge the depth's scale
+#: A 10 s window counts for the depth's scale when the DVL says the vehicle dived or climbed
+#: this much in it (2 cm/s): the integrated noise and a pitch bias of the DVL stay below.
+_MIN_WINDOW_DIVE_M = 0.2
 _MOVING_M_S = 0.1
 _HALF_SPAN_NS = 500_000_000
 _DEG_PER_RAD = math.degrees(1.0)
@@ -576,9 +580,14 @@ def _depth_scale(
     z_dvl = _integral(t_dvl, v_down)
     d_dvl = np.diff(np.interp(edges - x0, (t_dvl - x0).astype(np.float64), z_dvl))
     d_depth = np.diff(np.interp(edges - x0, (depth.t_ns - x0).astype(np.float64), depth.depth))
-    travelled = float(np.sum(np.abs(d_dvl)))
+    moving = np.abs(d_dvl) >= _MIN_WINDOW_DIVE_M  # a dive or climb, not the DVL's noise or bias
+    travelled = float(np.sum(np.abs(d_dvl[moving])))
     k = _scale_check(
-        "depth_scale", d_depth, d_dvl, enough=travelled >= _MIN_VERTICAL_M, checks=checks
+        "depth_scale",
+        d_depth[moving],
+        d_dvl[moving],
+        enough=travelled >= _MIN_VERTICAL_M,
+        checks=checks,
     )
     if k is None or abs(k - 1.0) <= DEPTH_SCALE_FAILED:
         return []
