@@ -1,4 +1,4 @@
-"""The shipped vehicles as records, for tests (read from data/vehicles/*.toml)."""
+"""The shipped vehicles as records, for tests (read from smoother/data/vehicles/*.toml)."""
 
 from __future__ import annotations
 
@@ -11,17 +11,17 @@ from smoother.config.packaged import packaged_vehicle_path
 
 @cache
 def falcon_config() -> Config:
-    """data/vehicles/falcon.toml."""
+    """smoother/data/vehicles/falcon.toml."""
     return load_config(packaged_vehicle_path("falcon"))
 
 
 def falcon_vehicle() -> Vehicle:
-    """The Falcon of data/vehicles/falcon.toml."""
+    """The Falcon of smoother/data/vehicles/falcon.toml."""
     return falcon_config().vehicle
 
 
 def bluerov2_vehicle() -> Vehicle:
-    """The BlueROV2 Heavy of data/vehicles/bluerov2-heavy.toml."""
+    """The BlueROV2 Heavy of smoother/data/vehicles/bluerov2-heavy.toml."""
     return load_config(packaged_vehicle_path("bluerov2-heavy")).vehicle
 
 

@@ -2,32 +2,41 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import json
+from typing import Any
 
 import click
-import numpy as np
-from rich.console import Console
-from rich.table import Table as RichTable
 
 from smoother.config.loader import load_config
-from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
+from smoother.config.model import Config, DepthSpec, DvlSpec, ImuSpec, MagSpec
+from smoother.config.packaged import config_or_vehicle, packaged_vehicles_line
 from smoother.config.tuning import TUNING_TABLES
 
 
-@click.command("check-config")
-@click.argument("config_path", type=click.Path(path_type=Path))
-def check_config(config_path: Path) -> None:
-    """Validate CONFIG_PATH and print the vehicle, sensors, topics and tuning it defines."""
-    config = load_config(config_path)
-    console = Console()
+@click.command(
+    "check-config",
+    help="Validate CONFIG (a TOML file, or a packaged vehicle: "
+    f"{packaged_vehicles_line()}) and print the vehicle, sensors, topics and tuning it "
+    "defines.",
+)
+@click.argument("config_name", metavar="CONFIG")
+@click.option("--json", "as_json", is_flag=True, help="Print what it defines as JSON.")
+def check_config(config_name: str, as_json: bool) -> None:
+    """Validate CONFIG and print what it defines."""
+    path = config_or_vehicle(config_name)
+    config = load_config(path)
+    described = describe(config)
+    if as_json:
+        click.echo(json.dumps({"config": str(path), "valid": True, **described}, indent=2))
+        return
+    _print(described, str(path))
+
+
+def describe(config: Config) -> dict[str, Any]:
+    """The vehicle, sensor rows, topics and tuning of ``config`` as JSON-ready values."""
     v = config.vehicle
-    console.print(
-        f"[bold]{v.name}[/]: mass {v.mass:g} kg, W {v.weight:.1f} N, B {v.buoyancy:.1f} N, "
-        f"{len(v.thrusters)} thrusters"
-    )
-    table = RichTable("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
     s = config.sensors
-    rows: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec, str]] = [
+    sensors: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec, str]] = [
         (
             "imu",
             s.imu,
@@ -35,23 +44,65 @@ def check_config(config_path: Path) -> None:
         )
     ]
     if s.mag is not None:
-        rows.append(("magnetometer", s.mag, f"{s.mag.noise_sigma * 1e9:.0f} nT"))
+        sensors.append(("magnetometer", s.mag, f"{s.mag.noise_sigma * 1e9:.0f} nT"))
     if s.dvl is not None:
-        rows.append(("dvl", s.dvl, f"{s.dvl.noise_sigma:.3f} m/s"))
+        sensors.append(("dvl", s.dvl, f"{s.dvl.noise_sigma:.3f} m/s"))
     if s.depth is not None:
-        depth_noise = (
-            f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma(v.gravity) * 1e3:.1f} mm)"
-        )
-        rows.append(("depth", s.depth, depth_noise))
-    for name, sensor, noise in rows:
-        t_b_s = np.array2string(sensor.mounting.t_b_s, precision=3)
-        table.add_row(name, f"{sensor.rate_hz:g}", t_b_s, noise)
+        noise = f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma(v.gravity) * 1e3:.1f} mm)"
+        sensors.append(("depth", s.depth, noise))
+    return {
+        "vehicle": {
+            "name": v.name,
+            "mass_kg": v.mass,
+            "weight_n": v.weight,
+            "buoyancy_n": v.buoyancy,
+            "thrusters": len(v.thrusters),
+        },
+        "sensors": [
+            {
+                "sensor": name,
+                "rate_hz": spec.rate_hz,
+                "t_b_m": spec.mounting.t_b_s.tolist(),
+                "noise": noise,
+            }
+            for name, spec, noise in sensors
+        ],
+        "topics": {
+            role: {
+                "topic": spec.topic,
+                "type": spec.msgtype,
+                "convention": spec.convention.value,
+            }
+            for role, spec in config.topics.items()
+        },
+        "tuning": {name: dict(config.tuning.of(name)) for name in TUNING_TABLES},
+    }
+
+
+def _print(described: dict[str, Any], source: str) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    from smoother.cli.options import stdout_console
+
+    console = stdout_console()
+    v = described["vehicle"]
+    console.print(
+        f"[bold]{escape(v['name'])}[/]: mass {v['mass_kg']:g} kg, W {v['weight_n']:.1f} N, "
+        f"B {v['buoyancy_n']:.1f} N, {v['thrusters']} thrusters"
+    )
+    table = Table("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
+    for row in described["sensors"]:
+        t_b = "[" + " ".join(f"{x:.3f}" for x in row["t_b_m"]) + "]"
+        table.add_row(row["sensor"], f"{row['rate_hz']:g}", t_b, row["noise"])
     console.print(table)
-    for role, spec in config.topics.items():
+    for role, spec in described["topics"].items():
         console.print(
-            f"topic {role}: {spec.topic} ({spec.msgtype or 'any type'}, {spec.convention.value})"
+            f"topic {role}: {spec['topic']} ({spec['type'] or 'any type'}, {spec['convention']})",
+            markup=False,
+            highlight=False,
         )
-    for name in TUNING_TABLES:
-        for key, value in config.tuning.of(name).items():
+    for name, values in described["tuning"].items():
+        for key, value in values.items():
             console.print(f"tuning [{name}] {key} = {value}", markup=False, highlight=False)
-    console.print(f"[green]{config_path}: valid[/]")
+    console.print(f"[green]{escape(source)}: valid[/]")

@@ -16,8 +16,9 @@ argument (built by :func:`build_estimator_options`):
   the smoother starts from its model scales.
 
 :data:`config_option` is their ``--config``, :data:`verbose_option` the ``-v`` of every
-long-running command; :func:`stderr_console` the console its progress and logs go to, and
-:func:`command_line` the command line a report names as its origin.
+long-running command; :func:`stderr_console` the console its progress and logs go to,
+:func:`stdout_console` the console of a command's tables, and :func:`command_line` the
+command line a report names as its origin.
 """
 
 from __future__ import annotations
@@ -64,6 +65,20 @@ def stderr_console(verbose: int) -> Console:
     console = Console(stderr=True)
     configure_logging(verbose, console)
     return console
+
+
+#: Columns of a console without a terminal (a pipe, a CI log): wide enough for every
+#: table to keep its columns whole.
+UNBOUNDED_WIDTH = 1000
+
+
+def stdout_console() -> Console:
+    """A console on stdout: the terminal's width, or :data:`UNBOUNDED_WIDTH` with no terminal
+    (so a table in a pipe or a log is never cut to 80 columns)."""
+    from rich.console import Console
+
+    console = Console()
+    return console if console.is_terminal else Console(width=UNBOUNDED_WIDTH)
 
 
 def command_line() -> str | None:

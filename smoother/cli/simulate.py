@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
+from smoother.config.packaged import packaged_vehicles_line
 from smoother.errors import ScenarioError
 from smoother.simulate.options import (
     TRUTH_FILE_RATE_HZ,
@@ -122,7 +123,13 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
     "config_path",
     type=click.Path(path_type=Path),
     default=None,
-    help="Vehicle and sensor configuration (default: the packaged Falcon).",
+    help="Vehicle and sensor configuration file (default: the packaged Falcon).",
+)
+@click.option(
+    "--vehicle",
+    "vehicle",
+    default=None,
+    help=f"A packaged vehicle instead of --config: {packaged_vehicles_line()}.",
 )
 @click.option(
     "-o",
@@ -152,12 +159,18 @@ def simulate(
     state_true_mounting: bool,
     imu_orientation: bool,
     config_path: Path | None,
+    vehicle: str | None,
     output: Path,
     quiet: bool,
 ) -> None:
     """Simulate a mission and write the bag, truth.tum, truth.csv, config.toml, scenario.json."""
     from smoother.config.loader import load_config
+    from smoother.config.packaged import packaged_vehicle_path
 
+    if vehicle is not None and config_path is not None:
+        raise click.UsageError("give either --config or --vehicle, not both")
+    if vehicle is not None:
+        config_path = packaged_vehicle_path(vehicle)
     config = None if config_path is None else load_config(config_path)
     quirks = checked_quirks(
         Quirks(

@@ -33,7 +33,7 @@ class Thruster:
     Force (N) along ``direction_b`` for an input ``u`` (in ``input_unit``):
     ``F(u) = sum_k c_k sign(u) |u|^k`` for ``k = 1..len(c)``, evaluated at
     ``clip(u, -saturation_input, saturation_input)``. The paper's eq. 20 is
-    ``c = (0.32, -0.16, 2.98e-4)``; see data/vehicles/falcon.toml for why the
+    ``c = (0.32, -0.16, 2.98e-4)``; see smoother/data/vehicles/falcon.toml for why the
     Falcon config uses ``c_2 = -0.0147``.
     """
 

@@ -1,23 +1,59 @@
-"""The vehicle configurations shipped in ``data/vehicles/`` of the source tree."""
+"""The vehicle configurations shipped with hydronav, found as package data.
+
+They live in ``smoother/data/vehicles/NAME.toml`` and are found through
+:mod:`importlib.resources`, so an installed wheel finds them from any working
+directory just as a checkout does. pip installs wheels unpacked, so each is a
+file on disk and :func:`packaged_vehicle_path` can hand out its path.
+"""
 
 from __future__ import annotations
 
+from importlib.resources import files
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from smoother.errors import ConfigError
 
-VEHICLES_DIR = Path(__file__).resolve().parents[2] / "data" / "vehicles"
+_SUFFIX = ".toml"
+
+
+def _vehicles() -> Traversable:
+    return files("smoother") / "data" / "vehicles"
 
 
 def packaged_vehicle_names() -> list[str]:
-    """Names of the shipped vehicle configurations (file stems)."""
-    return sorted(p.stem for p in VEHICLES_DIR.glob("*.toml"))
+    """Names of the shipped vehicle configurations (file stems, e.g. ``falcon``)."""
+    return sorted(
+        entry.name.removesuffix(_SUFFIX)
+        for entry in _vehicles().iterdir()
+        if entry.name.endswith(_SUFFIX) and entry.is_file()
+    )
+
+
+def packaged_vehicles_line() -> str:
+    """The shipped vehicles as one phrase for help texts and messages."""
+    return ", ".join(packaged_vehicle_names()) or "none installed"
 
 
 def packaged_vehicle_path(name: str) -> Path:
     """Path of the shipped configuration ``name`` (e.g. ``falcon``)."""
-    path = VEHICLES_DIR / f"{name}.toml"
-    if not path.is_file():
-        known = ", ".join(packaged_vehicle_names()) or "none found"
-        raise ConfigError(f"no packaged vehicle {name!r} in {VEHICLES_DIR} (known: {known})")
-    return path
+    resource = _vehicles() / f"{name}{_SUFFIX}"
+    if not resource.is_file():
+        raise ConfigError(f"no packaged vehicle {name!r}: choose one of {packaged_vehicles_line()}")
+    return Path(str(resource))
+
+
+def config_or_vehicle(value: str | Path) -> Path:
+    """The configuration file ``value``, or else the packaged vehicle of that name.
+
+    A one-line :class:`ConfigError` names both readings when neither exists.
+    """
+    path = Path(value)
+    if path.exists() or path.suffix == _SUFFIX or len(path.parts) > 1:
+        return path
+    if str(value) in packaged_vehicle_names():
+        return packaged_vehicle_path(str(value))
+    raise ConfigError(
+        f"{value}: no such configuration file, and no packaged vehicle of that name "
+        f"(packaged: {packaged_vehicles_line()})"
+    )

@@ -68,7 +68,7 @@ CHUNK_STEPS = 6000
 
 
 def default_config() -> Config:
-    """The packaged Falcon configuration (data/vehicles/falcon.toml)."""
+    """The packaged Falcon configuration (smoother/data/vehicles/falcon.toml)."""
     from smoother.config.loader import load_config
     from smoother.config.packaged import packaged_vehicle_path
 
