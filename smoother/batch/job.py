@@ -48,7 +48,9 @@ class MissionTask:
 
     ``config`` is the validated effective configuration (base merged with the
     mission's overrides); its ``raw`` document is written to the mission's
-    ``config.toml``. ``report``: write the mission's ``report.html`` too.
+    ``config.toml``, in the layout and with the comments of ``config_template``
+    (the base configuration's text) where they agree. ``report``: write the
+    mission's ``report.html`` too.
     """
 
     mission_id: str
@@ -57,6 +59,7 @@ class MissionTask:
     estimator: str
     output_dir: Path
     report: bool = True
+    config_template: str | None = None
 
 
 @dataclass(frozen=True)
@@ -180,14 +183,14 @@ def run_mission(
 
 
 def _reconstruct(task: MissionTask, reconstruct: ReconstructFunction | None) -> MissionMetrics:
-    import tomli_w
+    from smoother.config.toml_text import dumps
 
     if reconstruct is None:
         reconstruct = functools.partial(reconstruct_folder, report=task.report)
     with atomic_output_dir(task.output_dir, overwrite=True) as staging:
         summary = reconstruct(task.paths, task.config, task.estimator, staging)
         (staging / EFFECTIVE_CONFIG_FILE).write_text(
-            tomli_w.dumps(task.config.raw), encoding="utf-8"
+            dumps(task.config.raw, template=task.config_template), encoding="utf-8"
         )
         return metrics_from_summary(summary)
 

@@ -53,6 +53,7 @@ from smoother.batch.overrides import merged_document
 from smoother.batch.summary import INDEX_FILE, SUMMARY_FILE, SummaryRow, write_summary
 from smoother.config.loader import config_from_dict, load_config
 from smoother.config.model import Config
+from smoother.config.writing import source_text
 from smoother.errors import BagError, HydronavError, OutputError
 
 LOCK_FILE = ".batch.lock"
@@ -117,6 +118,7 @@ def run_batch(
     picklable for process pools and Dask.
     """
     base = load_config(config_path)
+    template = source_text(base)
     missions = discover_missions(roots, exclude=(out_dir,))
     _check_names(missions)
     _prepare_output(out_dir)
@@ -134,6 +136,7 @@ def run_batch(
                 estimator=estimator,
                 output_dir=(out_dir / p.mission.folder_name).absolute(),
                 report=report,
+                config_template=template,
             )
             for p in sorted(ready.values(), key=_input_size, reverse=True)
             if force

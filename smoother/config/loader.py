@@ -303,7 +303,7 @@ def _thruster_inputs(t: Table) -> ThrusterInputSpec:
 
 
 def config_to_toml_dict(config: Config) -> dict[str, Any]:
-    """The TOML document (as a dict for ``tomli_w``) that loads back to ``config``."""
+    """The TOML document (plain dicts and lists) that loads back to ``config``."""
     v = config.vehicle
     vehicle: dict[str, Any] = {
         "name": v.name,
@@ -392,8 +392,16 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
     return document
 
 
+#: Decimals of the mounting angles written back, deg: the rounding noise of the rotation
+#: matrix (about 1e-14 deg) is not written.
+_ANGLE_DECIMALS = 9
+
+
 def _mounting_dict(mounting: Mounting) -> dict[str, Any]:
     return {
-        "rpy_deg": np.rad2deg(R_to_rpy(mounting.R_b_s)).tolist(),
+        "rpy_deg": [
+            round(float(a), _ANGLE_DECIMALS) + 0.0  # + 0.0: no -0.0
+            for a in np.rad2deg(R_to_rpy(mounting.R_b_s))
+        ],
         "t_b": mounting.t_b_s.tolist(),
     }

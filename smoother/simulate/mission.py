@@ -156,6 +156,8 @@ class MissionRun:
         self.dvl_message = dvl_message
         self.quirks = checked_quirks(quirks)
         base = default_config() if config is None else config
+        #: the configuration the navigation one is copied from (config.toml keeps its words)
+        self.base_config = base
         _, dvl_spec, _ = required_sensors(base)
         R_dvl_rotation = rpy_to_R(*np.deg2rad(self.quirks.dvl_rotation_rpy_deg))
         self.timing = make_timing(base.sensors, duration)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from smoother.config.model import Config
+from smoother.config.writing import config_text
 from smoother.errors import ScenarioError
 from smoother.output import atomic_output_dir
 from smoother.simulate.bagwriter import BagSink
@@ -29,7 +30,7 @@ from smoother.simulate.options import (
     Quirks,
 )
 from smoother.simulate.scenarios import Scenario
-from smoother.simulate.truth_io import TruthWriter, config_toml, scenario_json
+from smoother.simulate.truth_io import TruthWriter, scenario_json
 
 
 @dataclass(frozen=True)
@@ -105,10 +106,11 @@ def write_mission(
         info["truth_file_rate_hz"] = grid_rate / truth_every
         comment = (
             f"navigation configuration of the simulated mission {run.scenario.name!r} "
-            f"(seed {seed}); the truth vehicle's mismatch and the recording's quirks are in "
+            f"(seed {seed});\nthe truth vehicle's mismatch and the recording's quirks are in "
             "scenario.json"
         )
-        (staging / "config.toml").write_text(config_toml(run.config, comment), encoding="utf-8")
+        text = config_text(run.config, template=run.base_config, header=comment)
+        (staging / "config.toml").write_text(text, encoding="utf-8")
         (staging / "scenario.json").write_text(scenario_json(info), encoding="utf-8")
     folder = Path(folder)
     return MissionSummary(

@@ -1,13 +1,15 @@
-"""The files beside a simulated bag: truth trajectory, navigation config, scenario record.
+"""The files beside a simulated bag: truth trajectory and scenario record.
 
 - ``truth.tum``: ``t x y z qx qy qz qw`` (:mod:`smoother.tum` conventions:
   header-stamp seconds, ``p_n`` NED metres, ``q_nb_xyzw``).
 - ``truth.csv``: one row per truth sample (every ``truth_every``-th grid
   point) with the columns of :data:`truth_csv_columns`, a header row naming
   each column with its unit.
-- ``config.toml``: the navigation configuration (vehicle and sensors as
-  configured, without the truth mismatch, plus ``[topics]``), loadable by
-  :func:`smoother.config.loader.load_config` as is.
+- ``config.toml`` (written by :func:`smoother.config.writing.config_text`):
+  the navigation configuration (vehicle and sensors as configured, without the
+  truth mismatch, plus ``[topics]``), loadable by
+  :func:`smoother.config.loader.load_config` as is, in the words and comments
+  of the configuration it was copied from.
 - ``scenario.json``: :meth:`MissionRun.info` (scenario, seed, mismatch,
   realised biases and scale errors, DVL outages, current, version).
 
@@ -22,10 +24,7 @@ from types import TracebackType
 from typing import Any, TextIO
 
 import numpy as np
-import tomli_w
 
-from smoother.config.loader import config_to_toml_dict
-from smoother.config.model import Config
 from smoother.errors import OutputError
 from smoother.simulate.truth import Truth
 from smoother.tum import format_tum
@@ -107,11 +106,6 @@ class TruthWriter:
         for handle in (self._tum, self._csv):
             if handle is not None:
                 handle.close()
-
-
-def config_toml(config: Config, comment: str) -> str:
-    """TOML text of ``config`` with a leading comment line."""
-    return f"# {comment}\n" + tomli_w.dumps(config_to_toml_dict(config))
 
 
 def scenario_json(info: dict[str, Any]) -> str:

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import tomllib
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from smoother.batch.job import Status, run_mission
+from smoother.config.packaged import packaged_vehicle_path
 from tests.batch.conftest import make_task, write_bag
 from tests.batch.fakes import fake_job
 
@@ -24,6 +28,20 @@ def test_success_writes_outputs_and_the_effective_config(tmp_path: Path) -> None
     assert (folder / "trajectory.tum").is_file()
     assert tomllib.loads((folder / "config.toml").read_text()) == task.config.raw
     assert not list((tmp_path / "out").glob(".*"))
+
+
+def test_the_effective_config_keeps_the_base_configs_comments(tmp_path: Path) -> None:
+    base = make_task("m", tmp_path / "out", write_bag(tmp_path / "m.bag"))
+    raw: dict[str, Any] = copy.deepcopy(base.config.raw)
+    raw["sensors"]["dvl"]["rate_hz"] = 9.0  # as a mission's override would
+    template = packaged_vehicle_path("falcon").read_text(encoding="utf-8")
+    task = replace(base, config=replace(base.config, raw=raw), config_template=template)
+    fake_job(task)
+    text = (tmp_path / "out" / "m" / "config.toml").read_text()
+    assert tomllib.loads(text) == raw
+    assert "# MTi-100 datasheet" in text
+    assert "[sensors.dvl]\nrate_hz = 9.0\n" in text
+    assert len(text.splitlines()) == len(template.splitlines())
 
 
 def test_known_error_is_one_line_and_replaces_old_outputs(tmp_path: Path) -> None:

@@ -131,6 +131,10 @@ def test_side_files_describe_the_recording(tmp_path: Path) -> None:
     write_mission(folder, "lake-transect", seed=SEED, duration_s=DURATION_S)
     config = load_config(folder / "config.toml")
     assert config.topics == sim.config.topics
+    text = (folder / "config.toml").read_text()
+    assert "# MTi-100 datasheet" in text  # the packaged Falcon's words and comments
+    assert "inertia_cg = [5.17, 9.06, 8.27]" in text
+    assert len(text.splitlines()) < 150
     for loaded, simulated in zip(
         config.vehicle.thrusters, sim.config.vehicle.thrusters, strict=True
     ):
