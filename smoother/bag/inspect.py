@@ -10,10 +10,13 @@ result.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
@@ -50,6 +53,11 @@ class BagTopic:
         }
 
 
+#: Header stamps further than this from the recorder's clock run on another time base
+#: (simulation time, a sensor's boot clock): a difference, not a latency, ns.
+OTHER_TIME_BASE_NS = 3600 * 1_000_000_000
+
+
 @dataclass(frozen=True)
 class InspectionResult:
     """What :func:`inspect_bags` found.
@@ -80,6 +88,21 @@ class InspectionResult:
         return max(0, self.end_ns - self.start_ns) * 1e-9
 
     @property
+    def header_clock_offset_s(self) -> float | None:
+        """Recorder time minus header time of the header-stamped topics, s, when that is more
+        than :data:`OTHER_TIME_BASE_NS` (their median): the header clock is another time
+        base, and the per-topic latencies are that difference. None otherwise."""
+        latencies = [
+            t.latency_s
+            for t in self.report.topics
+            if t.stamp == "header" and math.isfinite(t.latency_s)
+        ]
+        if not latencies:
+            return None
+        offset = float(np.median(latencies))
+        return offset if abs(offset) * 1e9 > OTHER_TIME_BASE_NS else None
+
+    @property
     def navigable(self) -> bool:
         """Whether ``read_mission`` would accept these bags with this mapping."""
         return not self.report.failures
@@ -93,6 +116,7 @@ class InspectionResult:
             "end_ns": self.end_ns,
             "duration_s": self.duration_s,
             "message_count": self.message_count,
+            "header_clock_offset_s": self.header_clock_offset_s,
             "navigable": self.navigable,
             "mapping_from": self.mapping_from,
             "mapping": {role: spec.topic for role, spec in self.mapping.items()},

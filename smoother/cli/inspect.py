@@ -64,11 +64,12 @@ def inspect_command(
 
 
 def _print(result: InspectionResult) -> None:
-    from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    console = Console()
+    from smoother.cli.options import stdout_console
+
+    console = stdout_console()
     start = datetime.fromtimestamp(result.start_ns * 1e-9, tz=UTC)
     console.print(
         f"[bold]{escape(', '.join(map(str, result.paths)))}[/] ({result.storage}): "
@@ -94,7 +95,9 @@ def _print(result: InspectionResult) -> None:
         "longest gap s",
         title=f"navigation streams ({result.mapping_from} topics)",
     )
+    clock_offset_s = result.header_clock_offset_s
     for s in result.report.topics:
+        other_clock = clock_offset_s is not None and s.stamp == "header"
         streams.add_row(
             s.role,
             s.topic,
@@ -103,11 +106,16 @@ def _print(result: InspectionResult) -> None:
             f"{s.rate_hz:.2f}",
             f"{s.span_s:.1f}",
             s.stamp,
-            "" if s.latency_s != s.latency_s else f"{s.latency_s * 1e3:.1f}",
+            "" if s.latency_s != s.latency_s or other_clock else f"{s.latency_s * 1e3:.1f}",
             str(s.gap_count),
             f"{s.gaps[0].duration_ns * 1e-9:.3f}" if s.gaps else "",
         )
     console.print(streams)
+    if clock_offset_s is not None:
+        console.print(
+            f"header clock differs from the recorder by {time_difference(clock_offset_s)}: "
+            "the header stamps are the time base, no latency is shown"
+        )
     for role, others in result.passed_over.items():
         console.print(f"[bold]{role}[/]: passed over " + escape("; ".join(others)))
     if result.report.findings:
@@ -126,3 +134,14 @@ def _print(result: InspectionResult) -> None:
         else f"[bold red]not navigable[/]: {len(result.report.failures)} failing finding(s)"
     )
     console.print(verdict)
+
+
+def time_difference(seconds: float) -> str:
+    """``seconds`` (recorder minus header clock) in words: ``51.2 years (recorder ahead,
+    1616604581.8 s)``."""
+    size = abs(seconds)
+    ahead = "recorder ahead" if seconds > 0 else "header clock ahead"
+    for unit, length in (("years", 365.25 * 86400), ("days", 86400.0), ("h", 3600.0)):
+        if size >= length:
+            return f"{size / length:.1f} {unit} ({ahead}, {seconds:.1f} s)"
+    return f"{seconds:.1f} s"
