@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python scripts/demo.py --out $(DEMO_OUT)
+	$(BIN)/hydronav demo -o $(DEMO_OUT) --sample data/sample/lake-transect
 
 lint: $(STAMP)
 	$(BIN)/ruff check smoother factors scripts tests

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother.bag.findings import Check, Decision, Findings
+from smoother.bag.findings import Check, ConfigFix, Decision, Findings
 from smoother.config.model import Mounting
 from smoother.roles import Role
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
@@ -494,21 +494,31 @@ def report_mounting(
     In between: a misalignment (keep) with the fitted angles to set.
     """
     if fit is None:
-        message, decision, count = (
+        message, decision, fix, count = (
             f"topic {topic}: too few DVL reports over IMU data to fit the DVL mounting",
             Decision.KEEP,
+            None,
             0,
         )
     else:
-        message, decision = _judged(fit, configured, topic)
+        message, decision, fix = _judged(fit, configured, topic)
         count = fit.samples
     findings.add(
-        Check.DVL_MOUNTING, decision, message, role=Role.DVL.value, topic=topic, count=count
+        Check.DVL_MOUNTING,
+        decision,
+        message,
+        role=Role.DVL.value,
+        topic=topic,
+        count=count,
+        fix=fix,
     )
 
 
-def _judged(fit: MountingFit, configured: Mounting, topic: str) -> tuple[str, Decision]:
-    """The finding's message and decision for ``fit`` against ``configured``."""
+def _judged(
+    fit: MountingFit, configured: Mounting, topic: str
+) -> tuple[str, Decision, ConfigFix | None]:
+    """The finding's message, decision and fix (the proposed ``rpy_deg``, 0.1 deg) for
+    ``fit`` against ``configured``."""
     sigma = ", ".join(f"{s:.2g}" if np.isfinite(s) else "not determined" for s in fit.sigma_deg)
     apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
     what = (
@@ -522,9 +532,12 @@ def _judged(fit: MountingFit, configured: Mounting, topic: str) -> tuple[str, De
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else 1.0)
     determined = finite.size == 3
     if apart <= tolerance or (not determined and apart <= FAIL_DEG):
-        return f"{what}: agrees", Decision.KEEP
-    return f"{what}: {mounting_fix(fit, configured)}", (
-        Decision.FAIL if apart > FAIL_DEG else Decision.KEEP
+        return f"{what}: agrees", Decision.KEEP, None
+    rpy = np.round(rpy_deg_of(proposed_rotation(fit, configured.R_b_s)), 1) + 0.0
+    return (
+        f"{what}: {mounting_fix(fit, configured)}",
+        Decision.FAIL if apart > FAIL_DEG else Decision.KEEP,
+        ConfigFix("sensors.dvl.mounting", "rpy_deg", rpy.tolist()),
     )
 
 

@@ -67,12 +67,27 @@ class Check(StrEnum):
 
 
 @dataclass(frozen=True)
+class ConfigFix:
+    """The configuration change a finding proposes: ``key = value`` in ``[table]``
+    (``table`` dotted, e.g. ``topics.imu`` or ``sensors.dvl.mounting``)."""
+
+    table: str
+    key: str
+    value: Any
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {"table": self.table, "key": self.key, "value": self.value}
+
+
+@dataclass(frozen=True)
 class Finding:
     """One thing noticed about one topic, with the decision taken.
 
     ``count``: messages or samples affected. ``t_ns``: the first affected
     stamp (measurement time, ns) when there is one. ``message``: one line that
-    names the topic, says what was seen and what was done or how to fix it.
+    names the topic, says what was seen and what was done or how to fix it;
+    ``fix``: that fix as a configuration change, where it is one.
     """
 
     check: Check
@@ -82,10 +97,11 @@ class Finding:
     topic: str | None = None
     count: int = 0
     t_ns: int | None = None
+    fix: ConfigFix | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """A JSON-ready dict."""
-        return {
+        """A JSON-ready dict (``fix`` only when there is one)."""
+        document: dict[str, Any] = {
             "check": self.check.value,
             "decision": self.decision.value,
             "role": self.role,
@@ -94,6 +110,9 @@ class Finding:
             "t_ns": self.t_ns,
             "message": self.message,
         }
+        if self.fix is not None:
+            document["fix"] = self.fix.to_json()
+        return document
 
 
 class Findings:
@@ -112,9 +131,10 @@ class Findings:
         topic: str | None = None,
         count: int = 0,
         t_ns: int | None = None,
+        fix: ConfigFix | None = None,
     ) -> None:
         """Record one finding."""
-        self.items.append(Finding(check, decision, message, role, topic, count, t_ns))
+        self.items.append(Finding(check, decision, message, role, topic, count, t_ns, fix))
 
 
 @dataclass(frozen=True)

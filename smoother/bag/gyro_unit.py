@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.adapters.base import Conversion
-from smoother.bag.findings import Check, Decision, Finding, Findings
+from smoother.bag.findings import Check, ConfigFix, Decision, Finding, Findings
 from smoother.config.model import TopicSpec
 from smoother.config.topics import IMU_UNIT_KEYS, IMU_UNITS, imu_unit
 from smoother.config.units import unit_factor
@@ -187,6 +187,7 @@ def report_gyro_unit(
         role=Role.IMU.value,
         topic=topic,
         count=fit.windows,
+        fix=ConfigFix("topics.imu", "gyro_unit", best),
     )
 
 

@@ -25,7 +25,7 @@ from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
 from smoother.bag.probe import topic_probe
 from smoother.bag.reader import open_bags
-from smoother.bag.suggest import suggest_topics, suggestion_toml
+from smoother.bag.suggest import Suggestion, suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
 from smoother.config.model import Config, Mounting, TopicSpec
 from smoother.roles import Role
@@ -66,7 +66,8 @@ class InspectionResult:
     says which); ``report``: their validation; ``suggested_toml``: the detected
     ``[topics]`` section as TOML text; ``passed_over``: per role, the other
     candidate topics detection saw and why it did not choose them;
-    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL).
+    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL);
+    ``suggestion``: the detection ``suggested_toml`` writes.
     """
 
     paths: tuple[Path, ...]
@@ -81,6 +82,7 @@ class InspectionResult:
     suggested_toml: str
     passed_over: dict[str, list[str]] = field(default_factory=dict)
     dvl_mounting: MountingFit | None = None
+    suggestion: Suggestion | None = None
 
     @property
     def duration_s(self) -> float:
@@ -177,6 +179,7 @@ def inspect_bags(
             suggested_toml=suggestion_toml(suggestion),
             passed_over=suggestion.passed_over,
             dvl_mounting=fit,
+            suggestion=suggestion,
         )
 
 

@@ -34,7 +34,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.adapters.base import Conversion
-from smoother.bag.findings import MAX_LISTED_GAPS, Check, Decision, Findings, Gap, TopicStats
+from smoother.bag.findings import (
+    MAX_LISTED_GAPS,
+    Check,
+    ConfigFix,
+    Decision,
+    Findings,
+    Gap,
+    TopicStats,
+)
 from smoother.config.limits import Limits, thruster_limit
 from smoother.config.topics import IMU_UNITS
 from smoother.config.units import UNITS, Quantity
@@ -337,6 +345,7 @@ def check_imu(
             role=role,
             topic=topic,
             count=len(samples),
+            fix=ConfigFix("topics.imu", "accel_unit", fits[0]) if fits else None,
         )
     else:
         plausible = _max_abs(samples.f_imu) <= conversion.limits.specific_force
@@ -391,6 +400,7 @@ def check_mag(samples: MagSamples, findings: Findings, *, topic: str, unit: str 
         role=Role.MAGNETOMETER.value,
         topic=topic,
         count=len(samples),
+        fix=ConfigFix("topics.magnetometer", "unit", fits[0]) if fits else None,
     )
 
 

@@ -38,6 +38,8 @@ def _register() -> None:
     from smoother.cli.batch import batch
     from smoother.cli.check_config import check_config
     from smoother.cli.compare import compare
+    from smoother.cli.demo import demo
+    from smoother.cli.init import init
     from smoother.cli.inspect import inspect_command
     from smoother.cli.reconstruct import reconstruct
     from smoother.cli.simulate import simulate
@@ -45,6 +47,8 @@ def _register() -> None:
     main.add_command(batch)
     main.add_command(check_config)
     main.add_command(compare)
+    main.add_command(demo)
+    main.add_command(init)
     main.add_command(inspect_command)
     main.add_command(reconstruct)
     main.add_command(simulate)

@@ -122,11 +122,12 @@ def compare(
     if content.inputs.reference is not None and reference_path is None:
         click.echo(f"reference: {content.inputs.reference}", err=True)
     for row in metric_rows(content):
-        click.echo(_summary_line(row))
+        click.echo(summary_line(row))
     click.echo(f"report: {output / 'report.html'}")
 
 
-def _summary_line(row: dict[str, Any]) -> str:
+def summary_line(row: dict[str, Any]) -> str:
+    """One line of a metrics row (:func:`smoother.report.tables.metric_rows`) for the terminal."""
     name = f"{row['estimator']:<16}"
     if row["status"] != "ok":
         return f"{name} {row['status']}: {row['error']}"

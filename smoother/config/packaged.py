@@ -1,6 +1,7 @@
 """The vehicle configurations shipped with hydronav, found as package data.
 
-They live in ``smoother/data/vehicles/NAME.toml`` and are found through
+They live in ``smoother/data/vehicles/NAME.toml`` (beside them
+``smoother/data/starter.toml``, the generic start of ``hydronav init``) and are found through
 :mod:`importlib.resources`, so an installed wheel finds them from any working
 directory just as a checkout does. pip installs wheels unpacked, so each is a
 file on disk and :func:`packaged_vehicle_path` can hand out its path.
@@ -41,6 +42,12 @@ def packaged_vehicle_path(name: str) -> Path:
     if not resource.is_file():
         raise ConfigError(f"no packaged vehicle {name!r}: choose one of {packaged_vehicles_line()}")
     return Path(str(resource))
+
+
+def starter_path() -> Path:
+    """Path of ``smoother/data/starter.toml``: a generic vehicle and sensor defaults by class,
+    every key explained (where ``hydronav init`` starts without a packaged vehicle)."""
+    return Path(str(files("smoother") / "data" / "starter.toml"))
 
 
 def config_or_vehicle(value: str | Path) -> Path:

@@ -14,7 +14,7 @@ the writing.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import tomlkit
@@ -28,16 +28,34 @@ LINE_WIDTH = 88
 
 
 def dumps(
-    document: Mapping[str, Any], *, template: str | None = None, header: str | None = None
+    document: Mapping[str, Any],
+    *,
+    template: str | None = None,
+    header: str | None = None,
+    notes: Mapping[str, str] | None = None,
+    table_notes: Mapping[str, Sequence[str]] | None = None,
 ) -> str:
     """TOML text of ``document`` (plain dicts, lists, numbers, strings, booleans).
 
     ``template``: TOML text whose layout and comments are kept where its values
     equal ``document``'s. ``header``: comment lines put first (without ``#``).
+    ``notes``: a trailing comment per dotted key (``sensors.dvl.rate_hz``);
+    ``table_notes``: comment lines under a table's header, per dotted table name.
     """
     doc = tomlkit.parse(template) if template is not None else tomlkit.document()
     _update(doc, document, depth=1)
+    for path, note in (notes or {}).items():
+        *tables, key = path.split(".")
+        container: Any = doc
+        for name in tables:
+            container = container[name]
+        container[key].comment(note)
+        container[key].trivia.comment_ws = "   "
     text = _spaced(tomlkit.dumps(doc))
+    for table, lines in (table_notes or {}).items():
+        text = text.replace(
+            f"\n[{table}]\n", f"\n[{table}]\n" + "".join(f"# {line}\n" for line in lines), 1
+        )
     if header:
         text = "".join(f"# {line}\n" for line in header.splitlines()) + text
     return text

@@ -1,0 +1,84 @@
+"""``hydronav demo``: the main job on a demonstration mission, for someone with only the
+installed package (:func:`smoother.report.demo.run_demo`)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from smoother.cli.compare import summary_line
+from smoother.cli.options import command_line, stderr_console, verbose_option
+from smoother.pipeline.runs import COMPARE_RUNS, select_runs
+
+
+@click.command("demo")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output folder (must not exist, or be an earlier demo's, which is replaced).",
+)
+@click.option(
+    "--sample",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="A folder as `hydronav simulate` writes one (make demo: data/sample/lake-transect). "
+    "Default: simulate the lake-transect scenario (seed 1).",
+)
+@click.option(
+    "--duration",
+    "duration_s",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    help="Simulate only this many seconds (default: the whole scenario, about 220 s).",
+)
+@click.option(
+    "--estimator",
+    "labels",
+    multiple=True,
+    metavar="RUN",
+    help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
+)
+@click.option(
+    "-j",
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Run this many estimators at once, in worker processes.",
+)
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
+@verbose_option
+def demo(
+    *,
+    output: Path,
+    sample: Path | None,
+    duration_s: float | None,
+    labels: tuple[str, ...],
+    jobs: int,
+    quiet: bool,
+    verbose: int,
+) -> None:
+    """Simulate a mission (or take a sample), compare every estimator, write the report."""
+    from smoother.progress import Progress
+    from smoother.report.demo import REPORT, run_demo
+    from smoother.report.tables import metric_rows
+
+    started = time.perf_counter()
+    console = stderr_console(verbose)
+    with Progress(enabled=not quiet, console=console) as progress:
+        content = run_demo(
+            output,
+            sample=sample,
+            duration_s=duration_s,
+            runs=select_runs(labels),
+            jobs=jobs,
+            progress=progress,
+            command=command_line(),
+        )
+    for row in metric_rows(content):
+        click.echo(summary_line(row))
+    click.echo(f"report: {output / REPORT}  ({time.perf_counter() - started:.0f} s)")

@@ -1,0 +1,103 @@
+"""``hydronav init``: a configuration from the bag alone that loads, is commented, applies the
+inspection's fixes, and navigates as the shipped configuration does."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from smoother.bag.starter import starter_config
+from smoother.cli import main
+from smoother.config.loader import load_config
+from smoother.estimate import read_trajectory_csv
+from smoother.simulate.options import Quirks
+from smoother.simulate.recording import write_mission
+from smoother.tum import read_tum
+
+SEED = 4
+DURATION_S = 60.0
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("clean") / "sim"
+    write_mission(folder, "lake-transect", seed=SEED, duration_s=DURATION_S)
+    return folder
+
+
+def _horizontal_rms_m(folder: Path, config: Path, out: Path) -> float:
+    args = ["reconstruct", str(folder / "mission"), "--config", str(config), "-q", "-o", str(out)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    estimate = read_trajectory_csv(out / "trajectory.csv")
+    truth = read_tum(folder / "truth.tum")
+    reference = np.array(
+        [np.interp(estimate.t_ns, truth.t_ns, truth.p_n[:, i]) for i in range(2)]
+    ).T
+    return float(np.sqrt(np.mean(np.sum((estimate.p_n[:, :2] - reference) ** 2, axis=1))))
+
+
+def test_init_from_a_packaged_vehicle_navigates_as_the_shipped_config(
+    clean: Path, tmp_path: Path
+) -> None:
+    path = tmp_path / "init.toml"
+    runner = CliRunner()
+    result = runner.invoke(
+        main, ["init", str(clean / "mission"), "--vehicle", "falcon", "-o", str(path)]
+    )
+    assert result.exit_code == 0, result.output
+    text = path.read_text()
+    assert "# MTi-100 datasheet" in text  # the template's comments
+    assert "Hz, measured on /dvl/twist" in text
+    assert "[topics.thrusters]" in text and "\n# [topics.thrusters]" not in text
+    checked = runner.invoke(main, ["check-config", str(path)])
+    assert checked.exit_code == 0, checked.output
+    shipped = _horizontal_rms_m(clean, clean / "config.toml", tmp_path / "shipped")
+    started = _horizontal_rms_m(clean, path, tmp_path / "started")
+    assert started <= 1.5 * shipped + 0.02, (started, shipped)
+    again = runner.invoke(
+        main, ["init", str(clean / "mission"), "--vehicle", "falcon", "-o", str(path)]
+    )
+    assert again.exit_code == 1 and "exists" in again.output
+
+
+def test_init_without_a_vehicle_explains_every_key_and_leaves_the_model_out(
+    clean: Path, tmp_path: Path
+) -> None:
+    starter = starter_config([clean / "mission"])
+    document = tomllib.loads(starter.text)
+    assert document["vehicle"]["name"] == "my-vehicle"
+    assert "thrusters" not in document["topics"]
+    assert "\n# [topics.thrusters]\n" in starter.text
+    assert any("declination" in note for note in starter.notes)
+    field = document["sensors"]["magnetometer"]["field_n"]["value"]
+    true_field = load_config(clean / "config.toml").sensors.mag
+    assert true_field is not None
+    horizontal, down = np.hypot(*true_field.field_n[:2]) * 1e9, true_field.field_n[2] * 1e9
+    assert abs(field[0] - horizontal) < 0.02 * horizontal
+    assert abs(field[2] - down) < 0.02 * down
+    lines = starter.text.splitlines()
+    for k, line in enumerate(lines):  # every vehicle and sensor key is explained
+        if line.startswith(("mass", "inertia_cg", "added_mass", "linear_damping", "gyro_noise")):
+            assert "#" in line or lines[k - 1].startswith("#"), line
+    path = tmp_path / "generic.toml"
+    path.write_text(starter.text)
+    load_config(path)
+    assert _horizontal_rms_m(clean, path, tmp_path / "generic") < 2.0
+
+
+def test_init_applies_the_unit_and_mounting_findings(tmp_path: Path) -> None:
+    folder = tmp_path / "quirky"
+    quirks = Quirks(gyro_unit="deg/s", dvl_rotation_rpy_deg=(0.0, 0.0, 180.0))
+    write_mission(folder, "lake-transect", seed=SEED, duration_s=DURATION_S, quirks=quirks)
+    starter = starter_config([folder / "mission"], vehicle="falcon")
+    document = tomllib.loads(starter.text)
+    assert document["topics"]["imu"]["gyro_unit"] == "deg/s"
+    assert document["sensors"]["dvl"]["mounting"]["rpy_deg"] == [0.0, 0.0, -135.0]
+    assert "rpy_deg from the data (hydronav inspect)" in starter.text
+    assert not starter.inspection.report.failures
+    assert not starter.notes
