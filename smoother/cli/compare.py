@@ -13,12 +13,15 @@ from smoother.cli.options import (
     command_line,
     config_option,
     estimator_options,
+    jobs_option,
+    msg_dir_option,
+    runs_option,
     stderr_console,
     verbose_option,
 )
 from smoother.estimate import EstimatorOptions
 from smoother.evaluation.alignment import Alignment
-from smoother.pipeline.runs import COMPARE_RUNS, select_runs
+from smoother.pipeline.runs import select_runs
 
 
 @click.command("compare")
@@ -41,20 +44,9 @@ from smoother.pipeline.runs import COMPARE_RUNS, select_runs
     help="Align each estimate onto the reference before the metrics: se3 (--align alone) "
     "or yaw (heading and translation). Default: no alignment (the start is known).",
 )
-@click.option(
-    "--estimator",
-    "labels",
-    multiple=True,
-    metavar="RUN",
-    help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
-)
+@runs_option
 @estimator_options(sensor_switches=False)
-@click.option(
-    "--msg-dir",
-    type=click.Path(exists=True, file_okay=False, path_type=Path),
-    default=None,
-    help="Folder of <package>/msg/<Name>.msg definitions for custom types the bags lack.",
-)
+@msg_dir_option
 @click.option(
     "-o",
     "--output",
@@ -62,14 +54,7 @@ from smoother.pipeline.runs import COMPARE_RUNS, select_runs
     type=click.Path(path_type=Path),
     help="Output folder (must not exist).",
 )
-@click.option(
-    "-j",
-    "--jobs",
-    type=click.IntRange(min=1),
-    default=1,
-    show_default=True,
-    help="Run this many estimators at once, in worker processes (memory grows with it).",
-)
+@jobs_option(default=1)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars and no summary table.")
 @verbose_option
 @click.option("--json", "as_json", is_flag=True, help="Print metrics.json on stdout.")

@@ -9,8 +9,14 @@ from pathlib import Path
 import click
 
 from smoother.cli.compare import summary_line
-from smoother.cli.options import command_line, stderr_console, verbose_option
-from smoother.pipeline.runs import COMPARE_RUNS, select_runs
+from smoother.cli.options import (
+    command_line,
+    jobs_option,
+    runs_option,
+    stderr_console,
+    verbose_option,
+)
+from smoother.pipeline.runs import select_runs
 
 
 @click.command("demo")
@@ -35,21 +41,8 @@ from smoother.pipeline.runs import COMPARE_RUNS, select_runs
     default=None,
     help="Simulate only this many seconds (default: the whole scenario, about 220 s).",
 )
-@click.option(
-    "--estimator",
-    "labels",
-    multiple=True,
-    metavar="RUN",
-    help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
-)
-@click.option(
-    "-j",
-    "--jobs",
-    type=click.IntRange(min=1),
-    default=2,
-    show_default=True,
-    help="Run this many estimators at once, in worker processes.",
-)
+@runs_option
+@jobs_option(default=2)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
 @verbose_option
 def demo(

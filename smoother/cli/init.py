@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from smoother.cli.options import msg_dir_option
 from smoother.config.packaged import packaged_vehicles_line
 
 
@@ -18,12 +19,7 @@ from smoother.config.packaged import packaged_vehicles_line
     help="Start from this packaged vehicle ("
     f"{packaged_vehicles_line()}); default: a generic one with every key explained.",
 )
-@click.option(
-    "--msg-dir",
-    type=click.Path(exists=True, file_okay=False, path_type=Path),
-    default=None,
-    help="Folder of <package>/msg/<Name>.msg definitions for custom types the bags lack.",
-)
+@msg_dir_option
 @click.option(
     "-o",
     "--output",

@@ -34,6 +34,7 @@ import click
 
 from smoother.calibration import read_calibration
 from smoother.estimate import EstimatorOptions
+from smoother.pipeline.runs import COMPARE_RUNS
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -48,6 +49,38 @@ config_option = click.option(
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="Vehicle, sensor and topic configuration (TOML).",
 )
+
+#: ``--msg-dir DIR`` of the commands that read bags; the command receives ``msg_dir``.
+msg_dir_option = click.option(
+    "--msg-dir",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="Folder of <package>/msg/<Name>.msg definitions for custom types the bags lack.",
+)
+
+#: ``--estimator RUN`` (repeatable) of the commands that compare runs; the command
+#: receives ``labels``.
+runs_option = click.option(
+    "--estimator",
+    "labels",
+    multiple=True,
+    metavar="RUN",
+    help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
+)
+
+
+def jobs_option(default: int) -> Callable[[CommandFunction], CommandFunction]:
+    """``-j/--jobs N``: estimators run at once in worker processes; the command receives
+    ``jobs``."""
+    return click.option(
+        "-j",
+        "--jobs",
+        type=click.IntRange(min=1),
+        default=default,
+        show_default=True,
+        help="Run this many estimators at once, in worker processes (memory grows with it).",
+    )
+
 
 #: ``-v`` logs stages and choices made, ``-vv`` debug
 #: (:func:`smoother.progress.configure_logging`); the command receives ``verbose``.

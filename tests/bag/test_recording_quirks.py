@@ -18,16 +18,13 @@ from typing import Any
 import numpy as np
 import pytest
 import tomli_w
-from click.testing import CliRunner
 
 from smoother.bag import inspect_bags
 from smoother.bag.findings import Decision, Finding
-from smoother.cli import main
 from smoother.config.loader import load_config
-from smoother.estimate import read_trajectory_csv
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
-from smoother.tum import read_tum
+from tests.bag.accuracy import horizontal_rms_m
 
 SEED = 4
 DURATION_S = 60.0
@@ -53,26 +50,14 @@ def _fixed(folder: Path, fix: Fix) -> Path:
     return path
 
 
-def _error_m(folder: Path, config: Path, out: Path) -> float:
-    args = ["reconstruct", str(folder / "mission"), "--config", str(config), "-q", "-o", str(out)]
-    result = CliRunner().invoke(main, args)
-    assert result.exit_code == 0, result.output
-    estimate = read_trajectory_csv(out / "trajectory.csv")
-    truth = read_tum(folder / "truth.tum")
-    reference = np.array(
-        [np.interp(estimate.t_ns, truth.t_ns, truth.p_n[:, i]) for i in range(2)]
-    ).T
-    return float(np.sqrt(np.mean(np.sum((estimate.p_n[:, :2] - reference) ** 2, axis=1))))
-
-
 @pytest.fixture(scope="module")
-def clean_error_m(tmp_path_factory: pytest.TempPathFactory) -> float:
+def cleanhorizontal_rms_m(tmp_path_factory: pytest.TempPathFactory) -> float:
     folder = _simulate(tmp_path_factory.mktemp("clean") / "sim", Quirks())
     assert not [f for f in _findings(folder) if f.decision is Decision.FAIL]
-    return _error_m(folder, folder / "config.toml", folder / "out")
+    return horizontal_rms_m(folder, folder / "config.toml", folder / "out")
 
 
-def _stated_error_m(quirks: Quirks, tmp_path: Path) -> float:
+def _statedhorizontal_rms_m(quirks: Quirks, tmp_path: Path) -> float:
     """The error of the same recording with its true mounting stated in config.toml.
 
     A DVL turned on the vehicle puts its noise on other body axes, so the clean
@@ -83,7 +68,7 @@ def _stated_error_m(quirks: Quirks, tmp_path: Path) -> float:
     mounting = [f for f in _findings(folder) if f.check.value == "dvl_mounting"]
     assert [f.decision for f in mounting] == [Decision.KEEP]
     assert mounting[0].message.endswith("agrees")
-    return _error_m(folder, folder / "config.toml", tmp_path / "stated-out")
+    return horizontal_rms_m(folder, folder / "config.toml", tmp_path / "stated-out")
 
 
 def _set_topic(role: str, key: str, value: object) -> Fix:
@@ -153,8 +138,8 @@ def test_inspect_names_the_fix_and_the_fix_navigates(
     if fix is None:  # the mounting: apply the proposed angles
         assert naming[0].decision is Decision.FAIL
         fix = _proposed_mounting(naming[0])
-        reference = _stated_error_m(quirks, tmp_path)
-    error = _error_m(folder, _fixed(folder, fix), tmp_path / "out")
+        reference = _statedhorizontal_rms_m(quirks, tmp_path)
+    error = horizontal_rms_m(folder, _fixed(folder, fix), tmp_path / "out")
     assert error <= 1.10 * reference, (name, error, reference)
 
 

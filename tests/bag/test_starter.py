@@ -13,10 +13,9 @@ from click.testing import CliRunner
 from smoother.bag.starter import starter_config
 from smoother.cli import main
 from smoother.config.loader import load_config
-from smoother.estimate import read_trajectory_csv
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
-from smoother.tum import read_tum
+from tests.bag.accuracy import horizontal_rms_m
 
 SEED = 4
 DURATION_S = 60.0
@@ -27,18 +26,6 @@ def clean(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("clean") / "sim"
     write_mission(folder, "lake-transect", seed=SEED, duration_s=DURATION_S)
     return folder
-
-
-def _horizontal_rms_m(folder: Path, config: Path, out: Path) -> float:
-    args = ["reconstruct", str(folder / "mission"), "--config", str(config), "-q", "-o", str(out)]
-    result = CliRunner().invoke(main, args)
-    assert result.exit_code == 0, result.output
-    estimate = read_trajectory_csv(out / "trajectory.csv")
-    truth = read_tum(folder / "truth.tum")
-    reference = np.array(
-        [np.interp(estimate.t_ns, truth.t_ns, truth.p_n[:, i]) for i in range(2)]
-    ).T
-    return float(np.sqrt(np.mean(np.sum((estimate.p_n[:, :2] - reference) ** 2, axis=1))))
 
 
 def test_init_from_a_packaged_vehicle_navigates_as_the_shipped_config(
@@ -56,8 +43,8 @@ def test_init_from_a_packaged_vehicle_navigates_as_the_shipped_config(
     assert "[topics.thrusters]" in text and "\n# [topics.thrusters]" not in text
     checked = runner.invoke(main, ["check-config", str(path)])
     assert checked.exit_code == 0, checked.output
-    shipped = _horizontal_rms_m(clean, clean / "config.toml", tmp_path / "shipped")
-    started = _horizontal_rms_m(clean, path, tmp_path / "started")
+    shipped = horizontal_rms_m(clean, clean / "config.toml", tmp_path / "shipped")
+    started = horizontal_rms_m(clean, path, tmp_path / "started")
     assert started <= 1.5 * shipped + 0.02, (started, shipped)
     again = runner.invoke(
         main, ["init", str(clean / "mission"), "--vehicle", "falcon", "-o", str(path)]
@@ -87,7 +74,7 @@ def test_init_without_a_vehicle_explains_every_key_and_leaves_the_model_out(
     path = tmp_path / "generic.toml"
     path.write_text(starter.text)
     load_config(path)
-    assert _horizontal_rms_m(clean, path, tmp_path / "generic") < 2.0
+    assert horizontal_rms_m(clean, path, tmp_path / "generic") < 2.0
 
 
 def test_init_applies_the_unit_and_mounting_findings(tmp_path: Path) -> None:
