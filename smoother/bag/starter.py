@@ -43,7 +43,7 @@ from smoother.config.topics import topics_to_toml
 from smoother.errors import BagError
 from smoother.roles import Role
 
-#: Inspections at most: the first, and one more after each round of fixes.
+#: Rounds of fixes at most (the bag is inspected again after each).
 MAX_ROUNDS = 4
 #: The table of the DVL mounting fix.
 MOUNTING_TABLE = "sensors.dvl.mounting"
@@ -91,9 +91,8 @@ def starter_config(
     notes: dict[str, str] = {}
     table_notes = {f"topics.{role}": list(c) for role, c in suggestion.comments.items()}
     applied: list[ConfigFix] = []
+    config = template
     for _ in range(MAX_ROUNDS):
-        config = config_from_dict(document, source=f"the configuration for {label}")
-        inspection = inspect_bags(paths, config=config, msg_dir=msg_dir)
         _measured_rates(document, inspection.report, notes)
         fixes = [
             f.fix
@@ -108,6 +107,8 @@ def starter_config(
         for fix in fixes:
             _apply(document, fix, notes, table_notes)
             applied.append(fix)
+        config = config_from_dict(document, source=f"the configuration for {label}")
+        inspection = inspect_bags(paths, config=config, msg_dir=msg_dir)
 
     advice: list[str] = [] if doubtful is None else [doubtful]
     failing = [f for f in inspection.report.failures if f.role == Role.THRUSTERS.value]

@@ -51,13 +51,13 @@ def _fixed(folder: Path, fix: Fix) -> Path:
 
 
 @pytest.fixture(scope="module")
-def cleanhorizontal_rms_m(tmp_path_factory: pytest.TempPathFactory) -> float:
+def clean_error_m(tmp_path_factory: pytest.TempPathFactory) -> float:
     folder = _simulate(tmp_path_factory.mktemp("clean") / "sim", Quirks())
     assert not [f for f in _findings(folder) if f.decision is Decision.FAIL]
     return horizontal_rms_m(folder, folder / "config.toml", folder / "out")
 
 
-def _statedhorizontal_rms_m(quirks: Quirks, tmp_path: Path) -> float:
+def _stated_error_m(quirks: Quirks, tmp_path: Path) -> float:
     """The error of the same recording with its true mounting stated in config.toml.
 
     A DVL turned on the vehicle puts its noise on other body axes, so the clean
@@ -138,7 +138,7 @@ def test_inspect_names_the_fix_and_the_fix_navigates(
     if fix is None:  # the mounting: apply the proposed angles
         assert naming[0].decision is Decision.FAIL
         fix = _proposed_mounting(naming[0])
-        reference = _statedhorizontal_rms_m(quirks, tmp_path)
+        reference = _stated_error_m(quirks, tmp_path)
     error = horizontal_rms_m(folder, _fixed(folder, fix), tmp_path / "out")
     assert error <= 1.10 * reference, (name, error, reference)
 
