@@ -12,19 +12,19 @@ import pytest
 
 from smoother.config.loader import load_config
 from smoother.config.model import Config
+from smoother.config.packaged import packaged_vehicle_path
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.pipeline.runs import ComparedRun, RunOutcome, write_run
 from smoother.pipeline.summary import dvl_availability, mean_current_m_s, mission_summary
 from smoother.streams import DvlSamples, ImuSamples, SensorData
 
-REPO = Path(__file__).resolve().parents[1]
 T0 = 1_700_000_000_000_000_000
 S = 1_000_000_000
 
 
 @pytest.fixture(scope="module")
 def config() -> Config:
-    return load_config(REPO / "data" / "vehicles" / "falcon.toml")
+    return load_config(packaged_vehicle_path("falcon"))
 
 
 def _data(dvl_valid_s: list[float] | None, *, invalid_s: tuple[float, ...] = ()) -> SensorData:
