@@ -3,6 +3,7 @@ installed package (:func:`smoother.report.demo.run_demo`)."""
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -45,6 +46,7 @@ from smoother.pipeline.runs import select_runs
 @jobs_option(default=2)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars.")
 @verbose_option
+@click.option("--json", "as_json", is_flag=True, help="Print metrics.json on stdout.")
 def demo(
     *,
     output: Path,
@@ -54,11 +56,12 @@ def demo(
     jobs: int,
     quiet: bool,
     verbose: int,
+    as_json: bool,
 ) -> None:
     """Simulate a mission (or take a sample), compare every estimator, write the report."""
     from smoother.progress import Progress
     from smoother.report.demo import REPORT, run_demo
-    from smoother.report.tables import metric_rows
+    from smoother.report.tables import metric_rows, metrics_document
 
     started = time.perf_counter()
     console = stderr_console(verbose)
@@ -72,6 +75,9 @@ def demo(
             progress=progress,
             command=command_line(),
         )
+    if as_json:
+        click.echo(json.dumps(metrics_document(content), indent=2))
+        return
     for row in metric_rows(content):
         click.echo(summary_line(row))
     click.echo(f"report: {output / REPORT}  ({time.perf_counter() - started:.0f} s)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from click.testing import CliRunner
@@ -20,8 +21,9 @@ def test_demo_simulates_compares_and_replaces_an_earlier_demo(tmp_path: Path, mo
     assert (tmp_path / "out" / "compare" / "report.html").is_file()
     assert (tmp_path / "out" / "simulated" / "truth.tum").is_file()
     assert "isam2" in first.output and "horizontal RMS" in first.output
-    again = runner.invoke(main, args)  # an earlier demo's folder is replaced
+    again = runner.invoke(main, [*args, "--json"])  # an earlier demo's folder is replaced
     assert again.exit_code == 0, again.output
+    assert json.loads(again.output)["estimators"][0]["estimator"] == "isam2"
     (tmp_path / "other").mkdir()
     refused = runner.invoke(main, [*args[:1], "-o", "other", *args[3:]])
     assert refused.exit_code == 1
