@@ -10,10 +10,13 @@ result.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
@@ -22,7 +25,7 @@ from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
 from smoother.bag.probe import topic_probe
 from smoother.bag.reader import open_bags
-from smoother.bag.suggest import suggest_topics, suggestion_toml
+from smoother.bag.suggest import Suggestion, suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
 from smoother.config.model import Config, Mounting, TopicSpec
 from smoother.roles import Role
@@ -50,6 +53,11 @@ class BagTopic:
         }
 
 
+#: Header stamps further than this from the recorder's clock run on another time base
+#: (simulation time, a sensor's boot clock): a difference, not a latency, ns.
+OTHER_TIME_BASE_NS = 3600 * 1_000_000_000
+
+
 @dataclass(frozen=True)
 class InspectionResult:
     """What :func:`inspect_bags` found.
@@ -58,7 +66,8 @@ class InspectionResult:
     says which); ``report``: their validation; ``suggested_toml``: the detected
     ``[topics]`` section as TOML text; ``passed_over``: per role, the other
     candidate topics detection saw and why it did not choose them;
-    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL).
+    ``dvl_mounting``: the DVL rotation fitted from the data (None without DVL);
+    ``suggestion``: the detection ``suggested_toml`` writes.
     """
 
     paths: tuple[Path, ...]
@@ -73,11 +82,27 @@ class InspectionResult:
     suggested_toml: str
     passed_over: dict[str, list[str]] = field(default_factory=dict)
     dvl_mounting: MountingFit | None = None
+    suggestion: Suggestion | None = None
 
     @property
     def duration_s(self) -> float:
         """Log-time span of the bags, s."""
         return max(0, self.end_ns - self.start_ns) * 1e-9
+
+    @property
+    def header_clock_offset_s(self) -> float | None:
+        """Recorder time minus header time of the header-stamped topics, s, when that is more
+        than :data:`OTHER_TIME_BASE_NS` (their median): the header clock is another time
+        base, and the per-topic latencies are that difference. None otherwise."""
+        latencies = [
+            t.latency_s
+            for t in self.report.topics
+            if t.stamp == "header" and math.isfinite(t.latency_s)
+        ]
+        if not latencies:
+            return None
+        offset = float(np.median(latencies))
+        return offset if abs(offset) * 1e9 > OTHER_TIME_BASE_NS else None
 
     @property
     def navigable(self) -> bool:
@@ -93,6 +118,7 @@ class InspectionResult:
             "end_ns": self.end_ns,
             "duration_s": self.duration_s,
             "message_count": self.message_count,
+            "header_clock_offset_s": self.header_clock_offset_s,
             "navigable": self.navigable,
             "mapping_from": self.mapping_from,
             "mapping": {role: spec.topic for role, spec in self.mapping.items()},
@@ -153,6 +179,7 @@ def inspect_bags(
             suggested_toml=suggestion_toml(suggestion),
             passed_over=suggestion.passed_over,
             dvl_mounting=fit,
+            suggestion=suggestion,
         )
 
 

@@ -16,8 +16,9 @@ argument (built by :func:`build_estimator_options`):
   the smoother starts from its model scales.
 
 :data:`config_option` is their ``--config``, :data:`verbose_option` the ``-v`` of every
-long-running command; :func:`stderr_console` the console its progress and logs go to, and
-:func:`command_line` the command line a report names as its origin.
+long-running command; :func:`stderr_console` the console its progress and logs go to,
+:func:`stdout_console` the console of a command's tables, and :func:`command_line` the
+command line a report names as its origin.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import click
 
 from smoother.calibration import read_calibration
 from smoother.estimate import EstimatorOptions
+from smoother.pipeline.runs import COMPARE_RUNS
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -47,6 +49,38 @@ config_option = click.option(
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="Vehicle, sensor and topic configuration (TOML).",
 )
+
+#: ``--msg-dir DIR`` of the commands that read bags; the command receives ``msg_dir``.
+msg_dir_option = click.option(
+    "--msg-dir",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="Folder of <package>/msg/<Name>.msg definitions for custom types the bags lack.",
+)
+
+#: ``--estimator RUN`` (repeatable) of the commands that compare runs; the command
+#: receives ``labels``.
+runs_option = click.option(
+    "--estimator",
+    "labels",
+    multiple=True,
+    metavar="RUN",
+    help=f"Only these runs (repeatable): {', '.join(r.label for r in COMPARE_RUNS)}.",
+)
+
+
+def jobs_option(default: int) -> Callable[[CommandFunction], CommandFunction]:
+    """``-j/--jobs N``: estimators run at once in worker processes; the command receives
+    ``jobs``."""
+    return click.option(
+        "-j",
+        "--jobs",
+        type=click.IntRange(min=1),
+        default=default,
+        show_default=True,
+        help="Run this many estimators at once, in worker processes (memory grows with it).",
+    )
+
 
 #: ``-v`` logs stages and choices made, ``-vv`` debug
 #: (:func:`smoother.progress.configure_logging`); the command receives ``verbose``.
@@ -64,6 +98,20 @@ def stderr_console(verbose: int) -> Console:
     console = Console(stderr=True)
     configure_logging(verbose, console)
     return console
+
+
+#: Columns of a console without a terminal (a pipe, a CI log): wide enough for every
+#: table to keep its columns whole.
+UNBOUNDED_WIDTH = 1000
+
+
+def stdout_console() -> Console:
+    """A console on stdout: the terminal's width, or :data:`UNBOUNDED_WIDTH` with no terminal
+    (so a table in a pipe or a log is never cut to 80 columns)."""
+    from rich.console import Console
+
+    console = Console()
+    return console if console.is_terminal else Console(width=UNBOUNDED_WIDTH)
 
 
 def command_line() -> str | None:

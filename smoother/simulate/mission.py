@@ -68,7 +68,7 @@ CHUNK_STEPS = 6000
 
 
 def default_config() -> Config:
-    """The packaged Falcon configuration (data/vehicles/falcon.toml)."""
+    """The packaged Falcon configuration (smoother/data/vehicles/falcon.toml)."""
     from smoother.config.loader import load_config
     from smoother.config.packaged import packaged_vehicle_path
 
@@ -156,6 +156,8 @@ class MissionRun:
         self.dvl_message = dvl_message
         self.quirks = checked_quirks(quirks)
         base = default_config() if config is None else config
+        #: the configuration the navigation one is copied from (config.toml keeps its words)
+        self.base_config = base
         _, dvl_spec, _ = required_sensors(base)
         R_dvl_rotation = rpy_to_R(*np.deg2rad(self.quirks.dvl_rotation_rpy_deg))
         self.timing = make_timing(base.sensors, duration)
