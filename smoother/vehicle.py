@@ -175,6 +175,12 @@ class HydrodynamicModel:
         )
         self._M_inv_linear_damping = self.M_inv @ (np.diag(self._linear) + self._coupling)
 
+    @property
+    def restoring_matrix(self) -> FloatArray:
+        """``G`` (6, 3) of ``g(q) = -G z_b(q)``, ``z_b = R_bn e_3``: N and N m per unit of
+        ``z_b``."""
+        return self._G
+
     def thrust_tau(self, forces: FloatArray, nu_r: FloatArray) -> FloatArray:
         """Generalised thrust (6,) of thruster forces (n,) (N) at relative velocity ``nu_r``.
 

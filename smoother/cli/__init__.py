@@ -36,6 +36,7 @@ def main() -> None:
 def _register() -> None:
     """Attach the subcommands (each lives with the code it drives)."""
     from smoother.cli.batch import batch
+    from smoother.cli.calibrate import calibrate
     from smoother.cli.check_config import check_config
     from smoother.cli.compare import compare
     from smoother.cli.inspect import inspect_command
@@ -43,6 +44,7 @@ def _register() -> None:
     from smoother.cli.simulate import simulate
 
     main.add_command(batch)
+    main.add_command(calibrate)
     main.add_command(check_config)
     main.add_command(compare)
     main.add_command(inspect_command)

@@ -19,6 +19,7 @@ from smoother.simulate.options import (
     checked_quirks,
 )
 from smoother.simulate.scenarios import SCENARIOS
+from smoother.simulate.truth_vehicle import CoefficientOffsets
 
 if TYPE_CHECKING:
     from smoother.simulate.recording import MissionSummary
@@ -118,6 +119,20 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
     help="The IMU message carries the true orientation (instead of covariance[0] = -1).",
 )
 @click.option(
+    "--truth-offsets",
+    "truth_offsets",
+    default=None,
+    metavar="LOW:HIGH",
+    help="The truth vehicle's added mass, damping and CB height each off the configured "
+    "value by a fraction in [LOW, HIGH] with a random sign (drawn from --truth-seed).",
+)
+@click.option(
+    "--truth-seed",
+    type=click.IntRange(min=0),
+    default=None,
+    help="Seed of the truth offsets (default --seed): the same vehicle in several missions.",
+)
+@click.option(
     "--config",
     "config_path",
     type=click.Path(path_type=Path),
@@ -151,6 +166,8 @@ def simulate(
     dvl_rotation: str,
     state_true_mounting: bool,
     imu_orientation: bool,
+    truth_offsets: str | None,
+    truth_seed: int | None,
     config_path: Path | None,
     output: Path,
     quiet: bool,
@@ -186,6 +203,11 @@ def simulate(
             dvl_message=_choice(DvlMessage, dvl_message, "--dvl-message"),
             truth_rate_hz=truth_rate_hz,
             quirks=quirks,
+            truth_offsets=(
+                None
+                if truth_offsets is None
+                else _offsets(truth_offsets, seed if truth_seed is None else truth_seed)
+            ),
             quiet=quiet,
         )
     finally:
@@ -225,6 +247,19 @@ def _angles(value: str) -> tuple[float, float, float]:
             f"--dvl-rotation {value!r}: give ROLL,PITCH,YAW in degrees, e.g. 0,90,0"
         ) from None
     return roll, pitch, yaw
+
+
+def _offsets(value: str, seed: int) -> CoefficientOffsets:
+    """``LOW:HIGH`` of ``--truth-offsets``; a one-line ScenarioError otherwise."""
+    low, sep, high = value.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        return CoefficientOffsets.drawn(seed, float(low), float(high))
+    except ValueError:
+        raise ScenarioError(
+            f"--truth-offsets {value!r}: give LOW:HIGH fractions, e.g. 0.2:0.4"
+        ) from None
 
 
 def _exit_on_sigterm(signum: int, frame: FrameType | None) -> None:

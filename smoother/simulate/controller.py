@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from smoother.config.model import Vehicle
 from smoother.errors import ScenarioError
 from smoother.rotations import wrap_angle
-from smoother.simulate.scenarios import Goto, Hold, Leg
+from smoother.simulate.scenarios import Goto, Hold, Leg, Thrust
 from smoother.thrusters import ThrusterBank
 
 FloatArray = NDArray[np.float64]
@@ -54,11 +54,16 @@ _ROLL_PITCH = (3, 4)
 
 @dataclass(frozen=True)
 class Reference:
-    """What the guidance asks for: surge speed (m/s), heading (rad, NED), depth (m)."""
+    """What the guidance asks for: surge speed (m/s), heading (rad, NED), depth (m).
+
+    ``thrust``: the pilot's surge and sway force as fractions of their reach (a
+    :class:`~smoother.simulate.scenarios.Thrust` leg); the speed loops then stand aside.
+    """
 
     speed: float
     heading: float
     depth: float
+    thrust: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,8 @@ class Guidance:
                 heading = (
                     self._heading_hold if leg.heading_deg is None else math.radians(leg.heading_deg)
                 )
+                if isinstance(leg, Thrust):
+                    return Reference(0.0, heading, leg.depth, thrust=(leg.surge, leg.sway))
                 return Reference(leg.speed, heading, leg.depth)
             self._advance(t_s, nav, previous_target=None)
         return Reference(0.0, self._heading_hold, self._last_depth)
@@ -207,6 +214,9 @@ class Controller:
     net-buoyancy feedforward. References are shaped first: speed ramps at
     0.05 m/s^2, heading turns at most 0.2 rad/s, depth changes at most 0.2 m/s.
     Integrators are clamped so they never ask more than 30 % of a DOF's thrust.
+    On a :class:`~smoother.simulate.scenarios.Thrust` leg the surge and sway forces are the
+    pilot's (fractions of the most the thrusters give in that axis); heading and depth stay
+    closed loop, and the speed loops restart from the speed reached.
     A vehicle whose thrusters reach all six DOF (the BlueROV2 Heavy, unlike the
     under-actuated Falcon) also holds roll and pitch at zero (PID, triple pole
     at 1.5 rad/s).
@@ -263,6 +273,7 @@ class Controller:
         )
         self._net_buoyancy = vehicle.buoyancy - vehicle.weight
         reach = np.abs(selected[:4]) @ self.inverse.max_forces
+        self._reach = reach
         self._integral_limit = _INTEGRAL_SHARE * reach / (self._mass * self._ki)
         self._integral = np.zeros(4)
         self._speed_ref: float | None = None
@@ -274,6 +285,9 @@ class Controller:
         dt = self.dt
         if self._speed_ref is None or self._heading_ref is None or self._depth_ref is None:
             self._speed_ref, self._heading_ref, self._depth_ref = 0.0, nav.heading, nav.depth
+        if reference.thrust is not None:  # the pilot drives: speed loops follow (bumpless)
+            self._speed_ref = nav.u
+            self._integral[:2] = 0.0
         speed_step = _clamp(reference.speed - self._speed_ref, _MAX_ACCELERATION * dt)
         self._speed_ref += speed_step
         turn = _clamp(float(wrap_angle(reference.heading - self._heading_ref)), _MAX_TURN_RATE * dt)
@@ -314,6 +328,8 @@ class Controller:
                 + self._attitude_ki * self._attitude_integral
             )
             wrench = np.concatenate([wrench, moments])
+        if reference.thrust is not None:
+            wrench[:2] = np.asarray(reference.thrust) * self._reach[:2]
         forces = self._allocation_inverse @ wrench
         return self.inverse.inputs(forces)
 

@@ -50,6 +50,7 @@ from smoother.simulate.sensor_errors import (
 )
 from smoother.simulate.timing import make_timing
 from smoother.simulate.truth import InitialState, Truth, integrate_truth
+from smoother.simulate.truth_vehicle import CoefficientOffsets, truth_vehicle, vehicle_coefficients
 from smoother.streams import (
     DepthSamples,
     DvlSamples,
@@ -141,6 +142,7 @@ class MissionRun:
         dvl_outages_s: Sequence[tuple[float, float]] = (),
         dvl_message: DvlMessage = DvlMessage.TWIST,
         quirks: Quirks = NO_QUIRKS,
+        truth_offsets: CoefficientOffsets | None = None,
     ) -> None:
         self.scenario: Scenario = name if isinstance(name, Scenario) else get_scenario(name)
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -175,10 +177,14 @@ class MissionRun:
             source=None,
         )
         self.mismatch_levels = self.scenario.mismatch if mismatch else None
-        self.mismatch: Mismatch = (
-            self.scenario.mismatch.for_vehicle(base.vehicle) if mismatch else Mismatch()
+        self.truth_offsets = truth_offsets
+        truth = (
+            base.vehicle if truth_offsets is None else truth_vehicle(base.vehicle, truth_offsets)
         )
-        self.model = HydrodynamicModel(base.vehicle, self.mismatch)
+        self.mismatch: Mismatch = (
+            self.scenario.mismatch.for_vehicle(truth) if mismatch else Mismatch()
+        )
+        self.model = HydrodynamicModel(truth, self.mismatch)
         # the scenario's outages are sensor faults; outages asked for explicitly always apply
         outages = [] if perfect_sensors else list(self.scenario.outages(duration))
         for segment in dvl_outages_s:
@@ -253,6 +259,10 @@ class MissionRun:
                 "quadratic_damping_speed_gain_s_m": mm.quadratic_damping_speed_gain,
                 "thrust_loss_per_speed_s_m": mm.thrust_loss_per_speed,
                 "thruster_time_constant_s": mm.thruster_time_constant,
+            },
+            "truth_vehicle": {
+                "offsets": None if self.truth_offsets is None else self.truth_offsets.to_json(),
+                **vehicle_coefficients(self.model.vehicle),
             },
             "current": sc.current.to_json(),
             "imu": {
@@ -358,6 +368,7 @@ def run_scenario(
     dvl_outages_s: Sequence[tuple[float, float]] = (),
     dvl_message: DvlMessage = DvlMessage.TWIST,
     quirks: Quirks = NO_QUIRKS,
+    truth_offsets: CoefficientOffsets | None = None,
 ) -> Simulation:
     """Simulate scenario ``name`` in memory (no bag I/O).
 
@@ -371,7 +382,9 @@ def run_scenario(
     the packaged Falcon; ``dvl_outages_s`` adds DVL outage segments (seconds
     from the start, kept even with perfect sensors); ``quirks`` are wrong
     conventions of the recording (:class:`~smoother.simulate.options.Quirks`:
-    only the DVL rotation changes ``sensor_data``, the others the bag alone).
+    only the DVL rotation changes ``sensor_data``, the others the bag alone);
+    ``truth_offsets`` moves the truth vehicle's coefficients away from the configured ones
+    (:mod:`smoother.simulate.truth_vehicle`).
     """
     run = MissionRun(
         name,
@@ -383,6 +396,7 @@ def run_scenario(
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
         quirks=quirks,
+        truth_offsets=truth_offsets,
     )
     truth_chunks: list[Truth] = []
     sensor_chunks: list[SensorChunk] = []

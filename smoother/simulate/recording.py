@@ -30,6 +30,7 @@ from smoother.simulate.options import (
 )
 from smoother.simulate.scenarios import Scenario
 from smoother.simulate.truth_io import TruthWriter, config_toml, scenario_json
+from smoother.simulate.truth_vehicle import CoefficientOffsets
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ def write_mission(
     dvl_message: DvlMessage = DvlMessage.TWIST,
     truth_rate_hz: float = TRUTH_FILE_RATE_HZ,
     quirks: Quirks = NO_QUIRKS,
+    truth_offsets: CoefficientOffsets | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> MissionSummary:
     """Simulate scenario ``name`` and write it to ``folder`` (which must not exist).
@@ -75,6 +77,7 @@ def write_mission(
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
         quirks=quirks,
+        truth_offsets=truth_offsets,
     )
     grid_rate = 1e9 / run.timing.step_ns
     truth_every = round(grid_rate / truth_rate_hz) if truth_rate_hz > 0 else 0

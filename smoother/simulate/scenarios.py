@@ -63,7 +63,30 @@ class Goto:
     depth: float
 
 
-Leg = Hold | Cruise | Goto
+@dataclass(frozen=True)
+class Thrust:
+    """Pilot's thrust for ``duration_s``: surge and sway force as fractions of the most the
+    thrusters give in that axis (``-1..1``, negative = backwards / to port), heading and depth
+    held by the autopilot (``heading_deg = None`` keeps the heading the leg starts with).
+
+    What a pilot drives to identify the vehicle: steps of force, not of speed, so the
+    response shows the inertia as well as the drag.
+    """
+
+    duration_s: float
+    surge: float
+    sway: float
+    depth: float
+    heading_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (abs(self.surge) <= 1.0 and abs(self.sway) <= 1.0):
+            raise ScenarioError(
+                f"thrust leg: surge {self.surge} and sway {self.sway} are fractions in [-1, 1]"
+            )
+
+
+Leg = Hold | Cruise | Goto | Thrust
 
 
 @dataclass(frozen=True)
@@ -292,6 +315,30 @@ def _mag_calibration_legs(cycle: int) -> Sequence[Leg]:
     return legs
 
 
+def _identification_legs(cycle: int) -> Sequence[Leg]:
+    """A system-identification run: force steps in surge (forward and reversed) and sway,
+    turns at speed, heading steps on the spot and depth steps; every cycle the same."""
+    depth = 4.0
+    legs: list[Leg] = [Hold(duration_s=8.0, depth=depth)] if cycle == 0 else []
+    legs += [Thrust(duration_s=14.0, surge=f, sway=0.0, depth=depth) for f in (0.2, 0.45, 0.8)]
+    legs += [
+        Thrust(duration_s=10.0, surge=0.0, sway=0.0, depth=depth),
+        Thrust(duration_s=14.0, surge=-0.5, sway=0.0, depth=depth),
+        Thrust(duration_s=8.0, surge=0.0, sway=0.0, depth=depth),
+        Thrust(duration_s=12.0, surge=0.0, sway=0.6, depth=depth),
+        Thrust(duration_s=12.0, surge=0.0, sway=-0.6, depth=depth),
+        Thrust(duration_s=8.0, surge=0.0, sway=0.0, depth=depth),
+        Cruise(duration_s=25.0, speed=0.6, depth=depth, heading_deg=90.0),
+        Cruise(duration_s=25.0, speed=0.9, depth=depth + 2.0, heading_deg=270.0),
+        Cruise(duration_s=15.0, speed=0.3, depth=depth, heading_deg=180.0),
+        Hold(duration_s=6.0, depth=depth),
+        Cruise(duration_s=15.0, speed=0.0, depth=depth + 1.5, heading_deg=0.0),
+        Thrust(duration_s=10.0, surge=0.3, sway=-0.4, depth=depth),
+        Hold(duration_s=8.0, depth=depth),
+    ]
+    return legs
+
+
 SCENARIOS: dict[str, Scenario] = {
     "lake-transect": Scenario(
         name="lake-transect",
@@ -338,6 +385,21 @@ SCENARIOS: dict[str, Scenario] = {
         mismatch=FIELD_MISMATCH,
         hard_iron=np.array([400e-9, -250e-9, 150e-9]),
         soft_iron=np.array([[1.03, 0.02, 0.0], [0.02, 0.98, 0.01], [0.0, 0.01, 1.0]]),
+    ),
+    "identification": Scenario(
+        name="identification",
+        description=(
+            "a system-identification run of about 240 s at 4-6 m depth: surge force steps to "
+            "80 % and reversed, sway steps, turns at 0.3-0.9 m/s, heading and depth steps; "
+            "data for `hydronav calibrate model`"
+        ),
+        base_duration_s=240.0,
+        start_depth=4.0,
+        start_heading_deg=0.0,
+        legs=_identification_legs,
+        current=Current(speed=0.05, towards_deg=30.0),
+        seabed=Seabed(depth=15.0, undulation=0.3, wavelength=40.0),
+        mismatch=FIELD_MISMATCH,
     ),
 }
 

@@ -1,0 +1,243 @@
+"""One mission's data for identification: the smoothed state on the IMU's time grid.
+
+The smoother (with the DVL) gives, at its keyframes, the velocity over ground ``v_b``
+(m/s, body FRD), the attitude ``q_nb_wxyz`` and the water current ``c_n`` (m/s, NED).
+:func:`mission_series` brings them to the IMU stamps, velocity and current linearly, the
+attitude through the gyro: from keyframe ``k`` on, ``q(t) = q_k Exp(phi(t)) Exp(alpha
+rho)`` with ``phi`` the integrated body rate since ``t_k`` and ``rho`` the small rotation
+left at ``t_{k+1}``, spread linearly (``alpha`` from 0 to 1) so that ``q`` meets
+``q_{k+1}``. (The roll and pitch oscillations of an ROV last about a second: a linear
+interpolation of keyframes a quarter of a second apart would flatten them.) Also
+
+- the body rates ``omega_b = R_b_imu (omega_imu - b_g)`` of the gyro with the smoother's
+  final gyro bias ``b_g`` removed (rad/s), lightly averaged over ``RATE_WINDOW`` samples;
+- the thruster inputs held from each sample to the next (input units, config order);
+- the smoother's uncertainty of its DVL calibration (scale factor, boresight angles in the
+  DVL frame, from ``calibration.json``; the sensor's priors where the file has none): the
+  smoothed velocity carries those errors, so the fit estimates them again as nuisances;
+- the mean 1-sigma of the smoothed roll and pitch (rad): a tilt error of the attitude reads
+  as a restoring moment, so the fit carries it as a nuisance too;
+- the identification windows: runs of consecutive keyframes, each at least ``window_s``
+  long, whose every keyframe sits on a valid DVL report (where the smoothed velocity is
+  measured, not predicted by the configured model). A window is a pair of indices
+  into the IMU grid.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.config.model import Config
+from smoother.errors import EstimationError
+from smoother.estimate import Estimate
+from smoother.quaternions import multiply, normalize
+from smoother.streams import SensorData
+
+FloatArray = NDArray[np.float64]
+Int64Array = NDArray[np.int64]
+
+#: Samples of the gyro averaged around each stamp (a centred moving average).
+RATE_WINDOW = 5
+#: A keyframe is measured when a valid DVL report lies within this of it, ns.
+DVL_MATCH_NS = 20_000_000
+#: The DVL calibration's sigmas when the smoother wrote none (its own priors).
+DVL_SCALE_PRIOR_SIGMA = 0.003
+DVL_BORESIGHT_PRIOR_SIGMA_DEG = 2.0
+#: The smoother's file with the final IMU biases and the DVL calibration.
+CALIBRATION_FILE = "calibration.json"
+
+
+@dataclass(frozen=True)
+class MissionSeries:
+    """One mission on the IMU grid (module docstring); every array has N rows.
+
+    ``windows`` (W, 2): start and end index of each identification window.
+    ``dvl_scale_sigma`` (dimensionless) and ``dvl_boresight_sigma`` (3,) rad: the 1-sigma of
+    the smoother's DVL scale factor and boresight angles; ``R_b_dvl`` the DVL mounting;
+    ``tilt_sigma`` (2,) rad: the mean 1-sigma of the smoothed roll and pitch.
+    """
+
+    source: str
+    t_ns: Int64Array
+    v_b: FloatArray
+    omega_b: FloatArray
+    q_nb_wxyz: FloatArray
+    c_n: FloatArray
+    inputs: FloatArray
+    windows: Int64Array
+    dvl_scale_sigma: float
+    dvl_boresight_sigma: FloatArray
+    R_b_dvl: FloatArray
+    tilt_sigma: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.t_ns.shape[0])
+
+    @property
+    def t_s(self) -> FloatArray:
+        """Seconds from the first stamp."""
+        result: FloatArray = (self.t_ns - self.t_ns[0]).astype(np.float64) * 1e-9
+        return result
+
+    @property
+    def measured_duration_s(self) -> float:
+        """Total length of the identification windows, s."""
+        t = self.t_s
+        return float(np.sum(t[self.windows[:, 1]] - t[self.windows[:, 0]]))
+
+
+def mission_series(
+    data: SensorData, config: Config, estimate: Estimate, *, window_s: float
+) -> MissionSeries:
+    """The smoothed mission of ``estimate`` on the IMU grid of ``data`` (module docstring).
+
+    ``estimate`` is the smoother's, at its keyframes (no output decimation), with its
+    current. An :class:`~smoother.errors.EstimationError` says what is missing: thruster
+    inputs, DVL reports, a current, or any window of ``window_s`` with the DVL.
+    """
+    where = data.source
+    if data.thrusters is None or len(data.thrusters) < 2:
+        raise EstimationError(
+            f"{where}: no thruster inputs: identification needs the [topics.thrusters] stream"
+        )
+    if data.dvl is None or not np.any(data.dvl.valid):
+        raise EstimationError(
+            f"{where}: no valid DVL report: identification needs a mission with the DVL"
+        )
+    if estimate.c_n is None:
+        raise EstimationError(f"{where}: the estimate has no water current: use the smoother")
+    inside = (data.imu.t_ns >= estimate.t_ns[0]) & (data.imu.t_ns <= estimate.t_ns[-1])
+    t_ns = data.imu.t_ns[inside]
+    t = t_ns.astype(np.float64)
+    t_key = estimate.t_ns.astype(np.float64)
+
+    def interpolate(values: FloatArray) -> FloatArray:
+        return np.column_stack([np.interp(t, t_key, values[:, j]) for j in range(values.shape[1])])
+
+    calibration = _calibration(estimate)
+    bias = calibration.get("imu_bias_final", {}).get("gyroscope_rad_s")
+    omega_imu = data.imu.omega_imu[inside] - (np.zeros(3) if bias is None else np.asarray(bias))
+    omega_b = _moving_average(omega_imu @ config.sensors.imu.mounting.R_b_s.T, RATE_WINDOW)
+    if t_ns.shape[0] < 2:
+        raise EstimationError(f"{where}: fewer than two IMU samples inside the smoothed span")
+    hold = np.clip(np.searchsorted(data.thrusters.t_ns, t_ns, side="right") - 1, 0, None)
+    measured = _measured_keyframes(estimate.t_ns, data.dvl.t_ns[data.dvl.valid])
+    windows = _windows(estimate.t_ns, measured, t_ns, window_s)
+    if windows.shape[0] == 0:
+        raise EstimationError(
+            f"{where}: no stretch of {window_s:g} s with DVL reports at every keyframe: "
+            "identification needs the DVL"
+        )
+    return MissionSeries(
+        source=where,
+        t_ns=t_ns,
+        v_b=interpolate(estimate.v_b),
+        omega_b=omega_b,
+        q_nb_wxyz=_attitude(t, t_key, estimate.q_nb_wxyz, omega_b),
+        c_n=interpolate(estimate.c_n),
+        inputs=data.thrusters.u[hold],
+        windows=windows,
+        dvl_scale_sigma=float(
+            calibration.get("dvl_scale_factor", {}).get("sigma") or DVL_SCALE_PRIOR_SIGMA
+        ),
+        dvl_boresight_sigma=np.deg2rad(
+            calibration.get("dvl_boresight", {}).get("sigma_deg")
+            or [DVL_BORESIGHT_PRIOR_SIGMA_DEG] * 3
+        ),
+        R_b_dvl=np.eye(3) if config.sensors.dvl is None else config.sensors.dvl.mounting.R_b_s,
+        tilt_sigma=np.mean(estimate.sigma_theta_b[:, :2], axis=0),
+    )
+
+
+def _calibration(estimate: Estimate) -> dict[str, Any]:
+    """The smoother's ``calibration.json`` (empty when it wrote none)."""
+    text = estimate.files.get(CALIBRATION_FILE)
+    content = {} if text is None else json.loads(text)
+    return content if isinstance(content, dict) else {}
+
+
+def _moving_average(values: FloatArray, width: int) -> FloatArray:
+    """Centred moving average over ``width`` rows (shorter at the ends)."""
+    kernel = np.ones(width)
+    counts = np.convolve(np.ones(values.shape[0]), kernel, mode="same")
+    averaged = [np.convolve(values[:, j], kernel, mode="same") / counts for j in range(3)]
+    return np.column_stack(averaged)
+
+
+def _attitude(
+    t: FloatArray, t_key: FloatArray, q_key: FloatArray, omega_b: FloatArray
+) -> FloatArray:
+    """The keyframe attitudes carried between keyframes by the gyro (module docstring)."""
+    steps = 0.5 * (omega_b[1:] + omega_b[:-1]) * np.diff(t)[:, None] * 1e-9
+    phi = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])  # integrated rate since t[0]
+    at_key = np.column_stack([np.interp(t_key, t, phi[:, j]) for j in range(3)])
+    k = np.clip(np.searchsorted(t_key, t, side="right") - 1, 0, t_key.shape[0] - 2)
+    forward = multiply(q_key[k], _exp(phi - at_key[k]))
+    reached = multiply(q_key[k], _exp(at_key[k + 1] - at_key[k]))
+    rest = _log(multiply(_conjugate(reached), q_key[k + 1]))
+    alpha = np.clip((t - t_key[k]) / (t_key[k + 1] - t_key[k]), 0.0, 1.0)
+    return normalize(multiply(forward, _exp(alpha[:, None] * rest)))
+
+
+def _exp(phi: FloatArray) -> FloatArray:
+    """Unit quaternions (N, 4) of rotation vectors (N, 3), rad."""
+    angle = np.linalg.norm(phi, axis=1)
+    half = 0.5 * angle
+    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5)
+    return np.column_stack([np.cos(half), phi * scale[:, None]])
+
+
+def _log(q: FloatArray) -> FloatArray:
+    """Rotation vectors (N, 3) of unit quaternions (N, 4), shortest arc."""
+    q = np.where((q[:, 0] < 0.0)[:, None], -q, q)
+    vector = q[:, 1:]
+    sine = np.linalg.norm(vector, axis=1)
+    angle = 2.0 * np.arctan2(sine, q[:, 0])
+    scale = np.where(sine > 1e-12, angle / np.maximum(sine, 1e-300), 2.0)
+    result: FloatArray = vector * scale[:, None]
+    return result
+
+
+def _conjugate(q: FloatArray) -> FloatArray:
+    result: FloatArray = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return result
+
+
+def _measured_keyframes(t_key: Int64Array, t_dvl: Int64Array) -> NDArray[np.bool_]:
+    """Which keyframes sit within :data:`DVL_MATCH_NS` of a valid DVL report."""
+    right = np.clip(np.searchsorted(t_dvl, t_key), 1, t_dvl.shape[0] - 1)
+    nearest = np.minimum(np.abs(t_dvl[right] - t_key), np.abs(t_key - t_dvl[right - 1]))
+    result: NDArray[np.bool_] = nearest <= DVL_MATCH_NS
+    return result
+
+
+def _windows(
+    t_key: Int64Array, measured: NDArray[np.bool_], t_grid: Int64Array, window_s: float
+) -> Int64Array:
+    """Consecutive runs of measured keyframes cut into windows of at least ``window_s``,
+    as index pairs into ``t_grid`` (the nearest grid stamp of each end keyframe)."""
+    window_ns = round(window_s * 1e9)
+    windows: list[tuple[int, int]] = []
+    start: int | None = None
+    for k in range(t_key.shape[0]):
+        if not measured[k]:
+            start = None
+            continue
+        if start is None:
+            start = k
+        elif t_key[k] - t_key[start] >= window_ns:
+            windows.append((start, k))
+            start = k
+    if not windows:
+        return np.zeros((0, 2), dtype=np.int64)
+    ends = t_key[np.array(windows)]
+    index = np.clip(np.searchsorted(t_grid, ends), 0, t_grid.shape[0] - 1)
+    left = np.clip(index - 1, 0, None)
+    closer = np.abs(t_grid[left] - ends) < np.abs(t_grid[index] - ends)
+    result: Int64Array = np.where(closer, left, index).astype(np.int64)
+    return result
