@@ -163,10 +163,15 @@ class ImpulseBalance:
         linear = np.asarray(vehicle.linear_damping, dtype=float)
         quadratic = np.asarray(vehicle.quadratic_damping, dtype=float)
         damping = (linear + quadratic * np.abs(nu_r)) * nu_r
-        z_b = self._z_b + tilt[0] * self._tilt[0] + tilt[1] * self._tilt[1]
+        z_b = self._tilted_down(tilt)
         result: FloatArray = (
             self.thrust(_time_constant(model)) - coriolis - damping + z_b @ model.restoring_matrix.T
         )
+        return result
+
+    def _tilted_down(self, tilt: FloatArray) -> FloatArray:
+        """``z_b + z_b x delta`` (N, 3) for the tilt ``delta`` (2,) rad."""
+        result: FloatArray = self._z_b + tilt[0] * self._tilt[0] + tilt[1] * self._tilt[1]
         return result
 
     def residuals(self, model: HydrodynamicModel, nuisance: FloatArray) -> FloatArray:
@@ -182,32 +187,49 @@ class ImpulseBalance:
     ) -> FloatArray:
         """``d r / d(parameters, nuisance)`` (W, 6, P + Z) at ``model`` (module docstring)."""
         nu_r = self.relative_velocity(nuisance)
-        v, w = nu_r[:, :3], nu_r[:, 3:]
         start, end = self.series.windows[:, 0], self.series.windows[:, 1]
+        n_params = len(parameters)
+        force = np.zeros((nu_r.shape[0], 6, n_params + self.nuisance_size))
+        inertia = np.zeros((start.shape[0], 6, n_params + self.nuisance_size))
         delta = nu_r[end] - nu_r[start]
-        columns = [self._parameter_column(model, p, nu_r, delta) for p in parameters]
-        d_force_d_v = self._force_velocity_jacobian(model, nu_r, v, w)
+        z_b = self._tilted_down(nuisance[-len(self._tilt) :])
+        for j, parameter in enumerate(parameters):
+            self._parameter_terms(
+                model, parameter, (nu_r, delta, z_b), force[:, :, j], inertia[:, :, j]
+            )
         k = self.knot_s.shape[0]
-        rates = [-self._R_bn[:, :, j] * self._hat[:, i : i + 1] for j in range(2) for i in range(k)]
-        M_v = model.M[:, :3]
-        for rate in rates + self._dvl_error:
-            force = np.einsum("nij,nj->ni", d_force_d_v, rate)
-            columns.append((rate[end] - rate[start]) @ M_v.T - self._integral(force))
+        rates = np.empty((nu_r.shape[0], 3, 2 * k + _DVL_TERMS))  # d v_r / d z
+        for j in range(2):
+            rates[:, :, j * k : (j + 1) * k] = -self._R_bn[:, :, j, None] * self._hat[:, None, :]
+        for m, rate in enumerate(self._dvl_error):
+            rates[:, :, 2 * k + m] = rate
+        velocity = slice(n_params, n_params + rates.shape[2])
+        d_force_d_v = self._force_velocity_jacobian(model, nu_r)
+        force[:, :, velocity] = np.einsum("nij,njk->nik", d_force_d_v, rates)
+        inertia[:, :, velocity] = np.einsum(
+            "ij,wjk->wik", model.M[:, :3], rates[end] - rates[start]
+        )
         G = model.restoring_matrix
-        columns += [-self._integral(rate @ G.T) for rate in self._tilt]
-        return np.stack(columns, axis=2)
+        for m, rate in enumerate(self._tilt):
+            force[:, :, velocity.stop + m] = rate @ G.T
+        result: FloatArray = inertia - self._integral(force)
+        return result
 
-    def _parameter_column(
-        self, model: HydrodynamicModel, parameter: Parameter, nu_r: FloatArray, delta: FloatArray
-    ) -> FloatArray:
-        """``d r / d parameter`` (W, 6)."""
+    def _parameter_terms(
+        self,
+        model: HydrodynamicModel,
+        parameter: Parameter,
+        state: tuple[FloatArray, FloatArray, FloatArray],
+        force: FloatArray,
+        inertia: FloatArray,
+    ) -> None:
+        """Fill ``d n / d parameter`` (N, 6) and ``d (M Delta nu_r) / d parameter`` (W, 6)
+        at ``state``: ``nu_r`` (N, 6), its change over each window (W, 6), ``z_b`` (N, 3)."""
+        nu_r, delta, z_b = state
         i = parameter.index
-        force = np.zeros_like(nu_r)
-        inertia = np.zeros_like(delta)
         if parameter.group == "added_mass":
             inertia[:, i] = delta[:, i]
-            e = np.eye(3)[i % 3]
-            along = e * nu_r[:, i : i + 1]
+            along = np.eye(3)[i % 3] * nu_r[:, i : i + 1]
             if i < 3:
                 force[:, :3] = -np.cross(nu_r[:, 3:], along)
                 force[:, 3:] = -np.cross(nu_r[:, :3], along)
@@ -218,20 +240,17 @@ class ImpulseBalance:
         elif parameter.group == "quadratic_damping":
             force[:, i] = -np.abs(nu_r[:, i]) * nu_r[:, i]
         elif parameter.group == "r_b_cb":
-            force[:, 3:] = -model.vehicle.buoyancy * np.cross(np.eye(3)[i], self._z_b)
+            force[:, 3:] = -model.vehicle.buoyancy * np.cross(np.eye(3)[i], z_b)
         else:
             t = _time_constant(model)
             low = max(t - TIME_CONSTANT_STEP_S, 0.0)
             high = t + TIME_CONSTANT_STEP_S
-            force = (self.thrust(high) - self.thrust(low)) / (high - low)
-        result: FloatArray = inertia - self._integral(force)
-        return result
+            force[:] = (self.thrust(high) - self.thrust(low)) / (high - low)
 
     @staticmethod
-    def _force_velocity_jacobian(
-        model: HydrodynamicModel, nu_r: FloatArray, v: FloatArray, w: FloatArray
-    ) -> FloatArray:
+    def _force_velocity_jacobian(model: HydrodynamicModel, nu_r: FloatArray) -> FloatArray:
         """``d n / d v_r`` (N, 6, 3) (module docstring)."""
+        v, w = nu_r[:, :3], nu_r[:, 3:]
         M_sym = 0.5 * (model.M + model.M.T)
         A1, B1 = M_sym[:3, :3], M_sym[3:, :3]
         a = nu_r @ M_sym[:3, :].T
@@ -246,9 +265,10 @@ class ImpulseBalance:
         return J
 
     def _integral(self, force: FloatArray) -> FloatArray:
-        """``int n dt`` over every window (W, 6), trapezoid rule on the grid."""
+        """``int n dt`` over every window (W, ...) of samples (N, ...), trapezoid rule."""
+        step = self._step_s.reshape((-1,) + (1,) * (force.ndim - 1))
         impulse = np.zeros_like(force)
-        impulse[1:] = np.cumsum(0.5 * (force[1:] + force[:-1]) * self._step_s[:, None], axis=0)
+        impulse[1:] = np.cumsum(0.5 * (force[1:] + force[:-1]) * step, axis=0)
         start, end = self.series.windows[:, 0], self.series.windows[:, 1]
         result: FloatArray = impulse[end] - impulse[start]
         return result

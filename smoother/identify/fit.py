@@ -13,8 +13,9 @@ of the previous pass (``PASSES`` passes from the configured model; model error g
 speed, so slow windows get the weight their smaller residuals earn). The priors are at the
 configured values and, for the nuisances, at the smoother's current, DVL calibration and
 attitude (sigmas from its ``calibration.json`` and its attitude covariance). Solved by
-:func:`scipy.optimize.least_squares` (trust region, analytic Jacobian, bounds: damping and
-added mass non-negative, ``0 <= T <= 2 s``).
+Levenberg-Marquardt on the normal equations in the units of the prior sigmas (analytic
+Jacobian; bounds by projection: damping and added mass non-negative, ``0 <= T <= 2 s``;
+the unknowns are few, so this beats a trust region that factors the whole Jacobian).
 
 **Uncertainty.** Model error makes neighbouring windows' residuals correlated, so the
 covariance is the sandwich ``H^-1 (Omega + P^-1) H^-1`` with ``H = J^T J + P^-1`` and
@@ -39,18 +40,18 @@ from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from smoother.config.model import Vehicle
 from smoother.errors import EstimationError
 from smoother.identify.balance import ImpulseBalance
+from smoother.identify.least_squares import levenberg_marquardt
 from smoother.identify.parameters import Parameter, configured_values, with_parameters
 from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-DETERMINED_FRACTION = 0.25
+DETERMINED_FRACTION = 0.1
 HAC_LAG_S = 10.0
 PASSES = 2
 SPEED_CLASSES = 4
@@ -263,10 +264,7 @@ class _Problem:
                 data = self._data_jacobian(z, free) * w.reshape(-1, 1)
                 return np.vstack([data, np.diag(1.0 / sigma)])
 
-            result = least_squares(
-                cost, x, jac=jacobian, bounds=(lower, upper), x_scale=sigma, method="trf"
-            )
-            x = np.asarray(result.x)
+            x = levenberg_marquardt(cost, jacobian, x, bounds=(lower, upper), scale=sigma)
             window_sigma = self._window_sigma(self.residuals(x, free))
         weights = 1.0 / window_sigma
         data_rows = 6 * sum(b.series.windows.shape[0] for b in self.balances)
@@ -280,14 +278,18 @@ class _Problem:
             axis_sigma=np.sqrt(np.mean(residuals**2, axis=0)),
             jacobian=J,
             residual=residual,
-            covariance=self._sandwich(J, residual, data_rows),
+            covariance=self._sandwich(J, residual, data_rows, sigma),
             data_rows=data_rows,
         )
 
-    def _sandwich(self, J: FloatArray, r: FloatArray, data_rows: int) -> FloatArray:
-        """``H^-1 (Omega + P^-1) H^-1`` (module docstring)."""
+    def _sandwich(
+        self, J: FloatArray, r: FloatArray, data_rows: int, scale: FloatArray
+    ) -> FloatArray:
+        """``H^-1 (Omega + P^-1) H^-1`` (module docstring); ``H`` is inverted in the units of
+        the prior sigmas ``scale`` (whitened rows span many decades)."""
         J_data, J_prior = J[:data_rows], J[data_rows:]
-        H_inv = np.linalg.pinv(J.T @ J)
+        J_scaled = J * scale
+        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
         scores = (J_data * r[:data_rows, None]).reshape(-1, 6, J.shape[1]).sum(axis=1)
         omega = J_prior.T @ J_prior
         start = 0

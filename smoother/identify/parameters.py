@@ -14,9 +14,9 @@ inputs separates a thrust scale from the inertia and damping. The configured for
 are those of a vehicle whose thrusters give the configured force.
 
 Each parameter has a Gaussian prior at its configured value, wide enough not to bias what
-the data determine: one configured value of its group (the mean magnitude over the
-translational or the rotational axes, so that a zero entry gets a scale too), 0.2 m for
-the CB, 0.1 s for ``T``. The prior keeps the least squares well posed where the data
+the data determine: its configured magnitude (at least a tenth of its group's mean
+magnitude over the translational or the rotational axes, so that a zero entry gets a scale
+too), 0.2 m for the CB, 0.1 s for ``T``. The prior keeps the least squares well posed where the data
 say nothing; :mod:`smoother.identify.fit` then says which parameters the data determined.
 """
 
@@ -86,7 +86,7 @@ def model_parameters(vehicle: Vehicle) -> tuple[Parameter, ...]:
         for axis in range(6):
             rotational = axis >= 3
             family = values[3:] if rotational else values[:3]
-            scale = max(float(np.mean(np.abs(family))), 1e-3)
+            scale = max(abs(float(values[axis])), 0.1 * float(np.mean(np.abs(family))), 1e-3)
             parameters.append(
                 Parameter(
                     group=group,

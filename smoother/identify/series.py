@@ -1,8 +1,9 @@
-"""One mission's data for identification: the smoothed state on the IMU's time grid.
+"""One mission's data for identification: the smoothed state on a grid of IMU stamps.
 
 The smoother (with the DVL) gives, at its keyframes, the velocity over ground ``v_b``
 (m/s, body FRD), the attitude ``q_nb_wxyz`` and the water current ``c_n`` (m/s, NED).
-:func:`mission_series` brings them to the IMU stamps, velocity and current linearly, the
+:func:`mission_series` brings them to the IMU stamps (every k-th, at most
+``GRID_RATE_HZ``), velocity and current linearly, the
 attitude through the gyro: from keyframe ``k`` on, ``q(t) = q_k Exp(phi(t)) Exp(alpha
 rho)`` with ``phi`` the integrated body rate since ``t_k`` and ``rho`` the small rotation
 left at ``t_{k+1}``, spread linearly (``alpha`` from 0 to 1) so that ``q`` meets
@@ -43,6 +44,9 @@ Int64Array = NDArray[np.int64]
 
 #: Samples of the gyro averaged around each stamp (a centred moving average).
 RATE_WINDOW = 5
+#: The grid's highest rate, Hz: every k-th IMU stamp with k the IMU rate over this, rounded
+#: (the thruster inputs and the dynamics are slower; the gyro is averaged first).
+GRID_RATE_HZ = 50.0
 #: A keyframe is measured when a valid DVL report lies within this of it, ns.
 DVL_MATCH_NS = 20_000_000
 #: The DVL calibration's sigmas when the smoother wrote none (its own priors).
@@ -111,9 +115,10 @@ def mission_series(
         )
     if estimate.c_n is None:
         raise EstimationError(f"{where}: the estimate has no water current: use the smoother")
-    inside = (data.imu.t_ns >= estimate.t_ns[0]) & (data.imu.t_ns <= estimate.t_ns[-1])
-    t_ns = data.imu.t_ns[inside]
-    t = t_ns.astype(np.float64)
+    inside = np.flatnonzero(
+        (data.imu.t_ns >= estimate.t_ns[0]) & (data.imu.t_ns <= estimate.t_ns[-1])
+    )
+    every = max(1, round(config.sensors.imu.rate_hz / GRID_RATE_HZ))
     t_key = estimate.t_ns.astype(np.float64)
 
     def interpolate(values: FloatArray) -> FloatArray:
@@ -123,6 +128,9 @@ def mission_series(
     bias = calibration.get("imu_bias_final", {}).get("gyroscope_rad_s")
     omega_imu = data.imu.omega_imu[inside] - (np.zeros(3) if bias is None else np.asarray(bias))
     omega_b = _moving_average(omega_imu @ config.sensors.imu.mounting.R_b_s.T, RATE_WINDOW)
+    omega_b = omega_b[::every]
+    t_ns = data.imu.t_ns[inside[::every]]
+    t = t_ns.astype(np.float64)
     if t_ns.shape[0] < 2:
         raise EstimationError(f"{where}: fewer than two IMU samples inside the smoothed span")
     hold = np.clip(np.searchsorted(data.thrusters.t_ns, t_ns, side="right") - 1, 0, None)
