@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import TypeVar
 
 from smoother.bag.adapters import Conversion
-from smoother.bag.findings import Decision, ValidationReport
+from smoother.bag.findings import Check, Decision, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ProgressCallback, ingest
 from smoother.bag.reader import open_bags
-from smoother.config.model import Config
+from smoother.config.model import Config, TopicSpec
 from smoother.errors import BagError, ConfigError
 from smoother.roles import Role
 from smoother.streams import (
@@ -101,3 +101,43 @@ T = TypeVar("T")
 
 def _typed(stream: object, kind: type[T]) -> T | None:
     return stream if isinstance(stream, kind) else None
+
+
+@dataclass(frozen=True)
+class MagnetometerRecording:
+    """The magnetometer samples of a recording, and its IMU samples when it has them."""
+
+    mag: MagSamples
+    imu: ImuSamples | None
+    source: str
+
+
+def read_magnetometer(
+    paths: Sequence[Path],
+    topics: dict[str, TopicSpec],
+    conversion: Conversion,
+    *,
+    msg_dir: Path | None = None,
+) -> MagnetometerRecording:
+    """Read the ``[topics.magnetometer]`` (and ``[topics.imu]``, when configured) of ``paths``.
+
+    A recording of the magnetometer alone is fine (a calibration dance); every other
+    ``fail`` finding is a :class:`BagError`, as in :func:`read_mission`.
+    """
+    wanted = {r.value: topics[r.value] for r in (Role.MAGNETOMETER, Role.IMU) if r.value in topics}
+    with open_bags(tuple(Path(p) for p in paths), msg_dir=msg_dir) as bags:
+        result = ingest(bags, wanted, conversion)
+        label = bags.label
+    failures = [
+        f
+        for f in result.report.failures
+        if not (f.check is Check.MISSING_TOPIC and f.role == Role.IMU.value)
+    ]
+    if failures:
+        more = f" (and {len(failures) - 1} more problems)" if len(failures) > 1 else ""
+        raise BagError(f"{failures[0].message}{more}")
+    mag = _typed(result.streams.get(Role.MAGNETOMETER.value), MagSamples)
+    if mag is None or len(mag) == 0:
+        raise BagError(f"{label}: no magnetometer samples on [topics.magnetometer]")
+    imu = _typed(result.streams.get(Role.IMU.value), ImuSamples)
+    return MagnetometerRecording(mag=mag, imu=imu, source=label)

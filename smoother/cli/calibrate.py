@@ -4,13 +4,18 @@ soft iron from a recording that turns it (``magnetometer``)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from smoother.cli.options import command_line, config_option, stderr_console, verbose_option
 from smoother.errors import OutputError
 from smoother.identify import CURRENT_KNOT_S, WINDOW_S
+
+if TYPE_CHECKING:
+    from smoother.identify.mag_alignment import Misalignment
 
 
 @click.group("calibrate")
@@ -127,3 +132,66 @@ def model(
             f"(configured {r.configured.surge_rms:.3f})"
         )
     click.echo(f"wrote {output} and {report}")
+
+
+@calibrate.command("magnetometer")
+@click.argument("bags", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "--config",
+    "config_path",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Configuration with [sensors.magnetometer] and [topics.magnetometer] (a whole "
+    "configuration, or just those).",
+)
+@click.option(
+    "-o",
+    "--output",
+    "output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the calibrated configuration here (must not exist) instead of into CFG.",
+)
+@click.option("-q", "--quiet", is_flag=True, help="Only the one-line result.")
+def magnetometer(
+    *, bags: tuple[Path, ...], config_path: Path, output: Path | None, quiet: bool
+) -> None:
+    """Fit the magnetometer's hard and soft iron (and, with the IMU in the recording, its
+    misalignment to the IMU) from BAGS, one recording that turns it, and write them into
+    CFG (or OUTPUT).
+
+    The fit is an ellipsoid constrained to the configured field's magnitude; with too
+    little of the sphere covered it fits what the attitudes determine (the hard iron only,
+    or the horizontal components) and says so in one line.
+    """
+    from smoother.config.magnetometer import load_magnetometer_config
+    from smoother.identify.magnetometer_run import calibrate_magnetometer, write_calibrated
+
+    if output is not None and output.exists():
+        raise OutputError(f"{output} exists already: choose another -o, or remove it first")
+    result = calibrate_magnetometer(bags, load_magnetometer_config(config_path))
+    iron = result.iron
+    target = output or config_path
+    write_calibrated(target, result)
+    click.echo(iron.message())
+    if quiet:
+        return
+    click.echo(
+        f"{iron.norm_name} spread {100.0 * iron.spread_before:.2f} % before, "
+        f"{100.0 * iron.spread_after:.2f} % after (mean {1e6 * iron.mean_norm_after:.2f} uT, "
+        f"configured {1e6 * iron.expected_norm:.2f} uT, {iron.samples} samples)"
+    )
+    hard = ", ".join(f"{1e6 * v:.3f}" for v in iron.hard_iron)
+    click.echo(f"hard iron [{hard}] uT; soft iron {iron.soft_iron.round(4).tolist()}")
+    click.echo(_misalignment_line(result.misalignment))
+    click.echo(f"wrote {target}")
+
+
+def _misalignment_line(misalignment: Misalignment | None) -> str:
+    if misalignment is None:
+        return "misalignment to the IMU: not fitted (no IMU in the recording, or one axis only)"
+    degrees = ", ".join(f"{math.degrees(a):+.2f}" for a in misalignment.phi)
+    sigma = ", ".join(f"{math.degrees(s):.2f}" for s in misalignment.sigma)
+    if not misalignment.determined:
+        return f"misalignment to the IMU: not determined (1-sigma {sigma} deg): kept as configured"
+    return f"misalignment to the IMU: {degrees} deg (1-sigma {sigma}), written into the mounting"

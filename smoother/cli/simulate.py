@@ -4,24 +4,29 @@ from __future__ import annotations
 
 import signal
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
+import numpy as np
 
 from smoother.errors import ScenarioError
 from smoother.simulate.options import (
+    DANCES,
     TRUTH_FILE_RATE_HZ,
     BagFormat,
     DvlMessage,
     Quirks,
     checked_quirks,
 )
-from smoother.simulate.scenarios import SCENARIOS
+from smoother.simulate.scenarios import SCENARIOS, Scenario, get_scenario
 from smoother.simulate.truth_vehicle import CoefficientOffsets
 
 if TYPE_CHECKING:
+    from smoother.config.model import Config
+    from smoother.simulate.mag_dance import Iron
     from smoother.simulate.recording import MissionSummary
 
 _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
@@ -32,7 +37,8 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
     "--scenario",
     "scenario",
     required=True,
-    help=f"Scenario to fly: {', '.join(sorted(SCENARIOS))}.",
+    help=f"Scenario to fly: {', '.join(sorted(SCENARIOS))}; or a magnetometer calibration "
+    f"recording: {', '.join(DANCES)}.",
 )
 @click.option("--seed", type=int, required=True, help="Seed of every random error (>= 0).")
 @click.option(
@@ -133,6 +139,18 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
     help="Seed of the truth offsets (default --seed): the same vehicle in several missions.",
 )
 @click.option(
+    "--iron",
+    default=None,
+    metavar="HARD:SOFT",
+    help="Uncalibrated magnetometer iron: hard iron of HARD times the field in a random "
+    "direction, soft iron I + S with |S| up to SOFT (drawn from --seed).",
+)
+@click.option(
+    "--with-imu",
+    is_flag=True,
+    help="Magnetometer calibration recordings: record the IMU too.",
+)
+@click.option(
     "--config",
     "config_path",
     type=click.Path(path_type=Path),
@@ -168,6 +186,8 @@ def simulate(
     imu_orientation: bool,
     truth_offsets: str | None,
     truth_seed: int | None,
+    iron: str | None,
+    with_imu: bool,
     config_path: Path | None,
     output: Path,
     quiet: bool,
@@ -176,6 +196,27 @@ def simulate(
     from smoother.config.loader import load_config
 
     config = None if config_path is None else load_config(config_path)
+    if scenario in DANCES:
+        _dance(
+            scenario,
+            seed=seed,
+            duration_s=duration_s,
+            iron=iron,
+            with_imu=with_imu,
+            config=config,
+            output=output,
+            bag_format=bag_format,
+            quiet=quiet,
+        )
+        return
+    chosen: str | Scenario = scenario
+    if iron is not None:
+        from smoother.simulate.mission import default_config
+
+        drawn = _iron(iron, seed, config or default_config())
+        chosen = replace(
+            get_scenario(scenario), hard_iron=drawn.hard_iron, soft_iron=drawn.soft_iron
+        )
     quirks = checked_quirks(
         Quirks(
             gyro_unit=gyro_unit,
@@ -193,7 +234,7 @@ def simulate(
     try:
         summary = _run(
             output,
-            scenario,
+            chosen,
             seed=seed,
             duration_s=duration_s,
             bag_format=_choice(BagFormat, bag_format, "--format"),
@@ -249,6 +290,55 @@ def _angles(value: str) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
+def _iron(value: str, seed: int, config: Config) -> Iron:
+    """``HARD:SOFT`` of ``--iron``; a one-line ScenarioError otherwise."""
+    from smoother.simulate.mag_dance import Iron
+
+    hard, sep, soft = value.partition(":")
+    if config.sensors.mag is None:
+        raise ScenarioError("--iron: the configuration has no [sensors.magnetometer]")
+    try:
+        if not sep:
+            raise ValueError
+        fractions = float(hard), float(soft)
+    except ValueError:
+        raise ScenarioError(f"--iron {value!r}: give HARD:SOFT fractions, e.g. 0.5:0.2") from None
+    field = float(np.linalg.norm(config.sensors.mag.field_n))
+    return Iron.drawn(seed, *fractions, field)
+
+
+def _dance(
+    name: str,
+    *,
+    seed: int,
+    duration_s: float | None,
+    iron: str | None,
+    with_imu: bool,
+    config: Config | None,
+    output: Path,
+    bag_format: str,
+    quiet: bool,
+) -> None:
+    """Write a magnetometer calibration recording (:mod:`smoother.simulate.mag_dance`)."""
+    from smoother.simulate.mag_dance import DEFAULT_DURATION_S, write_dance
+    from smoother.simulate.mission import default_config
+
+    base = config or default_config()
+    drawn = _iron(iron or "0:0", seed, base)
+    bag = write_dance(
+        output,
+        name,
+        seed=seed,
+        config=base,
+        iron=drawn,
+        duration_s=DEFAULT_DURATION_S if duration_s is None else duration_s,
+        with_imu=with_imu,
+        bag_format=_choice(BagFormat, bag_format, "--format"),
+    )
+    if not quiet:
+        click.echo(f"wrote {bag} with config.toml and scenario.json")
+
+
 def _offsets(value: str, seed: int) -> CoefficientOffsets:
     """``LOW:HIGH`` of ``--truth-offsets``; a one-line ScenarioError otherwise."""
     low, sep, high = value.partition(":")
@@ -267,7 +357,7 @@ def _exit_on_sigterm(signum: int, frame: FrameType | None) -> None:
     raise SystemExit(128 + signum)
 
 
-def _run(output: Path, scenario: str, *, quiet: bool, **options: Any) -> MissionSummary:
+def _run(output: Path, scenario: str | Scenario, *, quiet: bool, **options: Any) -> MissionSummary:
     """``write_mission`` with a progress bar (one step per 30 s chunk)."""
     from smoother.progress import Progress
     from smoother.simulate.recording import write_mission

@@ -204,14 +204,14 @@ def _mounting(t: Table, name: str = "mounting") -> Mounting:
 
 
 def _sensors(t: Table) -> Sensors:
-    imu = _imu(t.table("imu"))
+    imu = parse_imu(t.table("imu"))
     mag_t = t.optional_table("magnetometer")
     dvl_t = t.optional_table("dvl")
     depth_t = t.optional_table("depth")
     thr_t = t.optional_table("thrusters")
     sensors = Sensors(
         imu=imu,
-        mag=None if mag_t is None else _mag(mag_t),
+        mag=None if mag_t is None else parse_magnetometer(mag_t),
         dvl=None if dvl_t is None else _dvl(dvl_t),
         depth=None if depth_t is None else _depth(depth_t),
         thrusters=None if thr_t is None else _thruster_inputs(thr_t),
@@ -220,7 +220,8 @@ def _sensors(t: Table) -> Sensors:
     return sensors
 
 
-def _imu(t: Table) -> ImuSpec:
+def parse_imu(t: Table) -> ImuSpec:
+    """The ``[sensors.imu]`` table."""
     rate = t.number("rate_hz", unit="Hz", positive=True)
 
     def density(key: str, sigma: Quantity, dens: Quantity) -> float:
@@ -251,7 +252,8 @@ def _imu(t: Table) -> ImuSpec:
     return spec
 
 
-def _mag(t: Table) -> MagSpec:
+def parse_magnetometer(t: Table) -> MagSpec:
+    """The ``[sensors.magnetometer]`` table."""
     field_n = t.quantity("field_n", Quantity.MAGNETIC_FIELD, size=3)
     if float(np.linalg.norm(field_n)) <= 0.0:
         raise t.error("field_n", "the local field must not be zero")

@@ -62,11 +62,14 @@ def normalise_msgtype(msgtype: str) -> str:
     return f"{package}/msg/{rest[-1]}"
 
 
-def parse_topics(table: dict[str, Any], source: str) -> dict[str, TopicSpec]:
+def parse_topics(
+    table: dict[str, Any], source: str, *, required: Role = Role.IMU
+) -> dict[str, TopicSpec]:
     """Validate the ``[topics]`` section of ``source`` into one :class:`TopicSpec` per role.
 
     Raises :class:`ConfigError` (one line: ``FILE: topics.ROLE.KEY: PROBLEM``) for
-    an unknown role or key, a wrong value, or a missing ``[topics.imu]``.
+    an unknown role or key, a wrong value, or a missing ``required`` role (the IMU: every
+    mission needs it; a magnetometer calibration needs only the magnetometer).
     """
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: topics: must be a table of roles ([topics.imu], ...)")
@@ -77,8 +80,9 @@ def parse_topics(table: dict[str, Any], source: str) -> dict[str, TopicSpec]:
             close = difflib.get_close_matches(name, roles, n=1)
             hint = f'did you mean "{close[0]}"?' if close else f"use one of {', '.join(roles)}"
             raise root.error(name, f"is not a role: {hint}")
-    if Role.IMU.value not in table:
-        raise root.error("imu", "missing: every mission needs [topics.imu] (topic = ...)")
+    if required.value not in table:
+        need = "every mission needs" if required is Role.IMU else "this needs"
+        raise root.error(required.value, f"missing: {need} [topics.{required.value}] (topic = ...)")
     return {
         role.value: _parse_role(role, table[role.value], root)
         for role in Role

@@ -83,7 +83,9 @@ def _bounded_step(
         A[held, :] = 0.0
         A[:, held] = 0.0
         A[held, held] = 1.0
-        step: FloatArray = -np.linalg.solve(A, np.where(held, 0.0, gradient))
+        step: FloatArray = -np.asarray(
+            np.linalg.solve(A, np.where(held, 0.0, gradient)), dtype=np.float64
+        )
         target: FloatArray = x + step * scale
         crossing = ~held & ((target < lower) | (target > upper))
         if not np.any(crossing):

@@ -36,6 +36,9 @@ class DvlMessage(Enum):
     A50 = "a50"  # waterlinked_a50_ros_driver/DVL on /dvl/data
 
 
+#: The magnetometer calibration recordings (:mod:`smoother.simulate.mag_dance`).
+DANCES: tuple[str, ...] = ("mag-dance", "mag-dance-yaw")
+
 #: Topics whose header clock ``Quirks.clock_offsets_s`` may shift (roles of the recording).
 CLOCK_OFFSET_ROLES = ("imu", "magnetometer", "dvl", "depth")
 
