@@ -11,12 +11,15 @@ window ``[t_s, t_e]`` its integral is the impulse balance
     r = M (nu_r(t_e) - nu_r(t_s)) - int_{t_s}^{t_e} n dt        (N s, N m s per axis)
 
 which needs no differentiated data; :mod:`smoother.identify.fit` makes ``r`` small. The
-integral is a trapezoid rule on the IMU grid; ``C(nu) nu = [w x a; v x a + w x b]`` with
+thrust's integral is exact for the inputs held between their stamps; the rest is a
+trapezoid rule on the grid (a trapezoid over held inputs would shift each step by up to
+half a grid step, which reads as inertia). ``C(nu) nu = [w x a; v x a + w x b]`` with
 ``a = M11 v + M12 w``, ``b = M21 v + M22 w`` from the symmetrised ``M`` (eqs. 11-12),
 ``D(nu) nu = (d_l + d_q |nu|) nu`` per axis (eqs. 16-18). The thrust is ``tau = T_b f``
 (eqs. 21-23), the thruster forces ``f`` following the configured curves ``F(u)`` through
-the first-order lag ``T f_dot = F(u) - f`` (``T = 0``: ``f = F``), stepped exactly over
-each grid interval with the input held.
+the first-order lag ``T f_dot = F(u) - f`` (``T = 0``: ``f = F``): over a hold ``[t_k,
+t_k + d]`` of ``F_k``, ``f = F_k + (f_k - F_k) e^(-s/T)`` and its integral ``F_k d + (f_k -
+F_k) T (1 - e^(-d/T))``.
 
 **Nuisances** (per mission, vector ``z``): the horizontal current at knots ``t_k`` (linear
 between them, ``c_n = sum_k h_k(t) c_k``, down 0); the residual error of the smoother's
@@ -43,7 +46,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from smoother.config.model import Vehicle
 from smoother.identify.parameters import Parameter
@@ -69,13 +71,17 @@ class ImpulseBalance:
     def __init__(self, series: MissionSeries, vehicle: Vehicle, *, current_knot_s: float) -> None:
         self.series = series
         bank = ThrusterBank(vehicle.thrusters)
-        self._static_forces = bank.static_forces(series.inputs)  # (N, n), N
+        self._static_forces = bank.static_forces(series.inputs)  # (K, n), N, per input
         self._allocation = bank.allocation_b  # (6, n)
+        self._hold = np.clip(
+            np.searchsorted(series.input_t_ns, series.t_ns, side="right") - 1, 0, None
+        )  # the input held at each grid stamp
+        self._held_s = (series.t_ns - series.input_t_ns[self._hold]).astype(np.float64) * 1e-9
+        self._input_step_s = np.diff(series.input_t_ns).astype(np.float64) * 1e-9
+        self._impulse: dict[float, FloatArray] = {}
         self._R_bn = np.transpose(to_rotation_matrices(series.q_nb_wxyz), (0, 2, 1))
         self._z_b = self._R_bn[:, :, 2]
         self._step_s = np.diff(series.t_ns).astype(np.float64) * 1e-9
-        self._mean_step_s = float(np.mean(self._step_s))
-        self._thrust: dict[float, FloatArray] = {}
         t = series.t_s
         count = max(1, math.ceil(t[-1] / current_knot_s))
         self.knot_s: FloatArray = np.linspace(0.0, t[-1], count + 1)
@@ -125,19 +131,43 @@ class ImpulseBalance:
         return c
 
     def thrust(self, time_constant: float) -> FloatArray:
-        """``tau = T_b f`` (N, 6) with the thruster forces lagged by ``time_constant`` (s)."""
-        cached = self._thrust.get(time_constant)
+        """``tau = T_b f`` (N, 6) at the grid stamps, the forces lagged by ``time_constant`` (s)."""
+        F, f0 = self._lagged(time_constant)
+        k = self._hold
+        forces = F[k] + (f0[k] - F[k]) * _decay(self._held_s, time_constant)[:, None]
+        result: FloatArray = forces @ self._allocation.T
+        return result
+
+    def thrust_impulse(self, time_constant: float) -> FloatArray:
+        """``int tau dt`` (W, 6) over every window, exact for the held inputs (module doc)."""
+        cached = self._impulse.get(time_constant)
         if cached is not None:
             return cached
-        forces = self._static_forces
-        if time_constant > 0.0:
-            decay = math.exp(-self._mean_step_s / time_constant)
-            forces, _ = lfilter([0.0, 1.0 - decay], [1.0, -decay], forces, axis=0, zi=forces[:1])
-        tau: FloatArray = forces @ self._allocation.T
-        if len(self._thrust) >= _THRUST_CACHE:
-            self._thrust.clear()
-        self._thrust[time_constant] = tau
-        return tau
+        F, f0 = self._lagged(time_constant)
+        step = self._input_step_s
+        at_inputs = np.zeros_like(F)  # the impulse from the first input to each input
+        at_inputs[1:] = np.cumsum(_held_impulse(F[:-1], f0[:-1], step, time_constant), axis=0)
+        k = self._hold
+        at_grid = at_inputs[k] + _held_impulse(F[k], f0[k], self._held_s, time_constant)
+        start, end = self.series.windows[:, 0], self.series.windows[:, 1]
+        result: FloatArray = (at_grid[end] - at_grid[start]) @ self._allocation.T
+        if len(self._impulse) >= _THRUST_CACHE:
+            self._impulse.clear()
+        self._impulse[time_constant] = result
+        return result
+
+    def _lagged(self, time_constant: float) -> tuple[FloatArray, FloatArray]:
+        """The static forces of the inputs (K, n) and the lagged forces at the input stamps
+        (starting from the first input's static force)."""
+        F = self._static_forces
+        if time_constant <= 0.0:
+            return F, F
+        decay = _decay(self._input_step_s, time_constant)
+        f = np.empty_like(F)
+        f[0] = F[0]
+        for k in range(F.shape[0] - 1):
+            f[k + 1] = F[k] + (f[k] - F[k]) * decay[k]
+        return F, f
 
     def relative_velocity(self, nuisance: FloatArray) -> FloatArray:
         """``nu_r = [v_r; omega_b]`` (N, 6) for the nuisance vector (module docstring)."""
@@ -154,6 +184,11 @@ class ImpulseBalance:
     ) -> FloatArray:
         """``n = tau - C(nu_r) nu_r - D(nu_r) nu_r + G (z_b + z_b x delta)`` (N, 6), N and N m,
         for the tilt ``delta`` (2,) rad."""
+        result: FloatArray = self.thrust(_time_constant(model)) + self._unforced(model, nu_r, tilt)
+        return result
+
+    def _unforced(self, model: HydrodynamicModel, nu_r: FloatArray, tilt: FloatArray) -> FloatArray:
+        """``n - tau`` (N, 6): the Coriolis, damping and restoring forces."""
         vehicle = model.vehicle
         M_sym = 0.5 * (model.M + model.M.T)
         a = nu_r @ M_sym[:3, :].T
@@ -163,9 +198,8 @@ class ImpulseBalance:
         linear = np.asarray(vehicle.linear_damping, dtype=float)
         quadratic = np.asarray(vehicle.quadratic_damping, dtype=float)
         damping = (linear + quadratic * np.abs(nu_r)) * nu_r
-        z_b = self._tilted_down(tilt)
         result: FloatArray = (
-            self.thrust(_time_constant(model)) - coriolis - damping + z_b @ model.restoring_matrix.T
+            -coriolis - damping + self._tilted_down(tilt) @ model.restoring_matrix.T
         )
         return result
 
@@ -177,9 +211,13 @@ class ImpulseBalance:
     def residuals(self, model: HydrodynamicModel, nuisance: FloatArray) -> FloatArray:
         """``r`` (W, 6) of every window for ``model`` and the nuisance vector."""
         nu_r = self.relative_velocity(nuisance)
-        force = self.generalised_force(model, nu_r, nuisance[-len(self._tilt) :])
+        force = self._unforced(model, nu_r, nuisance[-len(self._tilt) :])
         start, end = self.series.windows[:, 0], self.series.windows[:, 1]
-        result: FloatArray = (nu_r[end] - nu_r[start]) @ model.M.T - self._integral(force)
+        result: FloatArray = (
+            (nu_r[end] - nu_r[start]) @ model.M.T
+            - self._integral(force)
+            - self.thrust_impulse(_time_constant(model))
+        )
         return result
 
     def jacobian(
@@ -215,6 +253,16 @@ class ImpulseBalance:
         result: FloatArray = inertia - self._integral(force)
         return result
 
+    def data_sensitivity(self, model: HydrodynamicModel, nuisance: FloatArray) -> FloatArray:
+        """``d r / d e`` (W, 6, 5) for errors ``e`` of the data's ``v_b`` (3) and roll and
+        pitch (2), each constant over a window: ``-int (d n / d e) dt`` (the window's change
+        of ``nu_r`` is unaffected)."""
+        d_force_d_v = self._force_velocity_jacobian(model, self.relative_velocity(nuisance))
+        G = model.restoring_matrix
+        d_force_d_tilt = np.stack([rate @ G.T for rate in self._tilt], axis=2)
+        result: FloatArray = -self._integral(np.concatenate([d_force_d_v, d_force_d_tilt], axis=2))
+        return result
+
     def _parameter_terms(
         self,
         model: HydrodynamicModel,
@@ -241,11 +289,11 @@ class ImpulseBalance:
             force[:, i] = -np.abs(nu_r[:, i]) * nu_r[:, i]
         elif parameter.group == "r_b_cb":
             force[:, 3:] = -model.vehicle.buoyancy * np.cross(np.eye(3)[i], z_b)
-        else:
+        else:  # d r / d T = -d (thrust impulse) / d T, by a central difference
             t = _time_constant(model)
             low = max(t - TIME_CONSTANT_STEP_S, 0.0)
             high = t + TIME_CONSTANT_STEP_S
-            force[:] = (self.thrust(high) - self.thrust(low)) / (high - low)
+            inertia -= (self.thrust_impulse(high) - self.thrust_impulse(low)) / (high - low)
 
     @staticmethod
     def _force_velocity_jacobian(model: HydrodynamicModel, nu_r: FloatArray) -> FloatArray:
@@ -272,6 +320,26 @@ class ImpulseBalance:
         start, end = self.series.windows[:, 0], self.series.windows[:, 1]
         result: FloatArray = impulse[end] - impulse[start]
         return result
+
+
+def _decay(seconds: FloatArray, time_constant: float) -> FloatArray:
+    """``e^(-s/T)`` (0 for ``T = 0``)."""
+    if time_constant <= 0.0:
+        return np.zeros_like(seconds)
+    result: FloatArray = np.exp(-seconds / time_constant)
+    return result
+
+
+def _held_impulse(
+    F: FloatArray, f: FloatArray, seconds: FloatArray, time_constant: float
+) -> FloatArray:
+    """``int_0^d f dt`` (rows) with ``F`` held from ``f``: ``F d + (f - F) T (1 - e^(-d/T))``."""
+    d = seconds[:, None]
+    if time_constant <= 0.0:
+        result: FloatArray = F * d
+        return result
+    lagged: FloatArray = F * d + (f - F) * time_constant * (1.0 - np.exp(-d / time_constant))
+    return lagged
 
 
 def _time_constant(model: HydrodynamicModel) -> float:

@@ -18,9 +18,17 @@ Jacobian; bounds by projection: damping and added mass non-negative, ``0 <= T <=
 the unknowns are few, so this beats a trust region that factors the whole Jacobian).
 
 **Uncertainty.** Model error makes neighbouring windows' residuals correlated, so the
-covariance is the sandwich ``H^-1 (Omega + P^-1) H^-1`` with ``H = J^T J + P^-1`` and
+covariance is the sandwich ``H^-1 (Omega + P^-1 + E) H^-1`` with ``H = J^T J + P^-1`` and
 ``Omega`` the Newey-West (Bartlett) estimate of the windows' score covariance over
-``HAC_LAG_S`` within each mission; with independent residuals it is ``H^-1``.
+``HAC_LAG_S`` within each mission (with independent residuals it is ``H^-1``). ``E`` is
+what the data's own errors carry into the parameters (errors in the variables, which the
+residuals do not show): the smoothed velocity's and roll and pitch errors ``e`` (their
+1-sigma from the smoother, per axis, correlated between windows as ``exp(-|dt| /
+DATA_ERROR_TIME_S)``) enter each window as ``r_w + G_w e_w`` with ``G_w = d r_w / d e``,
+so that ``E = sum_{w,w'} J_w^T G_w C_ww' G_w'^T J_w'`` (whitened rows). Measured on the
+simulator: without it the yaw damping pair came out 4-6 of its sigmas from the truth,
+moved there by the smoothed sway velocity's millimetres per second, and the pitch damping
+5 by the attitude's hundredths of a degree.
 
 **What is determined.** A parameter is *identified* when its sigma is below
 ``DETERMINED_FRACTION`` of its prior sigma. Otherwise, when the data alone would
@@ -28,7 +36,9 @@ determine it with every other unknown known (its conditional sigma ``1 / sqrt(J_
 J_i)`` below the same fraction), it is *not separable*: another unknown (the one it
 correlates with most) trades against it on these data, and the pair gets a warning; the
 prior then splits the determined combination. Else it is *not excited*: the data do not
-see it; it is held at its configured value and the fit repeated without it.
+see it; it is held at its configured value and the fit repeated without it, its prior's
+uncertainty carried into the others' covariance (``S P S^T``, ``S = -H^-1 J^T J_held``:
+a held parameter that correlates with a fitted one must widen its sigma).
 """
 
 from __future__ import annotations
@@ -53,6 +63,7 @@ BoolArray = NDArray[np.bool_]
 
 DETERMINED_FRACTION = 0.1
 HAC_LAG_S = 10.0
+DATA_ERROR_TIME_S = 3.0
 PASSES = 2
 SPEED_CLASSES = 4
 _SIGMA_FLOOR = 1e-9
@@ -278,7 +289,9 @@ class _Problem:
             axis_sigma=np.sqrt(np.mean(residuals**2, axis=0)),
             jacobian=J,
             residual=residual,
-            covariance=self._sandwich(J, residual, data_rows, sigma),
+            covariance=self._sandwich(J, residual, data_rows, sigma)
+            + self._data_errors(x, free, J[:data_rows], weights, sigma)
+            + self._held(x, free, J[:data_rows], weights, sigma),
             data_rows=data_rows,
         )
 
@@ -302,6 +315,63 @@ class _Problem:
                 omega += (1.0 - shift / (lag + 1.0)) * (cross + cross.T)
         covariance: FloatArray = H_inv @ omega @ H_inv
         return covariance
+
+    def _data_errors(
+        self,
+        x: FloatArray,
+        free: BoolArray,
+        J_data: FloatArray,
+        weights: FloatArray,
+        scale: FloatArray,
+    ) -> FloatArray:
+        """``H^-1 E H^-1`` (module docstring)."""
+        model, nuisances = self._model(x, free)
+        J_scaled = np.vstack([J_data, np.diag(1.0 / scale)]) * scale
+        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
+        E = np.zeros((x.shape[0], x.shape[0]))
+        row = 0
+        for balance, z in zip(self.balances, nuisances, strict=True):
+            windows = balance.series.windows
+            count = windows.shape[0]
+            series = balance.series
+            G = balance.data_sensitivity(model, z) * weights[row : row + count, :, None]
+            J_w = J_data[6 * row : 6 * (row + count)].reshape(count, 6, -1)
+            errors = np.hstack([series.sigma_v_b, series.sigma_tilt])
+            sigma = 0.5 * (errors[windows[:, 0]] + errors[windows[:, 1]])
+            mid = np.mean(series.t_s[windows], axis=1)
+            kernel = np.exp(-np.abs(mid[:, None] - mid[None, :]) / DATA_ERROR_TIME_S)
+            S = np.einsum("wip,wia->wpa", J_w, G) * sigma[:, None, :]  # (W, P, 5)
+            for axis in range(S.shape[2]):
+                E += S[:, :, axis].T @ kernel @ S[:, :, axis]
+            row += count
+        result: FloatArray = H_inv @ E @ H_inv
+        return result
+
+    def _held(
+        self,
+        x: FloatArray,
+        free: BoolArray,
+        J_data: FloatArray,
+        weights: FloatArray,
+        scale: FloatArray,
+    ) -> FloatArray:
+        """What the held parameters' own uncertainty (their prior) carries into the fitted
+        unknowns: ``S P_held S^T`` with ``S = -H^-1 J^T J_held`` (a consider covariance)."""
+        held = [p for p, f in zip(self.parameters, free, strict=True) if not f]
+        if not held:
+            return np.zeros((x.shape[0], x.shape[0]))
+        model, nuisances = self._model(x, free)
+        columns = [
+            b.jacobian(model, held, z)[:, :, : len(held)].reshape(-1, len(held))
+            for b, z in zip(self.balances, nuisances, strict=True)
+        ]
+        J_held = np.vstack(columns) * weights.reshape(-1, 1)
+        J_scaled = np.vstack([J_data, np.diag(1.0 / scale)]) * scale
+        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
+        S = -H_inv @ (J_data.T @ J_held)
+        prior = np.array([p.prior_sigma for p in held])
+        result: FloatArray = (S * prior**2) @ S.T
+        return result
 
     def classify(self, solution: _Solution, free: BoolArray) -> NDArray[np.int64]:
         """Each parameter's status (module docstring); held parameters stay held."""

@@ -12,12 +12,15 @@ interpolation of keyframes a quarter of a second apart would flatten them.) Also
 
 - the body rates ``omega_b = R_b_imu (omega_imu - b_g)`` of the gyro with the smoother's
   final gyro bias ``b_g`` removed (rad/s), lightly averaged over ``RATE_WINDOW`` samples;
-- the thruster inputs held from each sample to the next (input units, config order);
+- the thruster inputs as recorded (input units, config order; each held until the next),
+  from the last one before the first stamp on;
 - the smoother's uncertainty of its DVL calibration (scale factor, boresight angles in the
   DVL frame, from ``calibration.json``; the sensor's priors where the file has none): the
   smoothed velocity carries those errors, so the fit estimates them again as nuisances;
 - the mean 1-sigma of the smoothed roll and pitch (rad): a tilt error of the attitude reads
   as a restoring moment, so the fit carries it as a nuisance too;
+- the smoothed velocity's 1-sigma in body axes (m/s) and the roll and pitch 1-sigma (rad),
+  for the share of the parameters' uncertainty that the data's own errors carry;
 - the identification windows: runs of consecutive keyframes, each at least ``window_s``
   long, whose every keyframe sits on a valid DVL report (where the smoothed velocity is
   measured, not predicted by the configured model). A window is a pair of indices
@@ -36,7 +39,7 @@ from numpy.typing import NDArray
 from smoother.config.model import Config
 from smoother.errors import EstimationError
 from smoother.estimate import Estimate
-from smoother.quaternions import multiply, normalize
+from smoother.quaternions import multiply, normalize, to_rotation_matrices
 from smoother.streams import SensorData
 
 FloatArray = NDArray[np.float64]
@@ -61,9 +64,13 @@ class MissionSeries:
     """One mission on the IMU grid (module docstring); every array has N rows.
 
     ``windows`` (W, 2): start and end index of each identification window.
+    ``input_t_ns`` (K,) and ``inputs`` (K, n): the thruster inputs, the first at or before
+    ``t_ns[0]``.
     ``dvl_scale_sigma`` (dimensionless) and ``dvl_boresight_sigma`` (3,) rad: the 1-sigma of
     the smoother's DVL scale factor and boresight angles; ``R_b_dvl`` the DVL mounting;
-    ``tilt_sigma`` (2,) rad: the mean 1-sigma of the smoothed roll and pitch.
+    ``tilt_sigma`` (2,) rad: the mean 1-sigma of the smoothed roll and pitch;
+    ``sigma_v_b`` (N, 3) m/s: the 1-sigma of ``v_b`` per body axis; ``sigma_tilt`` (N, 2)
+    rad: of the roll and pitch.
     """
 
     source: str
@@ -72,12 +79,15 @@ class MissionSeries:
     omega_b: FloatArray
     q_nb_wxyz: FloatArray
     c_n: FloatArray
+    input_t_ns: Int64Array
     inputs: FloatArray
     windows: Int64Array
     dvl_scale_sigma: float
     dvl_boresight_sigma: FloatArray
     R_b_dvl: FloatArray
     tilt_sigma: FloatArray
+    sigma_v_b: FloatArray
+    sigma_tilt: FloatArray
 
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
@@ -133,7 +143,7 @@ def mission_series(
     t = t_ns.astype(np.float64)
     if t_ns.shape[0] < 2:
         raise EstimationError(f"{where}: fewer than two IMU samples inside the smoothed span")
-    hold = np.clip(np.searchsorted(data.thrusters.t_ns, t_ns, side="right") - 1, 0, None)
+    first_input = max(0, int(np.searchsorted(data.thrusters.t_ns, t_ns[0], side="right")) - 1)
     measured = _measured_keyframes(estimate.t_ns, data.dvl.t_ns[data.dvl.valid])
     windows = _windows(estimate.t_ns, measured, t_ns, window_s)
     if windows.shape[0] == 0:
@@ -148,7 +158,8 @@ def mission_series(
         omega_b=omega_b,
         q_nb_wxyz=_attitude(t, t_key, estimate.q_nb_wxyz, omega_b),
         c_n=interpolate(estimate.c_n),
-        inputs=data.thrusters.u[hold],
+        input_t_ns=data.thrusters.t_ns[first_input:],
+        inputs=data.thrusters.u[first_input:],
         windows=windows,
         dvl_scale_sigma=float(
             calibration.get("dvl_scale_factor", {}).get("sigma") or DVL_SCALE_PRIOR_SIGMA
@@ -159,7 +170,17 @@ def mission_series(
         ),
         R_b_dvl=np.eye(3) if config.sensors.dvl is None else config.sensors.dvl.mounting.R_b_s,
         tilt_sigma=np.mean(estimate.sigma_theta_b[:, :2], axis=0),
+        sigma_v_b=interpolate(_body_sigma(estimate)),
+        sigma_tilt=interpolate(estimate.sigma_theta_b[:, :2]),
     )
+
+
+def _body_sigma(estimate: Estimate) -> FloatArray:
+    """1-sigma of ``v_b`` per body axis (K, 3): ``sqrt(diag(R_bn cov_v_n R_nb))``."""
+    R_nb = to_rotation_matrices(estimate.q_nb_wxyz)
+    cov_b = np.einsum("nji,njk,nkl->nil", R_nb, estimate.cov_v_n, R_nb)
+    result: FloatArray = np.sqrt(np.maximum(np.einsum("nii->ni", cov_b), 0.0))
+    return result
 
 
 def _calibration(estimate: Estimate) -> dict[str, Any]:
