@@ -23,6 +23,9 @@ model (each entry's 1-sigma against ``HARD_SIGMA_FRACTION`` of ``F`` and ``SOFT_
   field then shows as part of ``b_x, b_y``, which is what level headings need); the
   vertical ones stay as configured.
 
+A recording that determines none of these is an :class:`~smoother.errors.EstimationError`
+saying why (too little turn, or too noisy a field).
+
 The coverage is the share of ``COVERAGE_CELLS`` directions spread evenly over the sphere
 that lie within ``COVERAGE_RADIUS_DEG`` of a calibrated sample's direction. The field-norm
 spread is ``std(|c|) / mean(|c|)`` of the calibrated field ``c = A^-1 (m - b)``, with the
@@ -173,7 +176,12 @@ def _determined(
     b, sigma_b = _hard_iron_fit(m, field, centre, W_configured)
     if np.max(sigma_b) < hard_limit:
         return IronModel.HARD, b, np.array(spec.soft_iron), sigma_b, np.zeros((3, 3))
-    return _horizontal(m, spec, hard_limit)
+    coverage = 100.0 * sphere_coverage(m - centre)
+    raise EstimationError(
+        f"magnetometer: the recording determines not even the hard iron (1-sigma "
+        f"{1e9 * float(np.max(sigma_b)):.0f} nT, coverage {coverage:.0f} % of the sphere): "
+        "record a steadier field through more attitudes"
+    )
 
 
 def _horizontal(
