@@ -5,6 +5,7 @@ gyro, and a recording too poor to fit."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -81,7 +82,9 @@ def test_tilts_short_of_the_sphere_fit_the_hard_iron_only() -> None:
     t = _times(180.0)
     yaw = 2.0 * math.pi * t / 40.0
     tilt = math.radians(35.0) * np.sin(2.0 * math.pi * t / 23.0)
-    R_nb = np.array([rpy_to_R(float(a), 0.5 * float(a), float(y)) for a, y in zip(tilt, yaw)])
+    R_nb = np.array(
+        [rpy_to_R(float(a), 0.5 * float(a), float(y)) for a, y in zip(tilt, yaw, strict=True)]
+    )
     iron = Iron(hard_iron=np.array([10e-6, -5e-6, 8e-6]), soft_iron=np.eye(3))
     calibration = calibrate_iron(_samples(R_nb, iron), SPEC)
     assert calibration.model is IronModel.HARD
@@ -106,8 +109,8 @@ def test_the_misalignment_comes_from_the_gyro() -> None:
     calibration = calibrate_iron(m, SPEC)
     assert calibration.spread_after < 0.01
     corrected = (m - calibration.hard_iron) @ np.linalg.inv(calibration.soft_iron).T
-    steps = [np.zeros(3)] + [_log(a.T @ b) * 20.0 for a, b in zip(R_nb[:-1], R_nb[1:], strict=True)]
-    omega = np.roll(np.array(steps), -1, axis=0)
+    steps = [_log(a.T @ b) * 20.0 for a, b in itertools.pairwise(R_nb)]
+    omega = np.array([*steps, steps[-1]])  # sample k holds over [t_k, t_k+1)
     t_ns = np.round(t * 1e9).astype(np.int64)
     imu = ImuSamples(t_ns=t_ns, f_imu=np.zeros((t.shape[0], 3)), omega_imu=omega)
     misalignment = fit_misalignment(t_ns, corrected, imu, R_b_imu=np.eye(3), R_b_mag=np.eye(3))
