@@ -28,18 +28,19 @@ topic = "/imu/mag"
 
 
 def test_comments_go_above_their_keys_in_every_table_entry() -> None:
-    document = {
-        "vehicle": {"mass": 1.0, "thrusters": [{"name": "a", "k": 1}, {"name": "b", "k": 2}]}
-    }
+    document = config_to_toml_dict(default_config())
     text = commented_toml(
         document,
         header=["top line"],
-        comments={("vehicle", "mass"): ["the mass"], ("vehicle.thrusters", "k"): ["each k"]},
+        comments={
+            ("vehicle", "mass"): ["the mass"],
+            ("vehicle.thrusters", "time_constant"): ["each lag"],
+        },
     )
     lines = text.splitlines()
     assert lines[0] == "# top line"
-    assert lines[lines.index("mass = 1.0") - 1] == "# the mass"
-    assert text.count("# each k\nk = ") == 2
+    assert lines[lines.index("mass = 73.0") - 1] == "# the mass"
+    assert text.count("# each lag\ntime_constant = ") == 5
     assert tomllib.loads(text) == document
 
 
