@@ -11,9 +11,10 @@ simulator's field mismatch on top: coupling, drag growing with speed, thrust los
   the open-loop surge replays against the DVL on both missions;
 - the lake transect without the DVL (smoother, current held): the configured model, the
   ``--calibration`` workflow with the scales of the identification mission and of another
-  lake transect with the DVL, and the identified model;
+  lake transect with the DVL, the identified model (alone and with the other lake
+  transect's scales) and the truth's coefficients (the floor);
 - the magnetometer: the full dance and the yaw-only one with hard iron of half the field
-  and soft iron of 20 %, and the full dance with the IMU for the misalignment.
+  and soft iron of 20 % (the errors of what each model claims to determine).
 
     python scripts/calibration_results.py --seeds 1 2 3 [--mismatch]
 """
@@ -57,9 +58,9 @@ def no_dvl(sim: Simulation, config: Config, calibration: ModelCalibration | None
     return f"{rms:.2f} | {100 * rms / path:.2f} | {final:.2f}"
 
 
-def scales_of(sim: Simulation, label: str) -> ModelCalibration:
-    """The model scales the smoother calibrates on ``sim`` with the DVL."""
-    estimate = run_estimator(sim.sensor_data, sim.config, "isam2", EstimatorOptions())
+def scales_of(sim: Simulation, config: Config, label: str) -> ModelCalibration:
+    """The model scales the smoother calibrates on ``sim`` with the DVL and ``config``."""
+    estimate = run_estimator(sim.sensor_data, config, "isam2", EstimatorOptions())
     return ModelCalibration.from_mapping(
         json.loads(estimate.files["calibration.json"]), source=label
     )
@@ -108,13 +109,19 @@ def model_rows(seeds: list[int], mismatch: bool) -> None:
             )
         cases = (
             ("configured", config, None),
-            ("--calibration (identification mission)", config, scales_of(train, "train")),
-            ("--calibration (lake transect)", config, scales_of(other_lake, "lake")),
+            ("--calibration (identification mission)", config, scales_of(train, config, "id")),
+            ("--calibration (lake transect)", config, scales_of(other_lake, config, "lake")),
             ("identified", result.identified, None),
+            (
+                "identified, --calibration (lake transect)",
+                result.identified,
+                scales_of(other_lake, result.identified, "lake"),
+            ),
+            ("truth coefficients", truth, None),
         )
         for label, cfg, calibration in cases:
             navigation.append(f"| {seed} | {label} | {no_dvl(lake, cfg, calibration)} |")
-    print("\nCoefficients (identification mission):\n")
+    print("\nCoefficients (identification mission):\n", flush=True)
     print(
         "| seed | identified | not separable | not excited | largest error/sigma | beyond 3 sigma"
         " | largest surge/sway/yaw damping or inertia error (%) | warnings |"

@@ -320,7 +320,7 @@ def _identification_legs(cycle: int) -> Sequence[Leg]:
     turns at speed, heading steps on the spot and depth steps; every cycle the same."""
     depth = 4.0
     legs: list[Leg] = [Hold(duration_s=8.0, depth=depth)] if cycle == 0 else []
-    legs += [Thrust(duration_s=14.0, surge=f, sway=0.0, depth=depth) for f in (0.2, 0.45, 0.8)]
+    legs += [Thrust(duration_s=14.0, surge=f, sway=0.0, depth=depth) for f in (0.08, 0.2, 0.45, 0.8)]
     legs += [
         Thrust(duration_s=10.0, surge=0.0, sway=0.0, depth=depth),
         Thrust(duration_s=14.0, surge=-0.5, sway=0.0, depth=depth),
@@ -389,8 +389,8 @@ SCENARIOS: dict[str, Scenario] = {
     "identification": Scenario(
         name="identification",
         description=(
-            "a system-identification run of about 240 s at 4-6 m depth: surge force steps to "
-            "80 % and reversed, sway steps, turns at 0.3-0.9 m/s, heading and depth steps; "
+            "a system-identification run of about 240 s at 4-6 m depth: surge force steps from "
+            "8 to 80 % and reversed, sway steps, turns at 0.3-0.9 m/s, heading and depth steps; "
             "data for `hydronav calibrate model`"
         ),
         base_duration_s=240.0,
