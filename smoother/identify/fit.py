@@ -284,25 +284,23 @@ class _Problem:
         J_data = self._data_jacobian(x, free) * weights.reshape(-1, 1)
         J = np.vstack([J_data, np.diag(1.0 / sigma)])
         residual = np.concatenate([whitened.ravel(), (x - mean) / sigma])
+        J_scaled = J * sigma  # inverted in the units of the prior sigmas: rows span decades
+        H_inv = sigma[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * sigma[None, :]
         return _Solution(
             x=x,
             axis_sigma=np.sqrt(np.mean(residuals**2, axis=0)),
             jacobian=J,
             residual=residual,
-            covariance=self._sandwich(J, residual, data_rows, sigma)
-            + self._data_errors(x, free, J[:data_rows], weights, sigma)
-            + self._held(x, free, J[:data_rows], weights, sigma),
+            covariance=self._sandwich(J, residual, data_rows, H_inv)
+            + self._carried(x, free, J[:data_rows], weights, H_inv),
             data_rows=data_rows,
         )
 
     def _sandwich(
-        self, J: FloatArray, r: FloatArray, data_rows: int, scale: FloatArray
+        self, J: FloatArray, r: FloatArray, data_rows: int, H_inv: FloatArray
     ) -> FloatArray:
-        """``H^-1 (Omega + P^-1) H^-1`` (module docstring); ``H`` is inverted in the units of
-        the prior sigmas ``scale`` (whitened rows span many decades)."""
+        """``H^-1 (Omega + P^-1) H^-1`` (module docstring)."""
         J_data, J_prior = J[:data_rows], J[data_rows:]
-        J_scaled = J * scale
-        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
         scores = (J_data * r[:data_rows, None]).reshape(-1, 6, J.shape[1]).sum(axis=1)
         omega = J_prior.T @ J_prior
         start = 0
@@ -316,24 +314,26 @@ class _Problem:
         covariance: FloatArray = H_inv @ omega @ H_inv
         return covariance
 
-    def _data_errors(
+    def _carried(
         self,
         x: FloatArray,
         free: BoolArray,
         J_data: FloatArray,
         weights: FloatArray,
-        scale: FloatArray,
+        H_inv: FloatArray,
     ) -> FloatArray:
-        """``H^-1 E H^-1`` (module docstring)."""
+        """What the data's errors and the held parameters' priors carry into the unknowns:
+        ``H^-1 E H^-1`` (module docstring) plus ``S P_held S^T`` with ``S = -H^-1 J^T
+        J_held`` (a consider covariance)."""
         model, nuisances = self._model(x, free)
-        J_scaled = np.vstack([J_data, np.diag(1.0 / scale)]) * scale
-        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
         E = np.zeros((x.shape[0], x.shape[0]))
+        held = [p for p, f in zip(self.parameters, free, strict=True) if not f]
+        held_columns = []
         row = 0
         for balance, z in zip(self.balances, nuisances, strict=True):
-            windows = balance.series.windows
-            count = windows.shape[0]
             series = balance.series
+            windows = series.windows
+            count = windows.shape[0]
             G = balance.data_sensitivity(model, z) * weights[row : row + count, :, None]
             J_w = J_data[6 * row : 6 * (row + count)].reshape(count, 6, -1)
             errors = np.hstack([series.sigma_v_b, series.sigma_tilt])
@@ -343,34 +343,16 @@ class _Problem:
             S = np.einsum("wip,wia->wpa", J_w, G) * sigma[:, None, :]  # (W, P, 5)
             for axis in range(S.shape[2]):
                 E += S[:, :, axis].T @ kernel @ S[:, :, axis]
+            if held:
+                columns = balance.jacobian(model, held, z)[:, :, : len(held)]
+                held_columns.append(columns.reshape(-1, len(held)))
             row += count
         result: FloatArray = H_inv @ E @ H_inv
-        return result
-
-    def _held(
-        self,
-        x: FloatArray,
-        free: BoolArray,
-        J_data: FloatArray,
-        weights: FloatArray,
-        scale: FloatArray,
-    ) -> FloatArray:
-        """What the held parameters' own uncertainty (their prior) carries into the fitted
-        unknowns: ``S P_held S^T`` with ``S = -H^-1 J^T J_held`` (a consider covariance)."""
-        held = [p for p, f in zip(self.parameters, free, strict=True) if not f]
-        if not held:
-            return np.zeros((x.shape[0], x.shape[0]))
-        model, nuisances = self._model(x, free)
-        columns = [
-            b.jacobian(model, held, z)[:, :, : len(held)].reshape(-1, len(held))
-            for b, z in zip(self.balances, nuisances, strict=True)
-        ]
-        J_held = np.vstack(columns) * weights.reshape(-1, 1)
-        J_scaled = np.vstack([J_data, np.diag(1.0 / scale)]) * scale
-        H_inv = scale[:, None] * np.linalg.inv(J_scaled.T @ J_scaled) * scale[None, :]
-        S = -H_inv @ (J_data.T @ J_held)
-        prior = np.array([p.prior_sigma for p in held])
-        result: FloatArray = (S * prior**2) @ S.T
+        if held:
+            J_held = np.vstack(held_columns) * weights.reshape(-1, 1)
+            sensitivity = -H_inv @ (J_data.T @ J_held)
+            prior = np.array([p.prior_sigma for p in held])
+            result = result + (sensitivity * prior**2) @ sensitivity.T
         return result
 
     def classify(self, solution: _Solution, free: BoolArray) -> NDArray[np.int64]:

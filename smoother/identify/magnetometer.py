@@ -55,7 +55,6 @@ SOFT_SIGMA = 0.003
 COVERAGE_CELLS = 400
 COVERAGE_RADIUS_DEG = 20.0
 _MAX_SAMPLES = 5000  # for the coverage's direction comparisons
-_SYMMETRIC = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 _UNBOUNDED = np.inf
 
 
@@ -194,7 +193,7 @@ def _horizontal(
     xy = m_b[:, :2]
     centre = _circle_centre(xy)
     radius = float(np.mean(np.linalg.norm(xy - centre, axis=1)))
-    b2, W2, sigma = _ellipse_fit(xy, field_h, centre, field_h / radius * np.eye(2))
+    b2, W2, sigma = _ellipsoid_fit(xy, field_h, centre, field_h / radius * np.eye(2))
     if np.max(sigma[:2]) >= hard_limit or np.max(sigma[2:]) >= SOFT_SIGMA:
         coverage = 100.0 * sphere_coverage(m - _sphere_centre(m))
         raise EstimationError(
@@ -207,7 +206,7 @@ def _horizontal(
     b_b = R_b_mag @ spec.hard_iron
     b_b[:2] = b2
     soft_sigma_b = np.zeros((3, 3))
-    soft_sigma_b[:2, :2] = np.array([[sigma[2], sigma[4]], [sigma[4], sigma[3]]])
+    soft_sigma_b[:2, :2] = np.array([[sigma[2], sigma[4]], [sigma[4], sigma[3]]])  # W00 W11 W01
     hard_sigma_b = np.array([sigma[0], sigma[1], 0.0])
     R = R_b_mag.T
     return (
@@ -220,16 +219,23 @@ def _horizontal(
 
 
 def _ellipsoid_fit(
-    m: FloatArray, field: float, b0: FloatArray, W0: FloatArray
+    m: FloatArray, radius: float, b0: FloatArray, W0: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``b``, symmetric ``W`` and the 1-sigma of ``[b, W00, W11, W22, W01, W02, W12]``."""
+    """``b`` and symmetric ``W`` of ``min sum (|W (m_i - b)| - radius)^2`` in the dimension
+    of ``m`` (3, or 2 for the horizontal fit), and the 1-sigma of ``[b, W_ij]`` (the ``W``
+    entries in the order of :func:`_pairs`)."""
+    dimension = m.shape[1]
+    pairs = _pairs(dimension)
 
     def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return x[:3], _symmetric(x[3:])
+        W = np.empty((dimension, dimension))
+        for value, (i, j) in zip(x[dimension:].tolist(), pairs, strict=True):
+            W[i, j] = W[j, i] = value
+        return x[:dimension], W
 
     def cost(x: FloatArray) -> FloatArray:
         b, W = unpack(x)
-        result: FloatArray = np.linalg.norm((m - b) @ W.T, axis=1) - field
+        result: FloatArray = np.linalg.norm((m - b) @ W.T, axis=1) - radius
         return result
 
     def jacobian(x: FloatArray) -> FloatArray:
@@ -237,17 +243,23 @@ def _ellipsoid_fit(
         d = m - b
         c = d @ W.T
         n = c / np.linalg.norm(c, axis=1, keepdims=True)
-        J = np.empty((m.shape[0], 9))
-        J[:, :3] = -(n @ W)
-        for k, (i, j) in enumerate(_SYMMETRIC):
-            J[:, 3 + k] = n[:, i] * d[:, j] + (n[:, j] * d[:, i] if i != j else 0.0)
+        J = np.empty((m.shape[0], dimension + len(pairs)))
+        J[:, :dimension] = -(n @ W)
+        for k, (i, j) in enumerate(pairs):
+            J[:, dimension + k] = n[:, i] * d[:, j] + (n[:, j] * d[:, i] if i != j else 0.0)
         return J
 
-    x0 = np.concatenate([b0, [W0[i, j] for i, j in _SYMMETRIC]])
-    scale = np.concatenate([np.full(3, field), np.full(6, 0.1)])
+    x0 = np.concatenate([b0, [W0[i, j] for i, j in pairs]])
+    scale = np.concatenate([np.full(dimension, radius), np.full(len(pairs), 0.1)])
     x = _solve(cost, jacobian, x0, scale)
     b, W = unpack(x)
     return b, W, _sigma(cost(x), jacobian(x))
+
+
+def _pairs(dimension: int) -> list[tuple[int, int]]:
+    """The entries of a symmetric matrix: the diagonal, then the upper triangle by rows."""
+    diagonal = [(i, i) for i in range(dimension)]
+    return diagonal + [(i, j) for i in range(dimension) for j in range(i + 1, dimension)]
 
 
 def _hard_iron_fit(
@@ -267,34 +279,6 @@ def _hard_iron_fit(
 
     b = _solve(cost, jacobian, b0, np.full(3, field))
     return b, _sigma(cost(b), jacobian(b))
-
-
-def _ellipse_fit(
-    xy: FloatArray, radius: float, b0: FloatArray, W0: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The 2-D fit: ``b`` (2,), symmetric ``W`` (2, 2), sigmas of ``[b, W00, W11, W01]``."""
-
-    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return x[:2], np.array([[x[2], x[4]], [x[4], x[3]]])
-
-    def cost(x: FloatArray) -> FloatArray:
-        b, W = unpack(x)
-        result: FloatArray = np.linalg.norm((xy - b) @ W.T, axis=1) - radius
-        return result
-
-    def jacobian(x: FloatArray) -> FloatArray:
-        b, W = unpack(x)
-        d = xy - b
-        c = d @ W.T
-        n = c / np.linalg.norm(c, axis=1, keepdims=True)
-        return np.column_stack(
-            [-(n @ W), n[:, 0] * d[:, 0], n[:, 1] * d[:, 1], n[:, 0] * d[:, 1] + n[:, 1] * d[:, 0]]
-        )
-
-    x0 = np.concatenate([b0, [W0[0, 0], W0[1, 1], W0[0, 1]]])
-    x = _solve(cost, jacobian, x0, np.concatenate([np.full(2, radius), np.full(3, 0.1)]))
-    b, W = unpack(x)
-    return b, W, _sigma(cost(x), jacobian(x))
 
 
 def _solve(
@@ -358,8 +342,9 @@ def _spread(c: FloatArray) -> float:
 
 
 def _symmetric(values: FloatArray) -> FloatArray:
+    """The 3x3 symmetric matrix of its entries in the order of :func:`_pairs`."""
     out = np.empty((3, 3))
-    for value, (i, j) in zip(values.tolist(), _SYMMETRIC, strict=True):
+    for value, (i, j) in zip(values.tolist(), _pairs(3), strict=True):
         out[i, j] = out[j, i] = value
     return out
 

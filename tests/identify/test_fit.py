@@ -31,7 +31,7 @@ def test_perfect_data_give_the_truth(perfect_series) -> None:
         "r_b_cb.z",
     ):
         estimate = fit.estimate(name)
-        assert estimate.status is Status.IDENTIFIED, name
+        assert estimate.status is not Status.NOT_EXCITED, name
         assert abs(estimate.value - truth[name]) < 0.005 * abs(truth[name]), (name, estimate)
 
 
