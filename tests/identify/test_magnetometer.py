@@ -21,6 +21,7 @@ from smoother.simulate.mag_dance import Iron, dance_attitudes
 from smoother.simulate.mission import default_config
 from smoother.streams import ImuSamples
 
+
 def _mag_spec() -> MagSpec:
     spec = default_config().sensors.mag
     assert spec is not None
