@@ -10,10 +10,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+import tomli_w
 from click.testing import CliRunner
 
 from smoother.cli import main
-from smoother.config.loader import load_config
+from smoother.config.loader import config_to_toml_dict, load_config
 from smoother.estimate import read_trajectory_csv
 from smoother.evaluation.noise import NoiseScales, measured_imu_noise, scaled_inputs
 from smoother.simulate.recording import write_mission
@@ -88,7 +89,9 @@ def test_ten_times_the_configured_imu_noise(tmp_path: Path) -> None:
     noisy = tmp_path / "noisy"
     write_mission(noisy, "lake-transect", seed=2, duration_s=120.0, config=noisy_config)
 
-    right, _, right_error = _run(noisy, noisy / "config.toml", tmp_path / "right")
+    true_config = tmp_path / "true-noise.toml"  # the noise the recording really has
+    true_config.write_text(tomli_w.dumps(config_to_toml_dict(noisy_config)))
+    right, _, right_error = _run(noisy, true_config, tmp_path / "right")
     assert right["verdict"]["status"] == "ok"
     wrong, stderr, _ = _run(noisy, clean / "config.toml", tmp_path / "wrong")
     assert wrong["verdict"]["status"] != "ok"
