@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -130,3 +131,24 @@ def test_a_changed_copy_keeps_the_words_of_the_unchanged_tables(tmp_path: Path) 
     path = tmp_path / "copy.toml"
     path.write_text(text, encoding="utf-8")
     assert config_to_toml_dict(load_config(path)) == config_to_toml_dict(changed)
+
+
+@pytest.mark.parametrize("template_is_the_copy", [False, True])
+def test_a_changed_copy_is_written_with_its_own_values(template_is_the_copy: bool) -> None:
+    """A configuration changed after loading (its raw document is still the file's) is
+    written with its own numbers, in its own units where the file's words no longer fit."""
+    from smoother.simulate.mission import default_config
+
+    base = default_config()
+    imu = base.sensors.imu
+    changed = replace(
+        base,
+        sensors=replace(
+            base.sensors,
+            imu=replace(imu, gyro_noise_density=10 * imu.gyro_noise_density),
+        ),
+    )
+    text = config_text(changed, template=changed if template_is_the_copy else base)
+    back = parse_config(text, source="written")
+    assert back.sensors.imu.gyro_noise_density == pytest.approx(10 * imu.gyro_noise_density)
+    assert back.sensors.imu.accel_noise_density == pytest.approx(imu.accel_noise_density)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from smoother.config.loader import config_to_toml_dict
+from smoother.config.loader import config_to_toml_dict, parse_config
 from smoother.config.model import Config
 from smoother.config.toml_text import dumps
+from smoother.errors import ConfigError
 
 
 def config_text(
@@ -47,9 +48,17 @@ def config_document(config: Config, *, template: Config | None = None) -> dict[s
     :func:`config_to_toml_dict`'s form.
     """
     document = config_to_toml_dict(config)
-    if template is None or not template.raw:
+    text = source_text(template)
+    if template is None or text is None:
         return document
-    return _in_words_of(document, config_to_toml_dict(template), template.raw)
+    # the words are the file's, so what they mean is the file's too: a template changed
+    # after loading (dataclasses.replace keeps the file's raw document) must not lend its
+    # old text to the values it no longer has
+    try:
+        original = parse_config(text, source=str(template.source), path=template.source)
+    except ConfigError:
+        return document
+    return _in_words_of(document, config_to_toml_dict(original), original.raw)
 
 
 def _in_words_of(
@@ -57,7 +66,8 @@ def _in_words_of(
 ) -> dict[str, Any]:
     """``canonical`` with each entry equal to ``template_canonical``'s replaced by the raw
     entry of the template. A table is gone into key by key only where the template's raw
-    table has no key of its own (such as ``thruster_defaults``, which other keys lean on)."""
+    table has no key of its own (such as ``thruster_defaults``, which other keys lean on),
+    and never into a quantity (a table with a ``unit``): its number is in that unit."""
     document: dict[str, Any] = {}
     for key, value in canonical.items():
         if key in template_canonical and template_canonical[key] == value and key in template_raw:
@@ -70,6 +80,7 @@ def _in_words_of(
             and isinstance(old, dict)
             and isinstance(raw, dict)
             and set(raw) <= set(old)
+            and "unit" not in raw  # a quantity's number and unit go together
         ):
             document[key] = _in_words_of(value, old, raw)
         else:
