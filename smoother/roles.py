@@ -21,6 +21,8 @@ class Role(StrEnum):
     DVL = "dvl"
     DEPTH = "depth"
     THRUSTERS = "thrusters"
+    AHRS = "ahrs"
+    FINS = "fins"
 
 
 class Stamp(StrEnum):
@@ -41,6 +43,7 @@ MESSAGE_TYPES: Mapping[Role, tuple[str, ...]] = {
         "waterlinked_a50_ros_driver/msg/DVL",
         "uuv_sensor_ros_plugins_msgs/msg/DVL",
         "marine_acoustic_msgs/msg/Dvl",
+        "dvl_msgs/msg/DVL",
     ),
     Role.DEPTH: ("sensor_msgs/msg/FluidPressure", "std_msgs/msg/Float64"),
     Role.THRUSTERS: (
@@ -48,4 +51,26 @@ MESSAGE_TYPES: Mapping[Role, tuple[str, ...]] = {
         "uuv_gazebo_ros_plugins_msgs/msg/FloatStamped",
         "mavros_msgs/msg/RCOut",
     ),
+    Role.AHRS: (
+        "sensor_msgs/msg/Imu",
+        "geometry_msgs/msg/QuaternionStamped",
+        "geometry_msgs/msg/PoseStamped",
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+        "dvl_msgs/msg/DVLDR",
+        "std_msgs/msg/Float64",
+        "std_msgs/msg/Float32",
+    ),
+    Role.FINS: ("std_msgs/msg/Float64MultiArray",),
+}
+
+#: The roles whose values may come from any message type by field path (``field = "..."``
+#: or ``fields = [...]`` in ``[topics.ROLE]``), and how many paths each takes: one
+#: (``field``), one per actuator (``fields``, or ``field`` for a single one) or three (the
+#: DVL's velocity components).
+FIELD_PATH_ROLES: Mapping[Role, str] = {
+    Role.DEPTH: "one",
+    Role.THRUSTERS: "per-actuator",
+    Role.FINS: "per-actuator",
+    Role.AHRS: "one",
+    Role.DVL: "three",
 }

@@ -9,7 +9,7 @@ already in hydronav conventions: each sensor's own frame with FRD-style axes
 
 The merged event order is that of the paper's section VI.B: all events in
 time order; at equal stamps thruster inputs come first, then IMU,
-magnetometer, depth and DVL, so that a time update to ``t`` always uses the
+magnetometer, depth, DVL and AHRS, so that a time update to ``t`` always uses the
 input held over the interval before ``t``.
 """
 
@@ -116,6 +116,44 @@ class ThrusterInputs:
         return int(self.t_ns.shape[0])
 
 
+@dataclass(frozen=True)
+class AttitudeSamples:
+    """Attitude (or heading) reports of an AHRS: the orientation of its sensor frame ``s``.
+
+    ``q_ns_wxyz`` (N, 4): rotation from the sensor frame (FRD-style axes) into local
+    NED with true north (a magnetic reference already turned by the declination at
+    ingestion). ``sigma_rad`` (N, 3): per-report sigmas (rad) of the rotation about the
+    NED axes north, east, down (roll-, pitch- and yaw-like), NaN where the source gave
+    none, infinite where the source does not measure it: a heading-only source (a
+    compass heading topic) has infinite roll and pitch sigmas, and zero roll and pitch
+    in ``q_ns_wxyz``.
+    """
+
+    t_ns: Int64Array
+    q_ns_wxyz: FloatArray
+    sigma_rad: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.t_ns.shape[0])
+
+    @property
+    def heading_only(self) -> bool:
+        """Whether the source measures the heading alone (infinite roll and pitch sigmas)."""
+        return bool(len(self) and np.all(np.isinf(self.sigma_rad[:, :2])))
+
+
+@dataclass(frozen=True)
+class FinAngles:
+    """Control-surface deflections, one column per configured fin, rad (after each fin's
+    input unit), held between samples like the thruster inputs."""
+
+    t_ns: Int64Array
+    angle: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.t_ns.shape[0])
+
+
 class EventKind(IntEnum):
     """Kinds of events in the merged stream; the value is the tie-break order."""
 
@@ -124,6 +162,7 @@ class EventKind(IntEnum):
     MAG = 2
     DEPTH = 3
     DVL = 4
+    AHRS = 5
 
 
 @dataclass(frozen=True)
@@ -148,6 +187,13 @@ class EventStream:
             yield t, kinds[k], i
 
 
+#: The streams that are events of :meth:`SensorData.events` (the fins are read held, at the
+#: thruster inputs' instants, like a part of the input).
+EventSamples = (
+    ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs | AttitudeSamples
+)
+
+
 @dataclass(frozen=True)
 class SensorData:
     """Everything an estimator may use from one mission.
@@ -164,6 +210,8 @@ class SensorData:
     thrusters: ThrusterInputs | None = None
     source: str = "unknown"
     notes: tuple[str, ...] = field(default=())
+    ahrs: AttitudeSamples | None = None
+    fins: FinAngles | None = None
 
     @property
     def t_start_ns(self) -> int:
@@ -177,10 +225,8 @@ class SensorData:
 
     def _streams(
         self,
-    ) -> dict[EventKind, ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs]:
-        streams: dict[
-            EventKind, ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs
-        ] = {EventKind.IMU: self.imu}
+    ) -> dict[EventKind, EventSamples]:
+        streams: dict[EventKind, EventSamples] = {EventKind.IMU: self.imu}
         if self.mag is not None:
             streams[EventKind.MAG] = self.mag
         if self.dvl is not None:
@@ -189,6 +235,8 @@ class SensorData:
             streams[EventKind.DEPTH] = self.depth
         if self.thrusters is not None:
             streams[EventKind.THRUSTERS] = self.thrusters
+        if self.ahrs is not None:
+            streams[EventKind.AHRS] = self.ahrs
         return streams
 
     def events(self) -> EventStream:

@@ -20,8 +20,9 @@ CDR (ROS 2): ``4-byte encapsulation, int32 sec, uint32 nanosec, uint32 len,
 frame_id + NUL (len bytes)``, then float64s aligned to 8 bytes from the end of
 the encapsulation header: they start at ``4 + align8(12 + len)``.
 
-Field paths are dotted attribute names, with ``[i]`` for an element of a
-fixed array: ``angular_velocity.x``, ``linear_acceleration_covariance[0]``.
+Field paths are dotted attribute names, with ``[i]`` for an element of an
+array or sequence: ``angular_velocity.x``, ``linear_acceleration_covariance[0]``,
+``beams[2].distance``.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ FloatArray = NDArray[np.float64]
 
 HEADER_TYPE = "std_msgs/msg/Header"
 _PATH_RE = re.compile(r"^([a-z_][a-z0-9_]*(?:\.[a-z_][a-z0-9_]*)*)(?:\[(\d+)\])?$", re.IGNORECASE)
+_SEGMENT_RE = re.compile(r"^([a-z_][a-z0-9_]*)(?:\[(\d+)\])?$", re.IGNORECASE)
 _STRLEN = struct.Struct("<I")
 
 
@@ -244,18 +246,36 @@ def _element_getter(base: Callable[[Any], Any], element: int) -> Callable[[Any],
     return get
 
 
+def _chained(first: Callable[[Any], Any], then: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    def get(msg: Any) -> Any:
+        return then(first(msg))
+
+    return get
+
+
+def _path_getter(path: str) -> Callable[[Any], Any]:
+    """The getter of one path: dotted names, each with an optional ``[i]`` element."""
+    match = _PATH_RE.match(path)
+    if match is not None:  # the common form: an index at most at the end
+        base = attrgetter(match.group(1))
+        return base if match.group(2) is None else _element_getter(base, int(match.group(2)))
+    getter: Callable[[Any], Any] | None = None
+    for segment in path.split("."):
+        part = _SEGMENT_RE.match(segment)
+        if part is None:
+            raise ValueError(f"not a field path: {path!r}")
+        step: Callable[[Any], Any] = attrgetter(part.group(1))
+        if part.group(2) is not None:
+            step = _element_getter(step, int(part.group(2)))
+        getter = step if getter is None else _chained(getter, step)
+    if getter is None:
+        raise ValueError(f"not a field path: {path!r}")
+    return getter
+
+
 def compile_getter(paths: Sequence[str]) -> Callable[[Any], tuple[float, ...]]:
     """A function returning the values at ``paths`` of a message, as a tuple of floats."""
-    getters: list[Callable[[Any], Any]] = []
-    for path in paths:
-        match = _PATH_RE.match(path)
-        if match is None:
-            raise ValueError(f"not a field path: {path!r}")
-        base = attrgetter(match.group(1))
-        if match.group(2) is None:
-            getters.append(base)
-        else:
-            getters.append(_element_getter(base, int(match.group(2))))
+    getters = [_path_getter(path) for path in paths]
     if not getters:
         return lambda msg: ()
 

@@ -22,7 +22,9 @@ import numpy as np
 from rosbags.interfaces import Connection
 
 from smoother.bag.adapters import Adapter, Conversion, adapter_class
+from smoother.bag.adapters.field_path import configured_paths, uses_field_paths
 from smoother.bag.adapters.float_stamped import merge_zero_order_hold
+from smoother.bag.adapters.orientation import IMPLICIT, check_attitude
 from smoother.bag.decoders import (
     Decoder,
     FieldDecoder,
@@ -30,6 +32,7 @@ from smoother.bag.decoders import (
     float_layout,
     has_header,
 )
+from smoother.bag.field_paths import field_path_problem
 from smoother.bag.findings import Check, Decision, Findings, TopicStats, ValidationReport
 from smoother.bag.reader import DAMAGE_ERRORS, BagSet, describe_damage
 from smoother.bag.selective import selected_messages
@@ -50,7 +53,7 @@ from smoother.config.model import TopicSpec
 from smoother.config.topics import imu_unit
 from smoother.errors import BagError
 from smoother.roles import MESSAGE_TYPES, Role
-from smoother.streams import DvlSamples, ImuSamples, MagSamples, ThrusterInputs
+from smoother.streams import AttitudeSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
 
 ProgressCallback = Callable[[int, int], None]
 #: Messages between two progress callbacks.
@@ -220,6 +223,15 @@ def _plan_topic(
             f"pass --msg-dir DIR with DIR/{package}/msg/{msgtype.split('/')[-1]}.msg",
         )
         return None
+    if uses_field_paths(spec):
+        paths = [*configured_paths(spec)]
+        valid = spec.options.get("valid_field")
+        problem = field_path_problem(
+            bags.typestore, msgtype, paths + ([valid] if isinstance(valid, str) else [])
+        )
+        if problem is not None:
+            fail(Check.MISSING_FIELD, f"topic {topic} of [topics.{role}]: {problem}")
+            return None
     # The count is the metadata's (a damaged metadata.yaml may say 0): emptiness is
     # decided by what is read.
     messages = sum(c.msgcount for c in connections)
@@ -256,9 +268,12 @@ def _read(bags: BagSet, plans: list[_TopicPlan], progress: ProgressCallback | No
     """Feed every message of the planned connections to its decoder, in log-time order."""
     if not plans:
         return
-    feeds = {p.topic: p.decoder.feed for p in plans}
-    connections = [c for p in plans for c in p.connections]
-    total = sum(p.messages for p in plans)
+    by_topic: dict[str, list[Callable[[int, bytes], None]]] = {}
+    for plan in plans:
+        by_topic.setdefault(plan.topic, []).append(plan.decoder.feed)
+    feeds = {topic: _fan_out(decoders) for topic, decoders in by_topic.items()}
+    connections = list({id(c): c for p in plans for c in p.connections}.values())
+    total = sum(p.messages for p in {p.topic: p for p in plans}.values())
     topic = ""
     done = 0
     try:
@@ -281,6 +296,19 @@ def _read(bags: BagSet, plans: list[_TopicPlan], progress: ProgressCallback | No
         progress(done, total)
 
 
+def _fan_out(feeds: list[Callable[[int, bytes], None]]) -> Callable[[int, bytes], None]:
+    """One feed for a topic that several roles read (a command message with thrusters and
+    fins, an IMU message with its orientation)."""
+    if len(feeds) == 1:
+        return feeds[0]
+
+    def feed(log_ns: int, raw: bytes) -> None:
+        for each in feeds:
+            each(log_ns, raw)
+
+    return feed
+
+
 def _process_role(
     role: Role,
     spec: TopicSpec,
@@ -294,8 +322,11 @@ def _process_role(
     """The validated stream of one role, its statistics and its median latency."""
     parts: list[tuple[Stream, Timing]] = []
     finished = [plan.decoder.finish() for plan in plans]
+    quiet = bool(spec.options.get(IMPLICIT))
     for plan, decoded in zip(plans, finished, strict=True):
         if len(decoded) == 0:
+            if quiet:
+                return None
             findings.add(
                 Check.EMPTY_TOPIC,
                 Decision.FAIL if role is Role.IMU else Decision.KEEP,
@@ -339,6 +370,8 @@ def _process_role(
         stream = drop_outside_span(stream, findings, imu_span_ns, role=role.value, topic=label)
     stream = _validated(role, spec, stream, findings=findings, conversion=conversion, topic=label)
     if len(stream) == 0:
+        if quiet:
+            return None
         findings.add(
             Check.EMPTY_TOPIC,
             Decision.FAIL if role is Role.IMU else Decision.KEEP,
@@ -373,6 +406,8 @@ def _validated(
 ) -> Stream:
     if isinstance(stream, DvlSamples):
         return check_dvl(stream, findings, conversion.limits, topic=topic)
+    if isinstance(stream, AttitudeSamples):
+        return check_attitude(stream, findings, topic=topic)
     stream = drop_non_finite(stream, findings, role=role.value, topic=topic)
     # The stream checks (wrong unit, convention) first: they name the fix, where the
     # per-sample limits would drop every sample of a stream in the wrong unit.

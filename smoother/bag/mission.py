@@ -10,22 +10,25 @@ of one line; the other findings are in :attr:`Mission.report`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
 from smoother.bag.adapters import Conversion
+from smoother.bag.adapters.orientation import implicit_ahrs_spec
 from smoother.bag.findings import Decision, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ProgressCallback, ingest
 from smoother.bag.reader import open_bags
-from smoother.config.model import Config
+from smoother.config.model import Config, TopicSpec
 from smoother.errors import BagError, ConfigError
 from smoother.roles import Role
 from smoother.streams import (
+    AttitudeSamples,
     DepthSamples,
     DvlSamples,
+    FinAngles,
     ImuSamples,
     MagSamples,
     SensorData,
@@ -65,8 +68,9 @@ def read_mission(
             "add its output to the configuration"
         )
     conversion = Conversion.from_config(config)
+    topics = with_implicit_ahrs(config.topics)
     with open_bags(bag_paths, msg_dir=msg_dir) as bags:
-        result = ingest(bags, config.topics, conversion, progress=progress)
+        result = ingest(bags, topics, conversion, progress=progress)
         label = bags.label
     report = result.report.with_findings(
         check_gyro_against_field(result.streams, config.topics, conversion)
@@ -92,8 +96,21 @@ def read_mission(
         thrusters=_typed(streams.get(Role.THRUSTERS.value), ThrusterInputs),
         source=label,
         notes=notes,
+        ahrs=_typed(streams.get(Role.AHRS.value), AttitudeSamples),
+        fins=_typed(streams.get(Role.FINS.value), FinAngles),
     )
     return Mission(data=data, report=report, paths=bag_paths)
+
+
+def with_implicit_ahrs(topics: Mapping[str, TopicSpec]) -> dict[str, TopicSpec]:
+    """``topics`` with the IMU topic's own orientation as the AHRS when no ``[topics.ahrs]``
+    is given (read only where the messages carry one: REP-145's
+    ``orientation_covariance[0] != -1``)."""
+    out = dict(topics)
+    imu = topics.get(Role.IMU.value)
+    if imu is not None and Role.AHRS.value not in topics:
+        out[Role.AHRS.value] = implicit_ahrs_spec(imu)
+    return out
 
 
 T = TypeVar("T")

@@ -24,6 +24,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from smoother.bag.adapters.dvl_msgs import DvlMsgsAdapter
 from smoother.bag.adapters.float_stamped import FloatStampedAdapter
 from smoother.bag.adapters.rcout import DEFAULT_PWM_NEUTRAL_US
 from smoother.bag.adapters.waterlinked import WaterLinkedA50Adapter
@@ -36,7 +37,12 @@ _DVL_DRIVER_TYPES = (
     "waterlinked_a50_ros_driver/msg/DVL",
     "uuv_sensor_ros_plugins_msgs/msg/DVL",
     "marine_acoustic_msgs/msg/Dvl",
+    "dvl_msgs/msg/DVL",
 )
+#: Water Linked's drivers report in the DVL's own frame: x forward, y right, z down.
+_WATER_LINKED_TYPES = (*WaterLinkedA50Adapter.msgtypes, *DvlMsgsAdapter.msgtypes)
+#: The roles a suggestion reports missing when no topic fits (AHRS and fins are rare).
+_CORE_ROLES = (Role.IMU, Role.MAGNETOMETER, Role.DVL, Role.DEPTH, Role.THRUSTERS)
 _TWIST_TYPES = ("geometry_msgs/msg/TwistWithCovarianceStamped", "geometry_msgs/msg/TwistStamped")
 _HEADERLESS = ("std_msgs/msg/Float64", "std_msgs/msg/Float64MultiArray")
 #: RCOut guesses: eight outputs (a BlueROV2 Heavy), 1100-1900 us for inputs in [-1, 1].
@@ -144,10 +150,11 @@ def suggest_topics(
     dvl = detector.pick(Role.DVL, detector.of_types(_DVL_DRIVER_TYPES)) or detector.pick(
         Role.DVL, detector.of_types(_TWIST_TYPES, "dvl")
     )
-    if dvl is not None and dvl.msgtype in WaterLinkedA50Adapter.msgtypes:
+    if dvl is not None and dvl.msgtype in _WATER_LINKED_TYPES:
         detector.add(Role.DVL, dvl, convention=Convention.NED_FRD)
         detector.note(
-            Role.DVL, "the A50 reports in its own frame: x forward, y right, z down (ned-frd)"
+            Role.DVL,
+            "Water Linked DVLs report in their own frame: x forward, y right, z down (ned-frd)",
         )
     elif dvl is not None:
         detector.add(Role.DVL, dvl)
@@ -166,7 +173,7 @@ def suggest_topics(
         if depth is not None:
             detector.add(Role.DEPTH, depth, unit="m")
     detector.thrusters(thruster_count)
-    missing = tuple(r.value for r in Role if r.value not in detector.specs)
+    missing = tuple(r.value for r in _CORE_ROLES if r.value not in detector.specs)
     return Suggestion(
         source=source,
         topics=detector.specs,

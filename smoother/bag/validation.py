@@ -39,10 +39,35 @@ from smoother.config.limits import Limits, thruster_limit
 from smoother.config.topics import IMU_UNITS
 from smoother.config.units import UNITS, Quantity
 from smoother.roles import Role
-from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples, ThrusterInputs
+from smoother.streams import (
+    AttitudeSamples,
+    DepthSamples,
+    DvlSamples,
+    FinAngles,
+    ImuSamples,
+    MagSamples,
+    ThrusterInputs,
+)
 
-Stream = ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs
-S = TypeVar("S", bound=ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs)
+Stream = (
+    ImuSamples
+    | MagSamples
+    | DvlSamples
+    | DepthSamples
+    | ThrusterInputs
+    | AttitudeSamples
+    | FinAngles
+)
+S = TypeVar(
+    "S",
+    bound=ImuSamples
+    | MagSamples
+    | DvlSamples
+    | DepthSamples
+    | ThrusterInputs
+    | AttitudeSamples
+    | FinAngles,
+)
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 

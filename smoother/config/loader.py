@@ -13,12 +13,15 @@ from typing import Any
 
 import numpy as np
 
+from smoother.config.ahrs import ahrs_to_toml, parse_ahrs, parse_heading_source
+from smoother.config.fins import fins_to_toml, parse_fins
 from smoother.config.limits import limits_to_toml, parse_limits
 from smoother.config.model import (
     Config,
     DepthSpec,
     DvlSpec,
     GeodeticOrigin,
+    HeadingSource,
     ImuSpec,
     MagSpec,
     Mounting,
@@ -91,10 +94,20 @@ def _origin(t: Table) -> GeodeticOrigin:
         raise t.error("latitude_deg", f"must be in [-90, 90] degrees, got {latitude}")
     if not -180.0 <= longitude <= 180.0:
         raise t.error("longitude_deg", f"must be in [-180, 180] degrees, got {longitude}")
+    declination = None
+    if t.has("magnetic_declination_deg"):
+        declination = t.number("magnetic_declination_deg", unit="deg")
+        if not -180.0 <= declination <= 180.0:
+            raise t.error(
+                "magnetic_declination_deg", f"must be in [-180, 180] degrees, got {declination}"
+            )
+    else:
+        t.raw("magnetic_declination_deg", None)
     origin = GeodeticOrigin(
         latitude_deg=latitude,
         longitude_deg=longitude,
         height_m=t.number("surface_height", unit="m", default=0.0),
+        magnetic_declination_deg=declination,
     )
     t.finish()
     return origin
@@ -120,6 +133,7 @@ def _vehicle(t: Table) -> Vehicle:
     names = [th.name for th in thrusters]
     if len(set(names)) != len(names):
         raise t.error("thrusters", f"thruster names must be unique, got {names}")
+    water_density = t.number("water_density", unit="kg/m^3", positive=True)
     vehicle = Vehicle(
         name=name,
         mass=mass,
@@ -127,12 +141,13 @@ def _vehicle(t: Table) -> Vehicle:
         r_b_cg=t.vector("r_b_cg", 3, unit="m", default=np.zeros(3)),
         r_b_cb=t.vector("r_b_cb", 3, unit="m", default=np.zeros(3)),
         displaced_volume=t.number("displaced_volume", unit="m^3", positive=True),
-        water_density=t.number("water_density", unit="kg/m^3", positive=True),
+        water_density=water_density,
         gravity=t.number("gravity", unit="m/s^2", positive=True, default=9.81),
         added_mass=added_mass,
         linear_damping=linear,
         quadratic_damping=quadratic,
         thrusters=thrusters,
+        fins=parse_fins(t, water_density),
     )
     _check_spd(t, "added_mass", vehicle.added_mass + np.diag([mass] * 3 + [1.0] * 3), "M_RB + M_A")
     t.finish()
@@ -209,12 +224,15 @@ def _sensors(t: Table) -> Sensors:
     dvl_t = t.optional_table("dvl")
     depth_t = t.optional_table("depth")
     thr_t = t.optional_table("thrusters")
+    ahrs_t = t.optional_table("ahrs")
     sensors = Sensors(
         imu=imu,
         mag=None if mag_t is None else _mag(mag_t),
         dvl=None if dvl_t is None else _dvl(dvl_t),
         depth=None if depth_t is None else _depth(depth_t),
         thrusters=None if thr_t is None else _thruster_inputs(thr_t),
+        ahrs=None if ahrs_t is None else parse_ahrs(ahrs_t, _mounting(ahrs_t)),
+        heading_source=parse_heading_source(t),
     )
     t.finish()
     return sensors
@@ -331,6 +349,8 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             for th in v.thrusters
         ],
     }
+    if v.fins:
+        vehicle["fins"] = fins_to_toml(v.fins)
     s = config.sensors
     imu = s.imu
     sensors: dict[str, Any] = {
@@ -378,6 +398,10 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
         }
     if s.thrusters is not None:
         sensors["thrusters"] = {"rate_hz": s.thrusters.rate_hz}
+    if s.ahrs is not None:
+        sensors["ahrs"] = ahrs_to_toml(s.ahrs, _mounting_dict(s.ahrs.mounting))
+    if s.heading_source is not HeadingSource.AUTO:
+        sensors["heading_source"] = s.heading_source.value
     document: dict[str, Any] = {"vehicle": vehicle, "sensors": sensors}
     if config.topics:
         document["topics"] = topics_to_toml(config.topics)
@@ -387,6 +411,8 @@ def config_to_toml_dict(config: Config) -> dict[str, Any]:
             "longitude_deg": config.origin.longitude_deg,
             "surface_height": config.origin.height_m,
         }
+        if config.origin.magnetic_declination_deg is not None:
+            document["origin"]["magnetic_declination_deg"] = config.origin.magnetic_declination_deg
     document.update(tuning_to_toml(config.tuning))
     document.update(limits_to_toml(config.limits))
     return document

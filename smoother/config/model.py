@@ -49,6 +49,31 @@ class Thruster:
 
 
 @dataclass(frozen=True)
+class Fin:
+    """One control surface (fin, rudder, stern plane): where it is, how it turns, its lift.
+
+    ``position_b`` (m): its centre of pressure in the body frame. ``axis_b``: unit
+    vector of its stock, perpendicular to the body x axis; a positive angle turns the
+    fin about it (right hand), so its lift for a positive angle and forward flow points
+    along ``axis_b x e_x``. ``lift_coefficient`` (N s^2/m^2 per rad) and
+    ``drag_coefficient`` (N s^2/m^2 per rad^2): ``L = c_L (u_f |u_f| delta - |u_f| w_n)``,
+    ``D = c_D u_f |u_f| delta^2`` (:mod:`smoother.fins`; from an area ``A`` and a lift
+    slope ``C_L_alpha``: ``c_L = rho A C_L_alpha / 2``). ``angle_min``, ``angle_max``
+    (rad): the deflection range (inputs are clipped to it); ``input_unit``: ``"deg"`` or
+    ``"rad"``, the unit of the recorded fin inputs.
+    """
+
+    name: str
+    position_b: FloatArray
+    axis_b: FloatArray
+    lift_coefficient: float
+    drag_coefficient: float
+    angle_min: float
+    angle_max: float
+    input_unit: str = "deg"
+
+
+@dataclass(frozen=True)
 class Vehicle:
     """Rigid-body, hydrostatic and hydrodynamic parameters (paper section IV).
 
@@ -56,7 +81,7 @@ class Vehicle:
     ``M_A`` (``-diag(X_u_dot, ...)`` when diagonal, eq. 10), SI. Damping
     entries are the positive magnitudes ``-X_u, ...`` (N s/m, N m s) and
     ``-X_u|u|, ...`` (N s^2/m^2, N m s^2) of eqs. 16-17, in order
-    ``u v w p q r``.
+    ``u v w p q r``. ``fins``: control surfaces (none for a thruster-steered ROV).
     """
 
     name: str
@@ -71,6 +96,7 @@ class Vehicle:
     linear_damping: FloatArray
     quadratic_damping: FloatArray
     thrusters: tuple[Thruster, ...]
+    fins: tuple[Fin, ...] = ()
 
     @property
     def weight(self) -> float:
@@ -169,6 +195,43 @@ class DepthSpec:
         return self.noise_sigma / (self.water_density * gravity)
 
 
+class AhrsFactor(Enum):
+    """What of an AHRS's attitude the estimators use."""
+
+    HEADING = "heading"  # the heading alone (roll and pitch come from the IMU)
+    ATTITUDE = "attitude"  # roll, pitch and heading
+
+
+@dataclass(frozen=True)
+class AhrsSpec:
+    """An attitude and heading reference (an IMU's own attitude filter, a DVL's, a compass).
+
+    ``rate_hz``: nominal rate (Hz). ``mounting``: its sensor frame in the body
+    (``R_b_s``; the lever arm does not matter). ``roll_pitch_sigma``,
+    ``heading_sigma`` (rad): per-report sigmas used where the message gives no
+    covariance. ``factor``: :class:`AhrsFactor`. ``heading_bias``: estimate a constant
+    offset of its heading (an AHRS whose north is off, e.g. a wrong declination or a
+    yawed mounting), with the prior sigma ``heading_bias_sigma`` (rad).
+    """
+
+    rate_hz: float
+    mounting: Mounting
+    roll_pitch_sigma: float
+    heading_sigma: float
+    factor: AhrsFactor = AhrsFactor.HEADING
+    heading_bias: bool = False
+    heading_bias_sigma: float = float(np.deg2rad(10.0))
+
+
+class HeadingSource(Enum):
+    """Which absolute heading the estimators use (``[sensors] heading_source``)."""
+
+    AUTO = "auto"  # the magnetometer when there is one, else the AHRS, else none
+    MAGNETOMETER = "magnetometer"
+    AHRS = "ahrs"
+    NONE = "none"
+
+
 @dataclass(frozen=True)
 class ThrusterInputSpec:
     """Thruster input stream: nominal rate (Hz)."""
@@ -178,13 +241,18 @@ class ThrusterInputSpec:
 
 @dataclass(frozen=True)
 class Sensors:
-    """The sensor suite; the magnetometer, DVL and depth sensor may be absent."""
+    """The sensor suite; the magnetometer, DVL, depth sensor and AHRS may be absent.
+
+    ``heading_source``: which absolute heading to use (:class:`HeadingSource`).
+    """
 
     imu: ImuSpec
     mag: MagSpec | None
     dvl: DvlSpec | None
     depth: DepthSpec | None
     thrusters: ThrusterInputSpec | None
+    ahrs: AhrsSpec | None = None
+    heading_source: HeadingSource = HeadingSource.AUTO
 
 
 class Convention(Enum):
@@ -221,11 +289,14 @@ class GeodeticOrigin:
     ``latitude_deg`` in [-90, 90], ``longitude_deg`` in [-180, 180],
     ``height_m`` ellipsoidal height of the sea surface (m, up; the geoid is
     tens of metres from the ellipsoid, so this is rarely 0).
+    ``magnetic_declination_deg``: magnetic north east of true north there (deg), for a
+    heading source that references magnetic north; ``None`` when not given.
     """
 
     latitude_deg: float
     longitude_deg: float
     height_m: float = 0.0
+    magnetic_declination_deg: float | None = None
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The ``[topics]`` section: which bag topic feeds each sensor role, and how to read it.
 
-Each role (``imu``, ``magnetometer``, ``dvl``, ``depth``, ``thrusters``) is a
-table; only ``imu`` is required. Keys (docs/ingestion.md has the full schema):
+Each role (``imu``, ``magnetometer``, ``dvl``, ``depth``, ``thrusters``, ``ahrs``,
+``fins``) is a table; only ``imu`` is required. Keys (docs/ingestion.md has the full schema):
 
 - ``topic``: the topic name (``thrusters`` may give ``topics = [...]`` instead:
   one ``FloatStamped`` topic per thruster, in the vehicle's thruster order).
@@ -19,8 +19,17 @@ table; only ``imu`` is required. Keys (docs/ingestion.md has the full schema):
   stamp + offset), seconds.
 - ``stamp``: ``"header"`` (default for stamped messages) or ``"log"`` (the bag's
   receive time; the only choice for header-less messages).
-- depth only: ``field``: the float64 field holding the depth in a message that
-  is neither FluidPressure nor Float64 (e.g. ``field = "depth"``).
+- values by field path (:data:`smoother.roles.FIELD_PATH_ROLES`): ``field = "..."``
+  (depth, a heading, a single thruster or fin) or ``fields = [...]`` (one per
+  thruster or fin; the DVL's three velocity components, with an optional boolean
+  ``valid_field``) names numeric fields of any message type the bag defines, e.g.
+  ``"depth"``, ``"pose.pose.position.z"``, ``"fin[0]"``; ``scale`` multiplies them
+  (thrusters: ``input_scale``).
+- ``north`` (imu, ahrs): ``"true"`` (default) or ``"magnetic"`` (then ``[origin]
+  magnetic_declination_deg`` turns it into true north): the north of an orientation
+  or heading; ahrs heading values also take ``unit`` (``rad`` default, ``deg``) and
+  ``direction`` (``clockwise-from-north``, the default compass heading, or
+  ``counterclockwise-from-east``, an ENU yaw).
 - thrusters only: ``channels`` (indices into the message's array, one per
   thruster), ``input_scale`` (multiplies the values, e.g. 100 for [-1, 1] inputs
   and a vehicle in percent), and for ``mavros_msgs/RCOut`` ``pwm_neutral_us``
@@ -42,18 +51,35 @@ from smoother.config.model import Convention, TopicSpec
 from smoother.config.tables import Table
 from smoother.config.units import Quantity, accepted_units, unit_factor
 from smoother.errors import ConfigError
-from smoother.roles import MESSAGE_TYPES, Role, Stamp
+from smoother.roles import FIELD_PATH_ROLES, MESSAGE_TYPES, Role, Stamp
 
 _COMMON_KEYS = ("topic", "type", "convention", "time_offset_s", "stamp")
 _ROLE_KEYS: dict[Role, tuple[str, ...]] = {
-    Role.IMU: ("gyro_unit", "accel_unit"),
+    Role.IMU: ("gyro_unit", "accel_unit", "north"),
     Role.MAGNETOMETER: ("unit",),
-    Role.DVL: (),
-    Role.DEPTH: ("unit", "field"),
-    Role.THRUSTERS: ("topics", "channels", "input_scale", "pwm_neutral_us", "pwm_per_unit_input"),
+    Role.DVL: ("fields", "valid_field", "scale"),
+    Role.DEPTH: ("unit", "field", "scale"),
+    Role.THRUSTERS: (
+        "topics",
+        "channels",
+        "input_scale",
+        "pwm_neutral_us",
+        "pwm_per_unit_input",
+        "field",
+        "fields",
+    ),
+    Role.AHRS: ("north", "unit", "direction", "field", "scale"),
+    Role.FINS: ("channels", "field", "fields", "scale"),
 }
 _TYPE_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/(msg/)?[A-Za-z][A-Za-z0-9_]*$")
-_FIELD_RE = re.compile(r"^[a-z][a-z0-9_]*(\.[a-z][a-z0-9_]*)*$")
+_SEGMENT = r"[A-Za-z_][A-Za-z0-9_]*(\[\d+\])?"
+_FIELD_RE = re.compile(rf"^{_SEGMENT}(\.{_SEGMENT})*$")
+#: Which north an orientation or heading topic references (``north`` key).
+NORTHS = ("true", "magnetic")
+#: How a heading scalar counts (``direction`` key): a compass heading, or an ENU yaw.
+HEADING_DIRECTIONS = ("clockwise-from-north", "counterclockwise-from-east")
+#: Units of a heading scalar.
+HEADING_UNITS = ("rad", "deg")
 
 
 def normalise_msgtype(msgtype: str) -> str:
@@ -108,12 +134,12 @@ def _parse_role(role: Role, data: Any, root: Table) -> TopicSpec:
         for key, quantity in IMU_UNIT_KEYS.items():
             if t.has(key):
                 options[key] = _imu_unit(t, key, quantity)
-    if role is Role.DEPTH and t.has("field"):
-        field_name = t.string("field")
-        if not _FIELD_RE.match(field_name):
-            raise t.error("field", f"must be a field name like depth or data, got {field_name!r}")
-        options["field"] = field_name
-    if role is Role.THRUSTERS:
+    _field_options(role, t, options)
+    if t.has("north"):
+        options["north"] = t.choice("north", NORTHS)
+    if role is Role.AHRS:
+        _heading_options(t, msgtype, options)
+    if role in (Role.THRUSTERS, Role.FINS):
         _thruster_options(t, msgtype, options)
     t.finish()
     return TopicSpec(
@@ -156,15 +182,77 @@ def _msgtype(role: Role, t: Table) -> str | None:
         raise t.error("type", f"must look like package/msg/Name, got {value!r}")
     msgtype = normalise_msgtype(value)
     known = MESSAGE_TYPES[role]
-    if msgtype not in known and not (role is Role.DEPTH and t.has("field")):
+    by_path = role in FIELD_PATH_ROLES and (t.has("field") or t.has("fields"))
+    if msgtype not in known and not by_path:
         listing = ", ".join(known)
-        hint = ' (or give field = "NAME" for a message with a float64 depth field)'
+        hint = ' (or give field = "NAME" to read a numeric field of any message)'
         raise t.error(
             "type",
             f"{msgtype} cannot feed {role.value}: use one of {listing}"
-            + (hint if role is Role.DEPTH else ""),
+            + (hint if role in FIELD_PATH_ROLES else ""),
         )
     return msgtype
+
+
+def _field_options(role: Role, t: Table, options: dict[str, object]) -> None:
+    """``field``, ``fields``, ``valid_field`` and ``scale``: values read by field path."""
+    shape = FIELD_PATH_ROLES.get(role)
+    if t.has("field") and t.has("fields"):
+        raise t.error("fields", 'give either field = "..." or fields = [...], not both')
+    if t.has("field"):
+        if shape == "three":
+            raise t.error("field", 'the DVL needs three paths: give fields = ["x", "y", "z"]')
+        options["field"] = _field_path(t, "field", t.raw("field"))
+    if t.has("fields"):
+        value = t.raw("fields")
+        if shape == "one":
+            raise t.error("fields", f'[topics.{role.value}] reads one value: give field = "..."')
+        if not isinstance(value, list) or not value:
+            raise t.error("fields", f"must be a non-empty list of field paths, got {value!r}")
+        paths = [_field_path(t, "fields", v) for v in value]
+        if shape == "three" and len(paths) != 3:
+            raise t.error("fields", f"the DVL needs three paths (x, y, z), got {len(paths)}")
+        if len(set(paths)) != len(paths):
+            raise t.error("fields", f"lists a field twice: {paths!r}")
+        options["fields"] = paths
+    if t.has("valid_field"):
+        if "fields" not in options:
+            raise t.error("valid_field", "only applies with fields = [...]")
+        options["valid_field"] = _field_path(t, "valid_field", t.raw("valid_field"))
+    if t.has("scale"):
+        if "field" not in options and "fields" not in options:
+            raise t.error("scale", 'only applies to values read by field = "..." or fields')
+        scale = t.number("scale", unit="SI units per message unit")
+        if scale == 0.0:
+            raise t.error("scale", "must not be zero")
+        options["scale"] = scale
+    if ("field" in options or "fields" in options) and t.has("channels"):
+        raise t.error("channels", "only applies to an array message, not with field paths")
+
+
+def _field_path(t: Table, key: str, value: object) -> str:
+    if not isinstance(value, str) or not _FIELD_RE.match(value):
+        raise t.error(
+            key,
+            f'must be a field name or path like "depth", "pose.pose.position.z" or "fin[0]", '
+            f"got {value!r}",
+        )
+    return value
+
+
+def _heading_options(t: Table, msgtype: str | None, options: dict[str, object]) -> None:
+    """``unit`` and ``direction`` of a heading scalar (a Float64/Float32 or a field path)."""
+    scalar = "field" in options or msgtype in HEADING_SCALAR_TYPES
+    for key, choices in (("unit", HEADING_UNITS), ("direction", HEADING_DIRECTIONS)):
+        if not t.has(key):
+            continue
+        if msgtype is not None and not scalar:
+            raise t.error(key, f"only applies to a heading value, not to {msgtype}")
+        options[key] = t.choice(key, choices)
+
+
+#: Message types whose value is a heading (``[topics.ahrs]``).
+HEADING_SCALAR_TYPES = ("std_msgs/msg/Float64", "std_msgs/msg/Float32")
 
 
 def _unit(role: Role, t: Table) -> str | None:

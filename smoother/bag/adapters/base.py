@@ -9,6 +9,7 @@ invalid).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -42,8 +43,11 @@ class Conversion:
     thruster stream; ``nominal_rate_hz`` per role sets the gap threshold;
     ``R_b_imu`` rotates IMU vectors into the body for the upright check,
     ``R_b_mag`` magnetometer vectors for the gyro's unit check; ``limits`` are the
-    plausibility limits of the values. ``configured`` says whether the values are the
-    user's or defaults.
+    plausibility limits of the values. ``fin_angle_factors``: per configured fin, the
+    factor from its input unit to rad (empty: no fins configured);
+    ``magnetic_declination``: magnetic north east of true north (rad; ``None``: not
+    configured), for headings that reference magnetic north. ``configured`` says whether
+    the values are the user's or defaults.
     """
 
     water_density: float = 1000.0
@@ -56,6 +60,8 @@ class Conversion:
     R_b_imu: FloatArray = field(default_factory=lambda: np.eye(3))
     R_b_mag: FloatArray = field(default_factory=lambda: np.eye(3))
     limits: Limits = field(default_factory=Limits)
+    fin_angle_factors: tuple[float, ...] = ()
+    magnetic_declination: float | None = None
     configured: bool = False
 
     @classmethod
@@ -72,7 +78,12 @@ class Conversion:
             rates[Role.DEPTH.value] = sensors.depth.rate_hz
         if sensors.thrusters is not None:
             rates[Role.THRUSTERS.value] = sensors.thrusters.rate_hz
+            rates[Role.FINS.value] = sensors.thrusters.rate_hz
+        if sensors.ahrs is not None:
+            rates[Role.AHRS.value] = sensors.ahrs.rate_hz
         depth = sensors.depth
+        origin = config.origin
+        declination = None if origin is None else origin.magnetic_declination_deg
         return cls(
             water_density=depth.water_density if depth else config.vehicle.water_density,
             atmospheric_pressure=depth.atmospheric_pressure if depth else STANDARD_ATMOSPHERE_PA,
@@ -88,6 +99,10 @@ class Conversion:
             R_b_imu=sensors.imu.mounting.R_b_s,
             R_b_mag=sensors.mag.mounting.R_b_s if sensors.mag else sensors.imu.mounting.R_b_s,
             limits=config.limits,
+            fin_angle_factors=tuple(
+                unit_factor(Quantity.ANGLE, f.input_unit) or 1.0 for f in config.vehicle.fins
+            ),
+            magnetic_declination=None if declination is None else math.radians(declination),
             configured=True,
         )
 

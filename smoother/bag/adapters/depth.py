@@ -7,14 +7,22 @@
   wrong: the mission fails with the unit that would make sense (one widely used
   simulator publishes kPa in this Pa field).
 - std_msgs/Float64 (``data``, header-less: log time) and any message with a
-  float64 depth field (``field = "depth"``): depth in ``unit`` (default m).
+  numeric depth field (``field = "depth"``, ``field = "pose.pose.position.z"``): depth
+  in ``unit`` (default m) times ``scale`` (e.g. -1 for an ENU position's z, up).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from smoother.bag.adapters.base import Adapter, Conversion, FloatArray, Int64Array, unit_factor_of
+from smoother.bag.adapters.base import (
+    Adapter,
+    Conversion,
+    FloatArray,
+    Int64Array,
+    option_number,
+    unit_factor_of,
+)
 from smoother.bag.findings import Check, Decision
 from smoother.config.units import UNITS, Quantity
 from smoother.roles import Role
@@ -122,7 +130,7 @@ class DepthValueAdapter(Adapter):
     def convert(self, t_ns: Int64Array, values: FloatArray) -> DepthSamples:
         """Depth in metres; fails when the values cannot be depths."""
         factor = unit_factor_of(self.spec, Quantity.LENGTH, "m")
-        depth = values[:, 0] * factor
+        depth = values[:, 0] * factor * option_number(self.spec, "scale", 1.0)
         median = implausible_median_depth(depth)
         if median is not None:
             fail_depth(

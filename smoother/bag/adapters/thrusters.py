@@ -50,7 +50,7 @@ def input_scale(spec: TopicSpec) -> float:
 
 
 class ArrayThrusterAdapter(Adapter):
-    """Base of the adapters whose messages carry one array of thruster values."""
+    """Base of the adapters whose messages carry one array of thruster (or fin) values."""
 
     role = Role.THRUSTERS
 
@@ -59,8 +59,12 @@ class ArrayThrusterAdapter(Adapter):
         self.channels = configured_channels(spec)
         # Column 0 holds the array length; then the first values of the array.
         self.extra_width = 1 + max(
-            MAX_ARRAY_VALUES, conversion.thruster_count or 0, max(self.channels or [-1]) + 1
+            MAX_ARRAY_VALUES, self.expected_count() or 0, max(self.channels or [-1]) + 1
         )
+
+    def expected_count(self) -> int | None:
+        """How many values the vehicle needs (None: unknown): one per thruster."""
+        return self.conversion.thruster_count
 
     def array_of(self, msg: Any) -> Sequence[float]:
         """The message's array of values."""
@@ -78,14 +82,15 @@ class ArrayThrusterAdapter(Adapter):
         lengths = values[:, 0].astype(np.int64)
         array = values[:, 1:]
         topic, role = self.spec.topic, self.role.value
-        count = self.conversion.thruster_count
+        count = self.expected_count()
+        noun = "fin" if self.role is Role.FINS else "thruster"
         if self.channels is not None:
             if count is not None and len(self.channels) != count:
                 self.findings.add(
                     Check.THRUSTER_COUNT,
                     Decision.FAIL,
-                    f"[topics.thrusters] channels lists {len(self.channels)} thrusters but the "
-                    f"vehicle has {count}: give one channel index per thruster",
+                    f"[topics.{role}] channels lists {len(self.channels)} {noun}s but the "
+                    f"vehicle has {count}: give one channel index per {noun}",
                     role=role,
                     topic=topic,
                 )
@@ -96,7 +101,7 @@ class ArrayThrusterAdapter(Adapter):
             n = count if count is not None else _most_common(lengths)
             usable = lengths == n
             columns = list(range(n))
-            expected = f"{n} values, one per thruster"
+            expected = f"{n} values, one per {noun}"
         bad = int((~usable).sum())
         if bad and bad == len(usable):
             seen = ", ".join(str(k) for k in sorted(set(lengths.tolist())))
@@ -104,8 +109,8 @@ class ArrayThrusterAdapter(Adapter):
                 Check.THRUSTER_COUNT,
                 Decision.FAIL,
                 f"topic {topic}: messages carry {seen} values but the mission needs {expected}: "
-                "set channels = [...] in [topics.thrusters] (one index per thruster) or fix the "
-                "vehicle's thrusters",
+                f"set channels = [...] in [topics.{role}] (one index per {noun}) or fix the "
+                f"vehicle's {noun}s",
                 role=role,
                 topic=topic,
                 count=bad,
