@@ -44,7 +44,10 @@ the interval) and optionally the scales key. Jacobians (retraction
     D_e_d[k_d, k_t] = -[d u_pred / d k_d, d u_pred / d k_t]
 
 (the bracketed coupling terms only with :class:`CoriolisCoupling`; ``s_b``,
-``s_c`` are the forcing scales ``nu_i[b]``, ``nu_i[c]``). Units: m/s per rad
+``s_c`` are the forcing scales ``nu_i[b]``, ``nu_i[c]``). Control surfaces
+(:class:`factors.fin_forcing.FinForcing`, optional) add their force profiles with
+scales that are functions of ``nu_i``; ``g`` then also gets
+``sum_p (d u_pred / d s_p) d s_p / d nu_i``. Units: m/s per rad
 for the rotations, dimensionless for the velocities and the current, m/s per
 unit scale. The derivatives of ``u_pred`` are the integrator's forward
 sensitivities, exact for the computed prediction.
@@ -63,6 +66,7 @@ import numpy as np
 from factors._linalg import FloatArray, as_vector, positive, skew
 from factors.axis_integration import MAX_STEP_S, ThrustSegments, integrate_axis_speed
 from factors.axis_parameters import Axis, AxisParameters
+from factors.fin_forcing import FinForcing
 from factors.keys import KeyframeKeys
 from factors.noise import RobustSpec, diagonal_noise
 
@@ -120,6 +124,7 @@ def hydrodynamic_speed_factor(
     coriolis: CoriolisCoupling | None = None,
     robust: RobustSpec | None = None,
     max_step_s: float = MAX_STEP_S,
+    fins: FinForcing | None = None,
 ) -> gtsam.CustomFactor:
     """Through-water speed prediction along ``axis`` from keyframe i to j.
 
@@ -127,11 +132,19 @@ def hydrodynamic_speed_factor(
     keys_i.current`` and, if given, ``scales_key`` (``Vector2 [drag_scale,
     thrust_scale]``; otherwise the fixed ``drag_scale``, ``thrust_scale`` are
     used). ``params``: mass and drag of ``axis``; ``sigma`` (m/s) is the
-    prediction error over this interval; ``max_step_s``: longest RK4 step (s).
+    prediction error over this interval; ``max_step_s``: longest RK4 step (s);
+    ``fins``: the control surfaces' force profiles along ``axis`` (none: no fins).
     """
     noise = diagonal_noise(np.array([positive(sigma, "speed prediction sigma")]), robust)
     step = positive(max_step_s, "max_step_s")
     forcing = _forcing_profiles(axis, segments, coriolis)
+    base_columns = forcing.shape[1]
+    if fins is not None:
+        if fins.profiles.shape[0] != forcing.shape[0]:
+            raise ValueError(
+                f"FinForcing has {fins.profiles.shape[0]} rows for {forcing.shape[0]} segments"
+            )
+        forcing = np.hstack([forcing, fins.profiles])
     durations = segments.durations_s
     a, b, c = int(axis), (int(axis) + 1) % 3, (int(axis) + 2) % 3
     e_a = np.eye(3)[a]
@@ -151,7 +164,10 @@ def hydrodynamic_speed_factor(
         nu_i = R_i.T @ (values.atPoint3(velocity_i) - c_n)
         nu_j = R_j.T @ (values.atPoint3(velocity_j) - c_n)
         k_d, k_t = values.atVector(scales_key) if scales_key is not None else fixed_scales
-        forcing_scales = np.array([k_t, nu_i[b], nu_i[c]][: forcing.shape[1]])
+        forcing_scales = np.array([k_t, nu_i[b], nu_i[c]][:base_columns])
+        if fins is not None:
+            fin_scales, D_fin_scales_dnu = fins.scales(nu_i)
+            forcing_scales = np.concatenate([forcing_scales, fin_scales])
         result = integrate_axis_speed(
             params,
             nu_i[a],
@@ -163,9 +179,11 @@ def hydrodynamic_speed_factor(
         )
         if H is not None:
             D_pred_dnu_i = result.d_speed_d_initial * e_a
-            if forcing.shape[1] == 3:
+            if base_columns == 3:
                 D_pred_dnu_i[b] += result.d_speed_d_forcing_scales[1]
                 D_pred_dnu_i[c] += result.d_speed_d_forcing_scales[2]
+            if fins is not None:
+                D_pred_dnu_i += result.d_speed_d_forcing_scales[base_columns:] @ D_fin_scales_dnu
             D_pred_dv_i = D_pred_dnu_i @ R_i.T
             H[0] = np.hstack([-D_pred_dnu_i @ skew(nu_i), np.zeros(3)]).reshape(1, 6)
             H[1] = -D_pred_dv_i.reshape(1, 3)

@@ -22,6 +22,8 @@ Mission-wide (optional) variables:
   DVL reports ``(1 + s)`` times the true velocity.
 - ``R(0)``: DVL boresight ``Rot3`` ``B`` (nominal identity): the DVL's real frame
   ``d'`` is the configured one ``d`` rotated by ``B``, ``R_b_d' = R_b_d B``.
+- ``H(0)``: heading bias of an AHRS as a 1-vector (rad, nominal 0): the source's
+  heading is the true one plus it (:mod:`factors.attitude`).
 - ``M(axis)``: hydrodynamic model scales of one axis (``M(0)`` surge, ``M(1)``
   sway, ``M(2)`` heave) as a 2-vector ``[drag_scale, thrust_scale]``
   (dimensionless, nominal 1).
@@ -42,13 +44,15 @@ from dataclasses import dataclass
 from enum import Enum
 
 import gtsam
-from gtsam.symbol_shorthand import B, C, M, R, S, V, X
+from gtsam.symbol_shorthand import B, C, H, M, R, S, V, X
 
 __all__ = [
+    "AHRS_HEADING_BIAS_KEY",
     "DVL_BORESIGHT_KEY",
     "DVL_SCALE_KEY",
     "B",
     "C",
+    "H",
     "KeyframeKeys",
     "M",
     "R",
@@ -83,6 +87,7 @@ _VARIABLES: dict[str, tuple[VariableKind, int, bool]] = {
     "s": (VariableKind.VECTOR, 1, False),
     "m": (VariableKind.VECTOR, 2, False),
     "r": (VariableKind.ROTATION, 3, False),
+    "h": (VariableKind.VECTOR, 1, False),
 }
 
 
@@ -103,8 +108,8 @@ def variable_kind(key: int) -> VariableKind:
 
 
 def variable_dimension(key: int) -> int:
-    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3 for
-    X V B C S M R)."""
+    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3, 1 for
+    X V B C S M R H)."""
     return _variable(key)[1]
 
 
@@ -133,6 +138,9 @@ DVL_SCALE_KEY: int = S(0)
 
 #: Key of the mission-wide DVL boresight rotation (``Rot3``).
 DVL_BORESIGHT_KEY: int = R(0)
+
+#: Key of the mission-wide AHRS heading bias (``Vector1``, rad).
+AHRS_HEADING_BIAS_KEY: int = H(0)
 
 
 def model_scales_key(axis: int) -> int:
