@@ -49,13 +49,14 @@ def yaw_of(R: FloatArray) -> float:
 
 def _yaw_gradient(M: FloatArray) -> FloatArray:
     """``d yaw(M Exp(eps)) / d eps`` at ``eps = 0`` (module docstring)."""
-    h = M[0, 0] ** 2 + M[1, 0] ** 2
-    return (
+    h = float(M[0, 0] ** 2 + M[1, 0] ** 2)
+    gradient: FloatArray = (
         np.array(
             [0.0, M[1, 0] * M[0, 2] - M[0, 0] * M[1, 2], M[0, 0] * M[1, 1] - M[1, 0] * M[0, 1]]
         )
         / h
     )
+    return gradient
 
 
 def _rz(angle: float) -> FloatArray:

@@ -64,7 +64,10 @@ class FinBank:
 
     def clipped(self, angles: FloatArray) -> FloatArray:
         """Deflections (rad) clipped to each fin's range, (n,) or (N, n)."""
-        return np.clip(np.asarray(angles, dtype=float), self.angle_min, self.angle_max)
+        clipped: FloatArray = np.clip(
+            np.asarray(angles, dtype=float), self.angle_min, self.angle_max
+        )
+        return clipped
 
     def _flow(self, nu_r: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``u_f`` and ``w_n`` per fin, (N, n), for (N, 6) relative velocities."""
