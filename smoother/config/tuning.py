@@ -187,6 +187,8 @@ SMOOTHER_TUNING = TuningTable(
         _smoother("heading_sigma_floor", "rad", 0.002),
         _smoother("depth_sigma_floor", "m", 0.005),
         _smoother("mag_window_s", "s", 0.2),
+        _smoother("ahrs_sigma_floor", "rad", 0.002),
+        _smoother("ahrs_window_s", "s", 0.2),
         _smoother("model_interval_s", "s", 1.0),
         _smoother("model_step_s", "s", 0.2),
         _smoother("surge_process_noise", "m/s/sqrt(s)", 0.01),

@@ -38,6 +38,7 @@ from smoother.ekf.tuning import (
 from smoother.ekf.unaided import with_unaided_growth
 from smoother.errors import ConfigError, EstimationError
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.heading_source import AHRS, MAGNETOMETER
 from smoother.navigable import check_minimum_data
 from smoother.progress import Progress
 from smoother.streams import SensorData
@@ -109,6 +110,7 @@ def initial_state(
             t0_ns=runner.t0_ns,
             use_dvl=settings.dvl_fused,
             use_mag=settings.use_mag,
+            use_ahrs=runner.heading_source == AHRS,
         )
     tau_b = None
     if data.thrusters is not None and settings.kind is FilterKind.HYDRODYNAMIC:
@@ -145,7 +147,8 @@ def run_ekf(
         "filter": settings.kind.value,
         "mode": "extended" if settings.extended else "paper",
         "dvl_fused": settings.dvl_fused,
-        "magnetometer_fused": settings.use_mag,
+        "magnetometer_fused": runner.heading_source == MAGNETOMETER,
+        "heading_source": runner.heading_source,
         "covariance_form": settings.covariance_form.value,
         "gate_probability": settings.gate_probability,
         "epochs": forward.epochs,

@@ -7,7 +7,8 @@ At the start time ``t0`` (the first IMU sample the filter uses):
   ``z_b = R_bn e_3 = -f_b / |f_b|``, ``roll = atan2(z_y, z_z)``, ``pitch = -asin(z_x)``;
 - yaw from the mean calibrated magnetometer field levelled with that roll and
   pitch, measured against the horizontal direction of the configured field
-  ``m_n`` (so the field's declination is accounted for); 0 without a magnetometer;
+  ``m_n`` (so the field's declination is accounted for); without a magnetometer the
+  heading of the first AHRS report (``use_ahrs``), else 0;
 - ``omega_b`` from the mean gyro, ``a_b = 0``;
 - ``v_b`` from the first valid DVL report within the window (eq. 35 inverted:
   ``v_b = R_b_dvl y - omega_b x t_b_dvl``) when the DVL is fused, else zero;
@@ -27,6 +28,8 @@ from smoother.ekf.layout import StateLayout
 from smoother.ekf.measurements import MagnetometerModel
 from smoother.ekf.tuning import EkfTuning, initial_covariance
 from smoother.errors import EstimationError
+from smoother.heading_source import ahrs_spec_of
+from smoother.quaternions import to_rotation_matrices
 from smoother.rotations import R_to_quat_wxyz, rpy_to_R
 from smoother.streams import SensorData
 
@@ -54,6 +57,7 @@ def align(
     t0_ns: int,
     use_dvl: bool,
     use_mag: bool,
+    use_ahrs: bool = False,
 ) -> FilterState:
     """Initial state and covariance at ``t0_ns`` (see the module docstring)."""
     window_ns = round(tuning.alignment_window_s * 1e9)
@@ -88,6 +92,13 @@ def align(
             levelled = rpy_to_R(roll, pitch, 0.0) @ m_b  # = Rz(yaw)^T m_n
             field_n = np.asarray(mag_spec.field_n, dtype=float)
             yaw = float(np.arctan2(field_n[1], field_n[0]) - np.arctan2(levelled[1], levelled[0]))
+            use_ahrs = False
+    if use_ahrs and data.ahrs is not None:
+        reports = np.flatnonzero(data.ahrs.t_ns >= t0_ns)
+        if reports.size:
+            R_ns = to_rotation_matrices(data.ahrs.q_ns_wxyz[reports[:1]])[0]
+            R_from_ahrs = R_ns @ ahrs_spec_of(config).mounting.R_b_s.T
+            yaw = float(np.arctan2(R_from_ahrs[1, 0], R_from_ahrs[0, 0]))
     R_nb = rpy_to_R(roll, pitch, yaw)
     q = R_to_quat_wxyz(R_nb)
 

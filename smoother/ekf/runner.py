@@ -15,7 +15,10 @@ epoch ``t_k+1``:
 A DVL report is fused only when it is valid (``DvlSamples.valid``), the DVL is
 switched on and the report lies outside the configured outages; otherwise it
 is logged (``INVALID``, or ``MONITORED``: innovation and NIS against the
-prediction, not fused). The same holds for the magnetometer when switched off.
+prediction, not fused). The same holds for the magnetometer when switched off
+or when another heading source is chosen. The extended mode also fuses an AHRS
+when it is the heading source (:mod:`smoother.ekf.ahrs`, angles wrapped to the
+smallest innovation).
 
 Outputs are the filtered state at the epochs chosen by
 :func:`smoother.estimate.decimation_mask` on the epoch stamps. For the RTS
@@ -35,6 +38,7 @@ from scipy.stats import chi2
 
 from smoother.config.model import Config
 from smoother.ekf import kernels
+from smoother.ekf.ahrs import AhrsModel
 from smoother.ekf.core import (
     NOT_POSITIVE_DEFINITE,
     MeasurementBlock,
@@ -56,17 +60,19 @@ from smoother.ekf.settings import EkfSettings
 from smoother.ekf.tuning import MeasurementNoise
 from smoother.errors import EstimationError
 from smoother.estimate import InnovationLog, InnovationStatus, decimation_mask
+from smoother.heading_source import AHRS, MAGNETOMETER, NONE, HeadingChoice, choose_heading
 from smoother.streams import EventKind, SensorData
 
 FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
 
-_THRUSTERS, _IMU, _MAG, _DEPTH, _DVL = (
+_THRUSTERS, _IMU, _MAG, _DEPTH, _DVL, _AHRS = (
     int(EventKind.THRUSTERS),
     int(EventKind.IMU),
     int(EventKind.MAG),
     int(EventKind.DEPTH),
     int(EventKind.DVL),
+    int(EventKind.AHRS),
 )
 
 
@@ -258,6 +264,7 @@ class _Channel:
     gate: float | None
     valid: list[bool] | None
     fused: list[bool] | None
+    wraps: bool = False
 
     @classmethod
     def of(
@@ -276,7 +283,8 @@ class _Channel:
         gate = (
             None if gate_probability is None else float(chi2.ppf(gate_probability, model.nis_dof))
         )
-        return cls(model.sensor, model, t_ns, y, R, R.ndim == 3, gate, valid, fused)
+        wraps = isinstance(model, AhrsModel)
+        return cls(model.sensor, model, t_ns, y, R, R.ndim == 3, gate, valid, fused, wraps)
 
 
 class _Stack:
@@ -370,9 +378,10 @@ class EkfRunner:
                 ),
             )
         }
+        heading = choose_heading(data, config, use_mag=settings.use_mag)
         if data.mag is not None and sensors.mag is not None and noise.magnetometer is not None:
             mag = MagnetometerModel(lay, sensors.mag)
-            fused = None if settings.use_mag else [False] * len(data.mag)
+            fused = None if heading.mag is not None else [False] * len(data.mag)
             self._channels[_MAG] = (
                 _Channel.of(
                     mag,
@@ -409,6 +418,15 @@ class EkfRunner:
                     p,
                 ),
             )
+        self.heading_source = _filter_heading(heading, extended=settings.extended)
+        if (
+            self.heading_source == AHRS
+            and heading.ahrs is not None
+            and heading.ahrs_spec is not None
+        ):
+            ahrs = AhrsModel(lay, heading.ahrs_spec, heading_only=heading.ahrs.heading_only)
+            y_ahrs, R_ahrs = ahrs.prepare(heading.ahrs)
+            self._channels[_AHRS] = (_Channel.of(ahrs, heading.ahrs.t_ns, y_ahrs, R_ahrs, p),)
         kinds = {EventKind(k) for k in self._channels}
         if tau_b is not None:
             kinds.add(EventKind.THRUSTERS)
@@ -521,6 +539,8 @@ class EkfRunner:
                     if channel.valid is not None and not channel.valid[row]:
                         continue  # the log row stays INVALID
                     h, H = channel.model.predict(x)
+                    if channel.wraps:
+                        h = AhrsModel.near(channel.y[row], h)
                     gate = channel.gate
                     if gate is not None and t - last_fused.get(channel.sensor, t) > recovery_ns:
                         gate = None  # locked out for too long: fuse this one ungated
@@ -562,6 +582,15 @@ class EkfRunner:
         for stack in stacks.values():
             stack.flush()
         return FilterState(t_prev, x, P, tau_b, tuple(last_fused.items()))
+
+
+def _filter_heading(heading: HeadingChoice, *, extended: bool) -> str:
+    """The heading the filter fuses: the magnetometer when chosen (the EKFs have no heading
+    bias state, so an AHRS beside it is left out), an AHRS in extended mode, else none (the
+    paper mode has the paper's sensors only)."""
+    if heading.mag is not None:
+        return MAGNETOMETER
+    return AHRS if extended and heading.ahrs is not None else NONE
 
 
 _FUSED = int(InnovationStatus.FUSED)

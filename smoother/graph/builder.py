@@ -24,8 +24,9 @@ mean acceleration against the thrust and drag) is nearly the same.
 Per keyframe ``k``: the DVL report fused there (robust kernel, per-report sigma
 from its covariance, at least the floor, optional scale variable), the
 magnetometer field averaged near ``t_k`` (its 3-D direction, built-in
-``AttitudeFactorPose3``, or the tilt-compensated yaw, :class:`MagFactor`) and
-the interpolated depth (:mod:`smoother.graph.measurements`).
+``AttitudeFactorPose3``, or the tilt-compensated yaw, :class:`MagFactor`), the
+AHRS's heading or attitude (:mod:`smoother.graph.ahrs`) and the interpolated depth
+(:mod:`smoother.graph.measurements`).
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_fact
 from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
 from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys, model_scales_key
 from smoother.config.model import Config
+from smoother.graph.ahrs import AhrsTerms
 from smoother.graph.axis_model import axis_parameters
 from smoother.graph.initial import InitialState, calibrated_field
 from smoother.graph.keyframes import KeyframeSchedule
@@ -66,6 +68,7 @@ from smoother.graph.measurements import (
 )
 from smoother.graph.options import MagFactor, SmootherOptions
 from smoother.graph.plan import SensorPlan
+from smoother.heading_source import ahrs_spec_of
 from smoother.streams import SensorData
 from smoother.vehicle import HydrodynamicModel
 
@@ -84,6 +87,7 @@ class FactorKind(Enum):
     DVL = "dvl"
     MAG = "mag"
     DEPTH = "depth"
+    AHRS = "ahrs"
     SURGE = "surge"
     SWAY = "sway"
     CURRENT = "current"
@@ -153,6 +157,15 @@ class GraphBuilder:
         self.dvl_boresight_key = DVL_BORESIGHT_KEY if plan.calibrate_dvl_boresight else None
         self._prepare_dvl()
         self._prepare_heading(t_k)
+        self.ahrs = AhrsTerms(
+            plan.ahrs,
+            ahrs_spec_of(config) if plan.ahrs is not None else None,
+            t_k,
+            R_b_imu=self.R_b_imu,
+            gyro=self.gyro,
+            window_s=options.ahrs_window_s,
+            sigma_floor=options.ahrs_sigma_floor,
+        )
         self._prepare_depth(t_k)
         self._prepare_model()
 
@@ -265,6 +278,7 @@ class GraphBuilder:
             keys.append(self.dvl_scale_key)
         if self.dvl_boresight_key is not None:
             keys.append(self.dvl_boresight_key)
+        keys.extend(self.ahrs.global_keys())
         return keys
 
     # -- factors ----------------------------------------------------------------------------
@@ -275,7 +289,7 @@ class GraphBuilder:
         keys = KeyframeKeys.at(0)
         yaw_sigma = (
             options.initial_yaw_sigma
-            if initial.heading_from_mag
+            if initial.heading_from_mag or initial.heading_from_ahrs
             else options.initial_roll_pitch_sigma
         )
         pose = gtsam.Pose3(gtsam.Rot3(initial.R_nb), initial.p_n)
@@ -323,6 +337,9 @@ class GraphBuilder:
             noise = gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
             factors.append(gtsam.PriorFactorRot3(self.dvl_boresight_key, gtsam.Rot3(), noise))
             values.insert(self.dvl_boresight_key, gtsam.Rot3())
+        bias_priors, bias_values = self.ahrs.prior()
+        factors.extend(bias_priors)
+        values.insert(bias_values)
         return [TaggedFactor(FactorKind.PRIOR, 0, f) for f in factors], values
 
     def keyframe_factors(self, k: int) -> list[TaggedFactor]:
@@ -346,6 +363,7 @@ class GraphBuilder:
             out.append(TaggedFactor(FactorKind.DVL, k, factor))
         if math.isfinite(self.mag_sigma[k]):
             out.append(TaggedFactor(FactorKind.MAG, k, self._mag_factor(k, keys.pose)))
+        out.extend(TaggedFactor(FactorKind.AHRS, k, f) for f in self.ahrs.factors(k, keys.pose))
         depth_spec = self.config.sensors.depth
         if math.isfinite(self.depth_at_keyframe[k]) and depth_spec is not None:
             depth = depth_factor(

@@ -14,8 +14,9 @@ Attitude (coarse alignment over the first ``alignment_window_s``):
 
       m_h = Ry(pitch) Rx(roll) m_b,   yaw = declination - atan2(m_h_y, m_h_x)
 
-  Without a magnetometer yaw is set to 0: the trajectory is then in a frame
-  whose north is the vehicle's initial heading (documented fallback).
+  Without a magnetometer yaw is the AHRS's heading (:meth:`InitialState.with_yaw`),
+  and without either it is set to 0: the trajectory is then in a frame whose north
+  is the vehicle's initial heading (documented fallback).
 
 Velocity: from the first usable DVL report within the alignment window
 (``v_b = R_b_dvl v_dvl - omega_b x t_b_dvl``, ``v_n = R_nb v_b``), else zero.
@@ -46,7 +47,7 @@ keyframe 0 except the globals; documented in docs/smoother.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,7 +55,7 @@ from numpy.typing import NDArray
 from factors.heading import field_declination
 from smoother.config.model import Config
 from smoother.graph.options import SmootherOptions
-from smoother.rotations import rpy_to_R
+from smoother.rotations import R_to_rpy, rpy_to_R
 from smoother.streams import DepthSamples, DvlSamples, ImuSamples, MagSamples
 
 FloatArray = NDArray[np.float64]
@@ -67,7 +68,8 @@ class InitialState:
     """The first keyframe's state and where each part came from.
 
     ``R_nb`` body to NED; ``p_n`` m; ``v_n`` m/s; ``heading_from_mag``: yaw came
-    from the magnetometer (else it is 0 by definition); ``velocity_from_dvl``;
+    from the magnetometer, ``heading_from_ahrs``: from an AHRS (else it is 0 by
+    definition); ``velocity_from_dvl``;
     ``velocity_sigma`` (m/s) of the velocity prior.
     """
 
@@ -77,6 +79,19 @@ class InitialState:
     heading_from_mag: bool
     velocity_from_dvl: bool
     velocity_sigma: float
+    heading_from_ahrs: bool = False
+
+    def with_yaw(self, yaw: float) -> InitialState:
+        """This state turned to the heading ``yaw`` (rad) of an AHRS (roll, pitch kept; the
+        velocity turned with it)."""
+        roll, pitch, old = R_to_rpy(self.R_nb)
+        turn = rpy_to_R(0.0, 0.0, yaw - old)
+        return replace(
+            self,
+            R_nb=rpy_to_R(roll, pitch, yaw),
+            v_n=turn @ self.v_n,
+            heading_from_ahrs=True,
+        )
 
 
 def calibrated_field(m_mag: FloatArray, config: Config) -> FloatArray:

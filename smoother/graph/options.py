@@ -57,6 +57,8 @@ class SmootherOptions:
       magnetometer factor),
       ``depth_sigma_floor`` (m); ``mag_window_s`` (s): magnetometer samples
       within half this window of a keyframe are averaged into its heading;
+      ``ahrs_sigma_floor`` (rad, per axis of the AHRS factor), ``ahrs_window_s`` (s):
+      the same for AHRS reports (:mod:`smoother.graph.ahrs`);
       ``model_interval_s`` (s): the shortest span of one model factor;
       ``model_step_s`` (s): the model integrates thrust averaged over sub-steps
       of at most this length, one RK4 step each;
@@ -112,6 +114,8 @@ class SmootherOptions:
     heading_sigma_floor: float = 0.002
     depth_sigma_floor: float = 0.005
     mag_window_s: float = 0.2
+    ahrs_sigma_floor: float = 0.002
+    ahrs_window_s: float = 0.2
     model_interval_s: float = 1.0
     model_step_s: float = 0.2
     surge_process_noise: float = 0.01

@@ -12,9 +12,13 @@ Decisions (each one recorded as a note in the summary):
   input columns must match the configured thrusters.
 - No DVL and no thruster model: nothing measures the velocity, the horizontal
   position is unobservable: EstimationError.
-- Magnetometer: without it (or with ``use_mag`` off) yaw is anchored only by
-  the initial prior at 0: the trajectory is in a frame whose north is the
-  initial heading (documented fallback).
+- Heading source (``[sensors] heading_source``, :func:`choose_heading`): ``auto``
+  takes the magnetometer, else the AHRS (an IMU's own orientation, or
+  ``[topics.ahrs]``), else none; an AHRS whose heading bias is estimated
+  (``[sensors.ahrs] heading_bias``) is fused beside the magnetometer too, the one
+  heading its bias can be seen against. Without either (or with ``use_mag`` off
+  and no AHRS) yaw is anchored only by the initial prior at 0: the trajectory is in
+  a frame whose north is the initial heading (documented fallback).
 - Depth: without it the vertical position rests on the IMU (and DVL).
 - Water current: with DVL reports it is estimated (random walk,
   ``current_random_walk``, zero-mean prior ``current_prior_sigma``). With
@@ -42,8 +46,16 @@ from smoother.config.model import Config
 from smoother.errors import EstimationError
 from smoother.graph.keyframes import usable_dvl_rows
 from smoother.graph.options import SmootherOptions
+from smoother.heading_source import choose_heading
 from smoother.navigable import check_minimum_data
-from smoother.streams import DepthSamples, DvlSamples, MagSamples, SensorData, ThrusterInputs
+from smoother.streams import (
+    AttitudeSamples,
+    DepthSamples,
+    DvlSamples,
+    MagSamples,
+    SensorData,
+    ThrusterInputs,
+)
 
 Int64Array = NDArray[np.int64]
 
@@ -58,7 +70,9 @@ class SensorPlan:
 
     ``dvl_rows``: usable DVL rows (empty when the DVL is not used);
     ``calibrate_model``, ``calibrate_dvl_scale``, ``calibrate_dvl_boresight``: estimate
-    those globals;
+    those globals; ``ahrs``: the AHRS reports fused (``None``: not used);
+    ``heading_source``: what gives the absolute heading (``magnetometer``, ``ahrs``,
+    ``magnetometer+ahrs`` or ``none``);
     ``notes``: one line per decision that changed what is estimated.
     """
 
@@ -75,6 +89,8 @@ class SensorPlan:
     current_prior_sigma: float
     current_random_walk: float
     notes: tuple[str, ...]
+    ahrs: AttitudeSamples | None = None
+    heading_source: str = "none"
 
     @property
     def uses_dvl(self) -> bool:
@@ -125,14 +141,9 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
             "record the DVL or the thruster inputs, or drop --no-dvl/--no-hydro"
         )
 
-    mag: MagSamples | None = None
-    if options.use_mag and data.mag is not None and len(data.mag) > 0 and sensors.mag is not None:
-        mag = data.mag
-    else:
-        notes.append(
-            "no heading source (magnetometer off or absent): yaw is relative to the initial "
-            "heading, which defines north of the output frame"
-        )
+    heading = choose_heading(data, config, use_mag=options.use_mag)
+    mag, ahrs = heading.mag, heading.ahrs
+    notes.extend(heading.notes)
 
     depth: DepthSamples | None = None
     usable_depth = data.depth is not None and len(data.depth) > 0 and sensors.depth is not None
@@ -171,6 +182,8 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
             options.current_random_walk if dvl is not None else _HELD_CURRENT_WALK
         ),
         notes=tuple(notes),
+        ahrs=ahrs,
+        heading_source=heading.source,
     )
 
 

@@ -98,6 +98,9 @@ def prepare(data: SensorData, config: Config, options: SmootherOptions) -> Prepa
         options=options,
     )
     builder = GraphBuilder(data, config, options, plan, schedule)
+    ahrs_yaw = builder.ahrs.first_yaw()
+    if not initial.heading_from_mag and ahrs_yaw is not None:
+        initial = initial.with_yaw(ahrs_yaw)
     return Preparation(plan=plan, schedule=schedule, initial=initial, builder=builder)
 
 
@@ -239,7 +242,11 @@ def _residuals(
     options: SmootherOptions,
 ) -> dict[str, InnovationLog]:
     out = {}
-    for sensor, kind in (("dvl", FactorKind.DVL), ("mag", FactorKind.MAG)):
+    for sensor, kind in (
+        ("dvl", FactorKind.DVL),
+        ("mag", FactorKind.MAG),
+        ("ahrs", FactorKind.AHRS),
+    ):
         if kind in forward.index:
             out[sensor] = residual_log(
                 sensor,
@@ -288,6 +295,13 @@ def _calibration(
             "prior_sigma_deg": math.degrees(builder.options.dvl_boresight_prior_sigma),
             "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
         }
+    for key in builder.ahrs.global_keys():
+        cov = None if marginals is None else marginals.globals[key]
+        out["ahrs_heading_bias"] = {
+            "value_deg": math.degrees(float(values.atVector(key)[0])),
+            "sigma_deg": math.degrees(_sigma(cov, 0)),
+            "meaning": "the AHRS heading minus the true heading",
+        }
     last = KeyframeKeys.at(len(builder.schedule) - 1)
     bias = values.atConstantBias(last.bias)
     out["imu_bias_final"] = {
@@ -329,11 +343,13 @@ def _summary(
         "sensors": {
             "dvl": plan.uses_dvl,
             "magnetometer": plan.mag is not None,
+            "ahrs": plan.ahrs is not None,
             "depth": plan.depth is not None,
             "hydrodynamic_model": plan.thrusters is not None,
             "model_calibration": plan.calibrate_model,
             "dvl_scale": plan.calibrate_dvl_scale,
         },
+        "heading_source": plan.heading_source,
         "notes": list(plan.notes),
         "stage_seconds": stage_seconds,
         "update_ms": {
