@@ -23,7 +23,8 @@ import numpy as np
 
 from smoother.config.model import Config
 from smoother.ekf.core import ProcessModel
-from smoother.ekf.hydrodynamic import HydrodynamicProcess, thrust_from_inputs
+from smoother.ekf.fins import FinnedHydrodynamicProcess, held_inputs
+from smoother.ekf.hydrodynamic import HydrodynamicProcess
 from smoother.ekf.initial import FilterState, align
 from smoother.ekf.kinematic import KinematicModel
 from smoother.ekf.rts import smooth
@@ -66,10 +67,9 @@ def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> Ekf
                 "[topics.thrusters] or use ekf-kinematic"
             )
         model = HydrodynamicModel(config.vehicle)
-        process = HydrodynamicProcess(
-            model, hydrodynamic_noise(imu, tuning), extended=settings.extended
-        )
-        tau_b = thrust_from_inputs(model, data.thrusters.u)
+        process_type = FinnedHydrodynamicProcess if config.vehicle.fins else HydrodynamicProcess
+        process = process_type(model, hydrodynamic_noise(imu, tuning), extended=settings.extended)
+        tau_b = held_inputs(model, data.thrusters, data.fins)
         # start at the first IMU sample with an input to hold
         first_input = int(data.thrusters.t_ns[0])
         later = data.imu.t_ns[data.imu.t_ns >= first_input]
@@ -114,8 +114,9 @@ def initial_state(
         )
     tau_b = None
     if data.thrusters is not None and settings.kind is FilterKind.HYDRODYNAMIC:
-        k = int(np.searchsorted(data.thrusters.t_ns, state.t_ns, side="right")) - 1
-        tau_b = thrust_from_inputs(HydrodynamicModel(config.vehicle), data.thrusters.u[max(k, 0)])
+        k = max(int(np.searchsorted(data.thrusters.t_ns, state.t_ns, side="right")) - 1, 0)
+        model = HydrodynamicModel(config.vehicle)
+        tau_b = held_inputs(model, data.thrusters, data.fins)[k]
     return FilterState(t_ns=state.t_ns, x=state.x.copy(), P=state.P.copy(), tau_b=tau_b)
 
 

@@ -16,7 +16,8 @@ Per model span (consecutive keyframes covering at least ``model_interval_s``,
 see :func:`model_spans`): the through-water speed prediction along surge (and
 sway) from the thruster inputs held over the span
 (:func:`factors.hydrodynamic_speed.hydrodynamic_speed_factor`), sigma ``q sqrt(dt)``, with
-the Coriolis coupling of the measured body rates; none before the first
+the Coriolis coupling of the measured body rates and the forces of the fins
+(:mod:`smoother.graph.fin_model`) of a fin-steered vehicle; none before the first
 thruster input. Spans longer than one keyframe interval cost fewer Python
 callbacks where the DVL makes keyframes dense; the model's information (the
 mean acceleration against the thrust and drag) is nearly the same.
@@ -57,6 +58,7 @@ from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys, model_s
 from smoother.config.model import Config
 from smoother.graph.ahrs import AhrsTerms
 from smoother.graph.axis_model import axis_parameters
+from smoother.graph.fin_model import FinTerms
 from smoother.graph.initial import InitialState, calibrated_field
 from smoother.graph.keyframes import KeyframeSchedule
 from smoother.graph.measurements import (
@@ -237,6 +239,7 @@ class GraphBuilder:
         if thrusters is None:
             return
         model = HydrodynamicModel(self.config.vehicle)
+        self.fin_terms = FinTerms(self.config.vehicle, self.plan.fins)
         tau = model.thrusters.tau(model.thrusters.static_forces(thrusters.u))
         self.axes = (Axis.SURGE, Axis.SWAY) if self.options.hydro_sway else (Axis.SURGE,)
         self.thrust = HeldSignal(thrusters.t_ns, tau[:, [int(axis) for axis in self.axes]])
@@ -469,6 +472,7 @@ class GraphBuilder:
                 thrust_scale=self.axis_models[axis].scales[1],
                 coriolis=coupling,
                 max_step_s=self.options.model_step_s,
+                fins=self.fin_terms.forcing(int(axis), edges, omega_b),
             )
             kind = FactorKind.SURGE if axis is Axis.SURGE else FactorKind.SWAY
             out.append(TaggedFactor(kind, j, factor))

@@ -9,7 +9,8 @@ Decisions (each one recorded as a note in the summary):
   report is usable (valid, finite, outside the outages); otherwise the mission
   is navigated without it.
 - Thruster inputs (hydrodynamic model): used when enabled and present; the
-  input columns must match the configured thrusters.
+  input columns must match the configured thrusters, and a vehicle's fins their
+  deflections (``[topics.fins]``; without them the model runs without the fins).
 - No DVL and no thruster model: nothing measures the velocity, the horizontal
   position is unobservable: EstimationError.
 - Heading source (``[sensors] heading_source``, :func:`choose_heading`): ``auto``
@@ -52,6 +53,7 @@ from smoother.streams import (
     AttitudeSamples,
     DepthSamples,
     DvlSamples,
+    FinAngles,
     MagSamples,
     SensorData,
     ThrusterInputs,
@@ -72,7 +74,7 @@ class SensorPlan:
     ``calibrate_model``, ``calibrate_dvl_scale``, ``calibrate_dvl_boresight``: estimate
     those globals; ``ahrs``: the AHRS reports fused (``None``: not used);
     ``heading_source``: what gives the absolute heading (``magnetometer``, ``ahrs``,
-    ``magnetometer+ahrs`` or ``none``);
+    ``magnetometer+ahrs`` or ``none``); ``fins``: the fin deflections the model uses;
     ``notes``: one line per decision that changed what is estimated.
     """
 
@@ -91,6 +93,7 @@ class SensorPlan:
     notes: tuple[str, ...]
     ahrs: AttitudeSamples | None = None
     heading_source: str = "none"
+    fins: FinAngles | None = None
 
     @property
     def uses_dvl(self) -> bool:
@@ -133,6 +136,7 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
                     "[[vehicle.thrusters]] or the thruster topic"
                 )
             thrusters = data.thrusters
+    fins = _fins(data, config, notes) if thrusters is not None else None
 
     if dvl is None and thrusters is None:
         raise EstimationError(
@@ -184,7 +188,28 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
         notes=tuple(notes),
         ahrs=ahrs,
         heading_source=heading.source,
+        fins=fins,
     )
+
+
+def _fins(data: SensorData, config: Config, notes: list[str]) -> FinAngles | None:
+    """The fin deflections for the model, or None (with a note when fins are configured)."""
+    count = len(config.vehicle.fins)
+    if count == 0:
+        return None
+    if data.fins is None or len(data.fins) == 0:
+        notes.append(
+            f"the vehicle has {count} fins but the recording no fin inputs: the model runs "
+            "without the fins' forces"
+        )
+        return None
+    columns = int(data.fins.angle.shape[1])
+    if columns != count:
+        raise EstimationError(
+            f"{data.source}: the fin inputs have {columns} columns but the vehicle "
+            f"{config.vehicle.name!r} has {count} fins: fix [[vehicle.fins]] or [topics.fins]"
+        )
+    return data.fins
 
 
 def _scales_text(scales: tuple[float, float]) -> str:

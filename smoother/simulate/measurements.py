@@ -24,7 +24,10 @@ from smoother import quaternions, sensors
 from smoother.config.model import Config, DepthSpec, DvlSpec, MagSpec, Mounting
 from smoother.errors import ScenarioError
 from smoother.rotations import R_to_quat_wxyz
+from smoother.simulate.ahrs import AhrsSynthesizer
+from smoother.simulate.dvl_dr import DeadReckoner, DeadReckoning
 from smoother.simulate.options import DvlMessage
+from smoother.simulate.recording_options import STANDARD_RECORDING, AhrsErrors, Recording
 from smoother.simulate.scenarios import Seabed
 from smoother.simulate.sensor_errors import (
     DvlPingProcess,
@@ -49,6 +52,23 @@ DVL_ALTITUDE_RANGE = (0.05, 50.0)
 #: DVL beam azimuths in the DVL frame (rad): an X of four beams.
 DVL_BEAM_AZIMUTHS = np.deg2rad([45.0, 135.0, 225.0, 315.0])
 _BEAM_RANGE_SIGMA = 0.01  # m
+#: The DVL's own attitude (its dead reckoning's): a gyro-held heading that wanders by a
+#: degree over minutes and starts 2 deg off, true north.
+DVL_AHRS_ERRORS = AhrsErrors(
+    roll_pitch_sigma_deg=0.1,
+    heading_sigma_deg=0.1,
+    heading_wander_deg=1.0,
+    heading_wander_s=300.0,
+    heading_bias_deg=2.0,
+    north="true",
+)
+
+
+def field_declination_rad(field_n: FloatArray) -> float:
+    """Azimuth (rad, east of north) of the horizontal part of the NED field ``field_n``."""
+    return float(np.arctan2(field_n[1], field_n[0]))
+
+
 _INVALID_VELOCITY_SIGMA = 0.05  # m/s, what an unlocked DVL still reports
 
 
@@ -57,7 +77,9 @@ class ImuChunk:
     """IMU samples: specific force, rate, the true biases (IMU frame), log times.
 
     ``q_nimu_wxyz``: the true orientation of the IMU frame in NED (for a
-    recording whose IMU message carries one).
+    recording whose IMU message carries one); ``q_ahrs_wxyz``: the simulated AHRS's
+    report of it in its own reference frame (:mod:`smoother.simulate.ahrs`), when the
+    recording carries the AHRS.
     """
 
     t_ns: Int64Array
@@ -67,6 +89,7 @@ class ImuChunk:
     gyro_bias: FloatArray
     accel_bias: FloatArray
     q_nimu_wxyz: FloatArray
+    q_ahrs_wxyz: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -85,7 +108,8 @@ class DvlChunk:
     ``v_dvl`` m/s in the DVL frame; ``valid`` the driver's flag; ``altitude``
     m (NaN when invalid); ``beam_ranges`` (N, 4) m (NaN for a beam without
     bottom); ``beam_velocities`` (N, 4) m/s along each beam; ``fom`` figure of
-    merit (m/s); ``since_last_ms`` time since the previous report.
+    merit (m/s); ``since_last_ms`` time since the previous report; ``dead_reckoning``:
+    the DVL's own dead reckoning at the reports (dvl_msgs recordings).
     """
 
     t_ns: Int64Array
@@ -97,6 +121,7 @@ class DvlChunk:
     beam_velocities: FloatArray
     fom: FloatArray
     since_last_ms: FloatArray
+    dead_reckoning: DeadReckoning | None = None
 
 
 @dataclass(frozen=True)
@@ -176,6 +201,8 @@ class SensorSynthesizer:
         hard_iron: FloatArray,
         soft_iron: FloatArray,
         R_dvl_rotation: FloatArray | None = None,
+        recording: Recording = STANDARD_RECORDING,
+        seed: int = 0,
     ) -> None:
         s = config.sensors
         mag_spec, dvl_spec, depth_spec = required_sensors(config)
@@ -226,6 +253,27 @@ class SensorSynthesizer:
             axis=1,
         )
         self.counts = {status.name.lower(): 0 for status in DvlStatus}
+        self.recording = recording
+        perfect = not levels.imu_noise
+        self.ahrs: AhrsSynthesizer | None = None
+        if recording.has_ahrs:
+            self.ahrs = AhrsSynthesizer(
+                recording.ahrs,
+                seed=seed,
+                rate_hz=s.imu.rate_hz,
+                declination=field_declination_rad(mag_spec.field_n),
+                perfect=perfect,
+            )
+        self.dead_reckoner: DeadReckoner | None = None
+        if dvl_message is DvlMessage.DVL_MSGS:
+            self.dead_reckoner = DeadReckoner()
+            self._dvl_attitude = AhrsSynthesizer(
+                DVL_AHRS_ERRORS,
+                seed=seed + 7919,
+                rate_hz=dvl_spec.rate_hz,
+                declination=0.0,
+                perfect=perfect,
+            )
 
     @property
     def dvl_truth_mounting(self) -> Mounting:
@@ -262,6 +310,9 @@ class SensorSynthesizer:
         omega_true = sensors.gyroscope(at.omega_b, imu.mounting)
         gyro_bias, accel_bias, gyro_noise, accel_noise = self.imu_errors.next(len(at))
         delay = self.delays.draw(self.delays.imu, len(at), self.streams)
+        q_nimu = quaternions.normalize(
+            quaternions.multiply(at.q_nb_wxyz, R_to_quat_wxyz(imu.mounting.R_b_s)[None, :])
+        )
         return ImuChunk(
             t_ns=at.t_ns,
             log_ns=at.t_ns + delay,
@@ -269,9 +320,8 @@ class SensorSynthesizer:
             omega_imu=omega_true + gyro_bias + gyro_noise,
             gyro_bias=gyro_bias,
             accel_bias=accel_bias,
-            q_nimu_wxyz=quaternions.normalize(
-                quaternions.multiply(at.q_nb_wxyz, R_to_quat_wxyz(imu.mounting.R_b_s)[None, :])
-            ),
+            q_nimu_wxyz=q_nimu,
+            q_ahrs_wxyz=None if self.ahrs is None else self.ahrs.report(q_nimu),
         )
 
     def _mag(self, truth: Truth, k0: int, *, last: bool) -> MagChunk:
@@ -335,6 +385,10 @@ class SensorSynthesizer:
         delay = self.delays.draw(self.delays.dvl, n, self.streams)
         # the twist topic publishes valid reports only; the A50 message flags the others
         keep_valid = valid if self.dvl_message is DvlMessage.TWIST else np.ones(n, dtype=bool)
+        dead_reckoning = None
+        if self.dead_reckoner is not None:
+            q_nd = quaternions.multiply(at.q_nb_wxyz, R_to_quat_wxyz(mounting.R_b_s)[None, :])
+            dead_reckoning = self.dead_reckoner.step(t, v, valid, self._dvl_attitude.report(q_nd))
         return DvlChunk(
             t_ns=t[keep_valid],
             log_ns=(t + delay)[keep_valid],
@@ -345,6 +399,7 @@ class SensorSynthesizer:
             beam_velocities=beam_velocities[keep_valid],
             fom=fom[keep_valid],
             since_last_ms=((t - previous) * 1e-6)[keep_valid],
+            dead_reckoning=dead_reckoning,
         )
 
     def _depth(self, truth: Truth, *, last: bool) -> DepthChunk:

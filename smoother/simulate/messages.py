@@ -35,6 +35,12 @@ from smoother.config.units import Quantity, unit_factor
 from smoother.rotations import R_FLU_FRD, R_NED_ENU, R_to_quat_wxyz
 from smoother.simulate.measurements import SensorChunk, required_sensors
 from smoother.simulate.options import NO_QUIRKS, DvlMessage, Quirks
+from smoother.simulate.recorded_messages import (
+    RecordedMessages,
+    recorded_definitions,
+    recorded_topics,
+)
+from smoother.simulate.recording_options import STANDARD_RECORDING, Recording
 
 FloatArray = NDArray[np.float64]
 
@@ -80,11 +86,12 @@ ORIENTATION_VARIANCE = 1e-6
 _FLU = np.diag(R_FLU_FRD)  # [1, -1, -1]: FRD components to FLU components
 
 
-def make_typestore(ros1: bool) -> Typestore:
-    """ROS 1 Noetic or ROS 2 Humble types plus the A50 driver's DVL messages."""
+def make_typestore(ros1: bool, extra: dict[str, str] | None = None) -> Typestore:
+    """ROS 1 Noetic or ROS 2 Humble types plus the A50 driver's DVL messages and the
+    ``extra`` definitions (type name -> .msg text)."""
     typestore = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     types: dict[str, Any] = {}
-    for name, text in A50_MSG_DEFINITIONS.items():
+    for name, text in {**A50_MSG_DEFINITIONS, **(extra or {})}.items():
         types.update(get_types_from_msg(text, name))
     typestore.register(types)
     return typestore
@@ -112,9 +119,11 @@ class MessageFactory:
         *,
         ros1: bool,
         quirks: Quirks = NO_QUIRKS,
+        recording: Recording = STANDARD_RECORDING,
     ) -> None:
         self.ros1 = ros1
-        self.typestore = make_typestore(ros1)
+        self.recording = recording
+        self.typestore = make_typestore(ros1, recorded_definitions(config, recording, dvl_message))
         types = self.typestore.types
         self._Header = types["std_msgs/msg/Header"]
         self._Time = types["builtin_interfaces/msg/Time"]
@@ -129,13 +138,24 @@ class MessageFactory:
             if dvl_message is DvlMessage.TWIST
             else Topic(DVL_A50_TOPIC, A50_TYPE)
         )
-        self.topics = (
-            Topic(IMU_TOPIC, IMU_TYPE),
-            Topic(MAG_TOPIC, MAG_TYPE),
-            dvl_topic,
-            Topic(PRESSURE_TOPIC, PRESSURE_TYPE),
-            Topic(THRUSTER_TOPIC, THRUSTER_TYPE),
+        slots = {
+            "imu": Topic(IMU_TOPIC, IMU_TYPE),
+            "magnetometer": Topic(MAG_TOPIC, MAG_TYPE),
+            "dvl": dvl_topic,
+            "depth": Topic(PRESSURE_TOPIC, PRESSURE_TYPE),
+            "thrusters": Topic(THRUSTER_TOPIC, THRUSTER_TYPE),
+        }
+        if not recording.has_magnetometer:
+            del slots["magnetometer"]
+        slots.update(
+            {
+                name: Topic(*topic)
+                for name, topic in recorded_topics(config, recording, dvl_message).items()
+            }
         )
+        #: The topic index of each stream of the recording (its place in :attr:`topics`).
+        self.slot = {name: i for i, name in enumerate(slots)}
+        self.topics = tuple(slots.values())
         s = config.sensors
         mag, dvl, depth = required_sensors(config)
         self.quirks = quirks
@@ -143,14 +163,22 @@ class MessageFactory:
         self._gyro_per_si = 1.0 / (unit_factor(Quantity.ANGULAR_RATE, quirks.gyro_unit) or 1.0)
         self._accel_per_si = 1.0 / (unit_factor(Quantity.ACCELERATION, quirks.accel_unit) or 1.0)
         self._pressure_per_si = 1.0 / (unit_factor(Quantity.PRESSURE, quirks.pressure_unit) or 1.0)
-        self._offset_ns = [
-            quirks.clock_offset_ns(role) for role in ("imu", "magnetometer", "dvl", "depth")
-        ]
+        self._offset_ns = {
+            self.slot[role]: quirks.clock_offset_ns(role)
+            for role in ("imu", "magnetometer", "dvl", "depth")
+            if role in self.slot
+        }
         self._imu_orientation_cov = np.zeros(9)
-        if quirks.imu_orientation:
+        if recording.has_ahrs and config.sensors.ahrs is not None:
+            spec = config.sensors.ahrs
+            self._imu_orientation_cov[[0, 4, 8]] = np.square(
+                [spec.roll_pitch_sigma, spec.roll_pitch_sigma, spec.heading_sigma]
+            )
+        elif quirks.imu_orientation:
             self._imu_orientation_cov[[0, 4, 8]] = ORIENTATION_VARIANCE
         else:
             self._imu_orientation_cov[0] = -1.0
+        self.extras = RecordedMessages(self, config, recording, dvl_message)
         self._gyro_cov = np.diag(np.full(3, (s.imu.gyro_sigma * self._gyro_per_si) ** 2)).ravel()
         self._accel_cov = np.diag(np.full(3, (s.imu.accel_sigma * self._accel_per_si) ** 2)).ravel()
         self._mag_cov = np.diag(np.full(3, mag.noise_sigma**2)).ravel()
@@ -159,7 +187,7 @@ class MessageFactory:
         twist_cov[3:, 3:] = -np.eye(3)
         self._twist_cov = twist_cov.ravel()
         self._pressure_variance = (depth.noise_sigma * self._pressure_per_si) ** 2
-        n = len(config.vehicle.thrusters)
+        n = self._thruster_count = len(config.vehicle.thrusters)
         self._layout = types["std_msgs/msg/MultiArrayLayout"](
             dim=[types["std_msgs/msg/MultiArrayDimension"](label="thrusters", size=n, stride=n)],
             data_offset=0,
@@ -169,10 +197,10 @@ class MessageFactory:
             self.typestore.serialize_ros1 if ros1 else self.typestore.serialize_cdr
         )
 
-    def _header(self, index: int, t_ns: int, frame_id: str) -> Any:
-        if index < len(self._offset_ns):
-            t_ns += self._offset_ns[index]
-        if index == 0 and self.quirks.zero_imu_stamps:
+    def header(self, index: int, t_ns: int, frame_id: str) -> Any:
+        """The header of a message of topic ``index`` at ``t_ns`` (the quirks applied)."""
+        t_ns += self._offset_ns.get(index, 0)
+        if index == self.slot["imu"] and self.quirks.zero_imu_stamps:
             t_ns = 0
         stamp = self._Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
         if self.ros1:
@@ -180,8 +208,13 @@ class MessageFactory:
             return self._Header(seq=self._seq[index], stamp=stamp, frame_id=frame_id)
         return self._Header(stamp=stamp, frame_id=frame_id)
 
-    def _vector(self, v: list[float]) -> Any:
+    def vector(self, v: list[float]) -> Any:
+        """A geometry_msgs/Vector3."""
         return self._Vector3(x=v[0], y=v[1], z=v[2])
+
+    def serialized(self, msg: object, msgtype: str) -> bytes:
+        """The bytes of ``msg`` in the bag's format."""
+        return bytes(self._serialize(msg, msgtype))
 
     def serialize(self, chunk: SensorChunk) -> list[tuple[int, int, bytes]]:
         """All messages of ``chunk`` as (log time ns, topic index, serialised bytes)."""
@@ -189,7 +222,12 @@ class MessageFactory:
         self._imu_messages(chunk, out)
         self._dvl_messages(chunk, out)
         self._pressure_messages(chunk, out)
-        self._thruster_messages(chunk, out)
+        if (
+            "thrusters" in self.slot
+            and self.topics[self.slot["thrusters"]].msgtype == THRUSTER_TYPE
+        ):
+            self._thruster_messages(chunk, out)
+        self.extras.serialize(chunk, out)
         return out
 
     def _imu_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
@@ -201,35 +239,41 @@ class MessageFactory:
             c.log_ns.tolist(),
             (c.omega_imu * (_FLU * self._gyro_per_si)).tolist(),
             (c.f_imu * (_FLU * self._accel_per_si)).tolist(),
-            self._orientations_xyzw(c.q_nimu_wxyz).tolist(),
+            self._orientations_xyzw(
+                c.q_nimu_wxyz if c.q_ahrs_wxyz is None else c.q_ahrs_wxyz
+            ).tolist(),
             strict=True,
         )
         for t, log, omega, f, q in rows:
             msg = imu(
-                header=self._header(0, t, "imu_link"),
+                header=self.header(0, t, "imu_link"),
                 orientation=quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
                 orientation_covariance=self._imu_orientation_cov,
-                angular_velocity=self._vector(omega),
+                angular_velocity=self.vector(omega),
                 angular_velocity_covariance=self._gyro_cov,
-                linear_acceleration=self._vector(f),
+                linear_acceleration=self.vector(f),
                 linear_acceleration_covariance=self._accel_cov,
             )
-            out.append((log, 0, bytes(self._serialize(msg, IMU_TYPE))))
+            out.append((log, self.slot["imu"], bytes(self._serialize(msg, IMU_TYPE))))
+        if "magnetometer" not in self.slot:
+            return
         m = chunk.mag
         for t, log, field in zip(
             m.t_ns.tolist(), m.log_ns.tolist(), (m.m_mag * _FLU).tolist(), strict=True
         ):
             field_msg = mag(
-                header=self._header(1, t, "imu_link"),
-                magnetic_field=self._vector(field),
+                header=self.header(1, t, "imu_link"),
+                magnetic_field=self.vector(field),
                 magnetic_field_covariance=self._mag_cov,
             )
-            out.append((log, 1, bytes(self._serialize(field_msg, MAG_TYPE))))
+            out.append(
+                (log, self.slot["magnetometer"], bytes(self._serialize(field_msg, MAG_TYPE)))
+            )
 
     def _orientations_xyzw(self, q_nimu_wxyz: FloatArray) -> FloatArray:
         """ROS orientations ``q_xyzw`` of the IMU frame (FLU) in ENU, or identity rows."""
         n = q_nimu_wxyz.shape[0]
-        if not self.quirks.imu_orientation:
+        if not self.quirks.imu_orientation and not self.recording.has_ahrs:
             return np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
         R_n_imu = quaternions.to_rotation_matrices(q_nimu_wxyz)
         R_enu_flu = R_NED_ENU.T @ R_n_imu @ R_FLU_FRD
@@ -241,17 +285,19 @@ class MessageFactory:
         velocities = (c.v_dvl * _FLU).tolist()
         if self.dvl_message is DvlMessage.TWIST:
             twist = self._types[TWIST_TYPE]
-            zero = self._vector([0.0, 0.0, 0.0])
+            zero = self.vector([0.0, 0.0, 0.0])
             for t, log, v in zip(c.t_ns.tolist(), c.log_ns.tolist(), velocities, strict=True):
                 msg = twist(
-                    header=self._header(2, t, "dvl_link"),
+                    header=self.header(2, t, "dvl_link"),
                     twist=self._TwistCov(
-                        twist=self._Twist(linear=self._vector(v), angular=zero),
+                        twist=self._Twist(linear=self.vector(v), angular=zero),
                         covariance=self._twist_cov,
                     ),
                 )
-                out.append((log, 2, bytes(self._serialize(msg, TWIST_TYPE))))
+                out.append((log, self.slot["dvl"], bytes(self._serialize(msg, TWIST_TYPE))))
             return
+        if self.dvl_message is not DvlMessage.A50:
+            return  # written by the recording's extras
         report, beam = self._types[A50_TYPE], self._types[A50_BEAM_TYPE]
         rows = zip(
             c.t_ns.tolist(),
@@ -278,9 +324,9 @@ class MessageFactory:
                 for i, (r, bv) in enumerate(zip(ranges, beam_v, strict=True))
             ]
             msg = report(
-                header=self._header(2, t, "dvl_link"),
+                header=self.header(2, t, "dvl_link"),
                 time=since,
-                velocity=self._vector(v),
+                velocity=self.vector(v),
                 fom=fom,
                 altitude=altitude if valid else -1.0,
                 beams=beams,
@@ -288,22 +334,23 @@ class MessageFactory:
                 status=0,
                 form="json_v3",
             )
-            out.append((log, 2, bytes(self._serialize(msg, A50_TYPE))))
+            out.append((log, self.slot["dvl"], bytes(self._serialize(msg, A50_TYPE))))
 
     def _pressure_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         fluid = self._types[PRESSURE_TYPE]
         c = chunk.depth
         for t, log, p in zip(c.t_ns.tolist(), c.log_ns.tolist(), c.pressure.tolist(), strict=True):
             msg = fluid(
-                header=self._header(3, t, "pressure_link"),
+                header=self.header(3, t, "pressure_link"),
                 fluid_pressure=p * self._pressure_per_si,
                 variance=self._pressure_variance,
             )
-            out.append((log, 3, bytes(self._serialize(msg, PRESSURE_TYPE))))
+            out.append((log, self.slot["depth"], bytes(self._serialize(msg, PRESSURE_TYPE))))
 
     def _thruster_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         array = self._types[THRUSTER_TYPE]
         c = chunk.commands
+        n = self._thruster_count
         for log, u in zip(c.log_ns.tolist(), c.u, strict=True):
-            msg = array(layout=self._layout, data=np.array(u, dtype=np.float64))
-            out.append((log, 4, bytes(self._serialize(msg, THRUSTER_TYPE))))
+            msg = array(layout=self._layout, data=np.array(u[:n], dtype=np.float64))
+            out.append((log, self.slot["thrusters"], bytes(self._serialize(msg, THRUSTER_TYPE))))

@@ -24,6 +24,7 @@ from smoother.config.model import Config, Convention, Mounting, TopicSpec
 from smoother.errors import ScenarioError
 from smoother.rotations import R_to_quat_wxyz, R_to_rpy, rpy_to_R
 from smoother.simulate.controller import Controller, Guidance
+from smoother.simulate.fin_control import FinController
 from smoother.simulate.measurements import SensorChunk, SensorSynthesizer, required_sensors
 from smoother.simulate.messages import (
     A50_TYPE,
@@ -40,6 +41,13 @@ from smoother.simulate.messages import (
     TWIST_TYPE,
 )
 from smoother.simulate.options import NO_QUIRKS, DvlMessage, Quirks, checked_quirks
+from smoother.simulate.recorded_streams import (
+    WholeThrusterInputs,
+    extra_topics,
+    recorded_sensors,
+    with_recorded_streams,
+)
+from smoother.simulate.recording_options import STANDARD_RECORDING, CommandMessage, Recording
 from smoother.simulate.scenarios import Scenario, get_scenario
 from smoother.simulate.sensor_errors import (
     NO_DELAYS,
@@ -49,7 +57,7 @@ from smoother.simulate.sensor_errors import (
     ErrorStreams,
 )
 from smoother.simulate.timing import make_timing
-from smoother.simulate.truth import InitialState, Truth, integrate_truth
+from smoother.simulate.truth import Controls, InitialState, Truth, integrate_truth
 from smoother.streams import (
     DepthSamples,
     DvlSamples,
@@ -67,23 +75,31 @@ Int64Array = NDArray[np.int64]
 CHUNK_STEPS = 6000
 
 
-def default_config() -> Config:
-    """The packaged Falcon configuration (data/vehicles/falcon.toml)."""
+def default_config(vehicle: str = "falcon") -> Config:
+    """A packaged vehicle's configuration (data/vehicles/<vehicle>.toml, the Falcon by default)."""
     from smoother.config.loader import load_config
     from smoother.config.packaged import packaged_vehicle_path
 
-    return load_config(packaged_vehicle_path("falcon"))
+    return load_config(packaged_vehicle_path(vehicle))
 
 
-def simulator_topics(dvl_message: DvlMessage, thruster_delay_ns: int) -> dict[str, TopicSpec]:
+def simulator_topics(
+    dvl_message: DvlMessage,
+    thruster_delay_ns: int,
+    recording: Recording = STANDARD_RECORDING,
+    fins: int = 0,
+) -> dict[str, TopicSpec]:
     """The ``[topics]`` of a simulated recording (what ingestion needs to read it)."""
     dvl = (
         TopicSpec("dvl", DVL_TWIST_TOPIC, TWIST_TYPE, Convention.ENU_FLU)
         if dvl_message is DvlMessage.TWIST
         else TopicSpec("dvl", DVL_A50_TOPIC, A50_TYPE, Convention.ENU_FLU)
     )
-    return {
-        "imu": TopicSpec("imu", IMU_TOPIC, IMU_TYPE, Convention.ENU_FLU),
+    imu_options: dict[str, object] = {}
+    if recording.has_ahrs and recording.ahrs.north == "magnetic":
+        imu_options["north"] = "magnetic"
+    topics = {
+        "imu": TopicSpec("imu", IMU_TOPIC, IMU_TYPE, Convention.ENU_FLU, options=imu_options),
         "magnetometer": TopicSpec("magnetometer", MAG_TOPIC, MAG_TYPE, Convention.ENU_FLU),
         "dvl": dvl,
         "depth": TopicSpec("depth", PRESSURE_TOPIC, PRESSURE_TYPE, unit="Pa"),
@@ -95,6 +111,10 @@ def simulator_topics(dvl_message: DvlMessage, thruster_delay_ns: int) -> dict[st
             options={"stamp": "log"},
         ),
     }
+    if not recording.has_magnetometer:
+        del topics["magnetometer"]
+    topics.update(extra_topics(dvl_message, recording, fins, thruster_delay_ns))
+    return topics
 
 
 @dataclass(frozen=True)
@@ -139,10 +159,14 @@ class MissionRun:
         mismatch: bool = True,
         config: Config | None = None,
         dvl_outages_s: Sequence[tuple[float, float]] = (),
-        dvl_message: DvlMessage = DvlMessage.TWIST,
+        dvl_message: DvlMessage | None = None,
         quirks: Quirks = NO_QUIRKS,
+        recording: Recording | None = None,
     ) -> None:
         self.scenario: Scenario = name if isinstance(name, Scenario) else get_scenario(name)
+        self.recording = self.scenario.recording if recording is None else recording
+        if dvl_message is None:
+            dvl_message = self.recording.dvl or DvlMessage.TWIST
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise ScenarioError(f"seed must be a non-negative integer, got {seed!r}")
         duration = self.scenario.base_duration_s if duration_s is None else float(duration_s)
@@ -155,8 +179,8 @@ class MissionRun:
         self.perfect_sensors = perfect_sensors
         self.dvl_message = dvl_message
         self.quirks = checked_quirks(quirks)
-        base = default_config() if config is None else config
-        _, dvl_spec, _ = required_sensors(base)
+        base = default_config(self.scenario.vehicle) if config is None else config
+        mag_spec, dvl_spec, _ = required_sensors(base)
         R_dvl_rotation = rpy_to_R(*np.deg2rad(self.quirks.dvl_rotation_rpy_deg))
         self.timing = make_timing(base.sensors, duration)
         levels = PERFECT if perfect_sensors else REALISTIC
@@ -168,10 +192,14 @@ class MissionRun:
                 dvl_spec.mounting.R_b_s @ R_dvl_rotation, dvl_spec.mounting.t_b_s
             )
             sensors = replace(sensors, dvl=replace(dvl_spec, mounting=true_mounting))
+        sensors, origin = recorded_sensors(sensors, self.recording, mag_spec, base.origin)
         self.config = Config(
             vehicle=base.vehicle,
             sensors=sensors,
-            topics=simulator_topics(dvl_message, thruster_delay_ns),
+            topics=simulator_topics(
+                dvl_message, thruster_delay_ns, self.recording, len(base.vehicle.fins)
+            ),
+            origin=origin,
             source=None,
         )
         self.mismatch_levels = self.scenario.mismatch if mismatch else None
@@ -202,10 +230,18 @@ class MissionRun:
             hard_iron=self.scenario.hard_iron,
             soft_iron=self.scenario.soft_iron,
             R_dvl_rotation=R_dvl_rotation,
+            recording=self.recording,
+            seed=self.seed,
         )
         self._delays = delays
         command_rate_hz = 1e9 / (self.timing.command_every * self.timing.step_ns)
-        self._controller = Controller(base.vehicle, command_rate_hz)
+        self._controller: Controls = (
+            FinController(base.vehicle, command_rate_hz)
+            if base.vehicle.fins
+            else Controller(base.vehicle, command_rate_hz)
+        )
+        if self.recording.commands is CommandMessage.CUSTOM:
+            self._controller = WholeThrusterInputs(self._controller, len(base.vehicle.thrusters))
         heading = math.radians(self.scenario.start_heading_deg)
         self._guidance = Guidance(self.scenario.plan(duration), heading, self.scenario.start_depth)
         self._initial = InitialState(
@@ -266,6 +302,7 @@ class MissionRun:
                 "soft_iron": np.asarray(s.mag_soft_iron).tolist(),
             },
             "quirks": self.quirks.to_json(),
+            "recording": self.recording.to_json(),
             "dvl": {
                 "message": self.dvl_message.value,
                 "true_mounting_rpy_deg": np.rad2deg(R_to_rpy(s.dvl_truth_mounting.R_b_s)).tolist(),
@@ -313,6 +350,9 @@ def sensor_data_from_chunks(
         else np.full((n_dvl, 3, 3), np.nan)
     )
     thruster_offset = run.config.topics["thrusters"].time_offset_ns
+    n_thrusters = len(run.config.vehicle.thrusters)
+    commands_u = cat([c.commands.u for c in chunks])
+    commands_t = cat([c.commands.log_ns for c in chunks]) + thruster_offset
     data = SensorData(
         imu=ImuSamples(
             t_ns=cat([c.t_ns for c in imu]),
@@ -333,11 +373,11 @@ def sensor_data_from_chunks(
         depth=DepthSamples(
             t_ns=cat([c.depth.t_ns for c in chunks]), depth=cat([c.depth.depth for c in chunks])
         ),
-        thrusters=ThrusterInputs(
-            t_ns=cat([c.commands.log_ns for c in chunks]) + thruster_offset,
-            u=cat([c.commands.u for c in chunks]),
-        ),
+        thrusters=ThrusterInputs(t_ns=commands_t, u=commands_u[:, :n_thrusters]),
         source=f"simulated {run.scenario.name} seed {run.seed}",
+    )
+    data = with_recorded_streams(
+        data, run.config, run.recording, chunks, commands=(commands_t, commands_u)
     )
     bias = ImuBiasTruth(
         t_ns=data.imu.t_ns,
@@ -356,8 +396,9 @@ def run_scenario(
     mismatch: bool = True,
     config: Config | None = None,
     dvl_outages_s: Sequence[tuple[float, float]] = (),
-    dvl_message: DvlMessage = DvlMessage.TWIST,
+    dvl_message: DvlMessage | None = None,
     quirks: Quirks = NO_QUIRKS,
+    recording: Recording | None = None,
 ) -> Simulation:
     """Simulate scenario ``name`` in memory (no bag I/O).
 
@@ -371,7 +412,10 @@ def run_scenario(
     the packaged Falcon; ``dvl_outages_s`` adds DVL outage segments (seconds
     from the start, kept even with perfect sensors); ``quirks`` are wrong
     conventions of the recording (:class:`~smoother.simulate.options.Quirks`:
-    only the DVL rotation changes ``sensor_data``, the others the bag alone).
+    only the DVL rotation changes ``sensor_data``, the others the bag alone);
+    ``recording`` what it carries (default: the scenario's,
+    :class:`~smoother.simulate.recording_options.Recording`); ``dvl_message`` (default:
+    the recording's) the DVL message.
     """
     run = MissionRun(
         name,
@@ -383,6 +427,7 @@ def run_scenario(
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
         quirks=quirks,
+        recording=recording,
     )
     truth_chunks: list[Truth] = []
     sensor_chunks: list[SensorChunk] = []

@@ -34,6 +34,7 @@ class DvlMessage(Enum):
 
     TWIST = "twist"  # geometry_msgs/TwistWithCovarianceStamped on /dvl/twist
     A50 = "a50"  # waterlinked_a50_ros_driver/DVL on /dvl/data
+    DVL_MSGS = "dvl-msgs"  # dvl_msgs/DVL on /dvl/data and dvl_msgs/DVLDR on /dvl/position
 
 
 #: Topics whose header clock ``Quirks.clock_offsets_s`` may shift (roles of the recording).

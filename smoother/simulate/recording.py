@@ -28,6 +28,7 @@ from smoother.simulate.options import (
     DvlMessage,
     Quirks,
 )
+from smoother.simulate.recording_options import Recording
 from smoother.simulate.scenarios import Scenario
 from smoother.simulate.truth_io import TruthWriter, config_toml, scenario_json
 
@@ -53,9 +54,10 @@ def write_mission(
     mismatch: bool = True,
     config: Config | None = None,
     dvl_outages_s: Sequence[tuple[float, float]] = (),
-    dvl_message: DvlMessage = DvlMessage.TWIST,
+    dvl_message: DvlMessage | None = None,
     truth_rate_hz: float = TRUTH_FILE_RATE_HZ,
     quirks: Quirks = NO_QUIRKS,
+    recording: Recording | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> MissionSummary:
     """Simulate scenario ``name`` and write it to ``folder`` (which must not exist).
@@ -75,6 +77,7 @@ def write_mission(
         dvl_outages_s=dvl_outages_s,
         dvl_message=dvl_message,
         quirks=quirks,
+        recording=recording,
     )
     grid_rate = 1e9 / run.timing.step_ns
     truth_every = round(grid_rate / truth_rate_hz) if truth_rate_hz > 0 else 0
@@ -82,7 +85,13 @@ def write_mission(
         raise ScenarioError(
             f"truth rate {truth_rate_hz:g} Hz must divide the integration rate {grid_rate:g} Hz"
         )
-    factory = MessageFactory(run.config, dvl_message, ros1=bag_format.is_ros1, quirks=quirks)
+    factory = MessageFactory(
+        run.config,
+        run.dvl_message,
+        ros1=bag_format.is_ros1,
+        quirks=quirks,
+        recording=run.recording,
+    )
     total = -(-run.timing.n_steps // CHUNK_STEPS)
     with atomic_output_dir(Path(folder)) as staging:
         bag_path = staging / bag_format.bag_name()

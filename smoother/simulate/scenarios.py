@@ -23,6 +23,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from smoother.config.model import Vehicle
 from smoother.errors import ScenarioError
+from smoother.simulate.options import DvlMessage
+from smoother.simulate.recording_options import (
+    AhrsErrors,
+    CommandMessage,
+    HeadingTopics,
+    Recording,
+)
 from smoother.vehicle import Mismatch
 
 FloatArray = NDArray[np.float64]
@@ -194,7 +201,9 @@ class Scenario:
     ``base_duration_s`` is the default duration and the period of the
     scenario's DVL outage segments ``dvl_outages_s`` (start, end) in seconds.
     ``hard_iron`` (T, magnetometer frame) and ``soft_iron`` are the truth
-    magnetometer's uncalibrated iron effects.
+    magnetometer's uncalibrated iron effects. ``vehicle``: the packaged vehicle flown when
+    no configuration is given; ``recording``: what the recording carries by default
+    (:class:`~smoother.simulate.recording_options.Recording`).
     """
 
     name: str
@@ -209,6 +218,8 @@ class Scenario:
     dvl_outages_s: tuple[tuple[float, float], ...] = ()
     hard_iron: FloatArray = field(default_factory=lambda: np.zeros(3))
     soft_iron: FloatArray = field(default_factory=lambda: np.eye(3))
+    vehicle: str = "falcon"
+    recording: Recording = field(default_factory=Recording)
 
     def plan(self, duration_s: float) -> tuple[Leg, ...]:
         """Legs covering at least ``duration_s`` (repeating the scenario's cycle)."""
@@ -292,6 +303,34 @@ def _mag_calibration_legs(cycle: int) -> Sequence[Leg]:
     return legs
 
 
+#: A torpedo AUV's mismatch: less drag growth and thrust loss at its speed than the Falcon's
+#: field levels (1.5 m/s would give +37 % drag and -22 % thrust at those), a 0.1 s
+#: propeller lag.
+TORPEDO_MISMATCH = MismatchLevels(
+    added_mass_coupling=0.15,
+    damping_coupling=0.3,
+    quadratic_speed_gain=0.1,
+    thrust_loss_per_speed=0.05,
+    thruster_time_constant=0.1,
+)
+
+
+def _torpedo_survey_legs(cycle: int) -> Sequence[Leg]:
+    """Four 200 m east-west lines 40 m apart at 1.5 m/s and 10 m depth, turning at the ends."""
+    depth, speed, length, spacing = 10.0, 1.5, 200.0, 40.0
+    legs: list[Leg] = []
+    if cycle == 0:
+        legs.append(Cruise(duration_s=20.0, speed=speed, depth=depth, heading_deg=90.0))
+    offset = 0.0 if cycle % 2 == 0 else spacing / 2.0
+    for j in range(4):
+        north = -(offset + j * spacing)
+        eastward = j % 2 == 0
+        start, end = (30.0, 30.0 + length) if eastward else (30.0 + length, 30.0)
+        legs.append(Goto(north=north, east=start, speed=speed, depth=depth))
+        legs.append(Goto(north=north, east=end, speed=speed, depth=depth))
+    return legs
+
+
 SCENARIOS: dict[str, Scenario] = {
     "lake-transect": Scenario(
         name="lake-transect",
@@ -338,6 +377,30 @@ SCENARIOS: dict[str, Scenario] = {
         mismatch=FIELD_MISMATCH,
         hard_iron=np.array([400e-9, -250e-9, 150e-9]),
         soft_iron=np.array([[1.03, 0.02, 0.0], [0.02, 0.98, 0.01], [0.0, 0.01, 1.0]]),
+    ),
+    "torpedo-survey": Scenario(
+        name="torpedo-survey",
+        description=(
+            "a REMUS-100 class torpedo AUV (data/vehicles/remus100.toml) steered by its fins: "
+            "four 200 m lines 40 m apart at 1.5 m/s and 10 m depth, 10 min, 0.1 m/s current; "
+            "recorded as such a vehicle records: the IMU's AHRS orientation and no "
+            "magnetometer topic, Water Linked's dvl_msgs DVL and dead reckoning, the fins and "
+            "propeller in one controller message"
+        ),
+        base_duration_s=600.0,
+        start_depth=10.0,
+        start_heading_deg=90.0,
+        legs=_torpedo_survey_legs,
+        current=Current(speed=0.1, towards_deg=200.0),
+        seabed=Seabed(depth=25.0, slope_n=0.01, undulation=0.5, wavelength=60.0),
+        mismatch=TORPEDO_MISMATCH,
+        vehicle="remus100",
+        recording=Recording(
+            heading=HeadingTopics.AHRS,
+            dvl=DvlMessage.DVL_MSGS,
+            commands=CommandMessage.CUSTOM,
+            ahrs=AhrsErrors(),
+        ),
     ),
 }
 

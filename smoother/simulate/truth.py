@@ -25,14 +25,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, fields
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smoother import quaternions
+from smoother.config.model import Vehicle
+from smoother.config.units import Quantity, unit_factor
 from smoother.errors import ScenarioError
+from smoother.fins import FinBank
 from smoother.rotations import skew
-from smoother.simulate.controller import Controller, Guidance, NavigationState
+from smoother.simulate.controller import Guidance, NavigationState, Reference
 from smoother.simulate.scenarios import Current
 from smoother.simulate.timing import Timing
 from smoother.vehicle import HydrodynamicModel
@@ -50,8 +54,8 @@ class Truth:
     ``omega_b`` angular rate (rad/s); ``a_b`` inertial acceleration of the body
     origin in body axes (m/s^2); ``omega_dot_b`` angular acceleration (rad/s^2);
     ``c_n`` water current (m/s, NED); ``thruster_forces`` the (lagged) thruster
-    forces acting (N) and ``inputs`` the held thruster inputs (input units),
-    one column per configured thruster.
+    forces acting (N) and ``inputs`` the held inputs (input units), one column per
+    configured thruster, then one per fin of a fin-steered vehicle.
     """
 
     t_ns: Int64Array
@@ -121,6 +125,29 @@ class Truth:
         )
 
 
+class Controls(Protocol):
+    """An autopilot: the inputs (thrusters, then fins) for a reference and a state."""
+
+    def command(self, reference: Reference, nav: NavigationState) -> FloatArray:
+        """The inputs for one control period."""
+        ...
+
+
+class FinInputs:
+    """The fins' deflections (rad, clipped) of the fin part of a command (input units)."""
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.bank = FinBank(vehicle.fins)
+        self.n = self.bank.n
+        self._factors = np.array(
+            [unit_factor(Quantity.ANGLE, f.input_unit) or 1.0 for f in vehicle.fins]
+        )
+
+    def angles(self, inputs: FloatArray) -> FloatArray | None:
+        """Deflections (rad), or None for a vehicle without fins."""
+        return self.bank.clipped(inputs * self._factors) if self.n else None
+
+
 class TruthDynamics:
     """The right-hand side of the truth ODE, lean enough for a long RK4 loop.
 
@@ -165,6 +192,8 @@ class TruthDynamics:
         self._directions: list[list[float]] = allocation[:3, :].T.tolist()
         self._speed_gain = float(mismatch.quadratic_damping_speed_gain)
         self._thrust_loss = float(mismatch.thrust_loss_per_speed)
+        self._fins = FinBank(vehicle.fins) if vehicle.fins else None
+        self._M_inv = M_inv
 
     def derivative(
         self,
@@ -172,8 +201,10 @@ class TruthDynamics:
         forces: Sequence[float],
         c_n: Sequence[float],
         c_dot_n: Sequence[float],
+        fin_angles: FloatArray | None = None,
     ) -> list[float]:
-        """``x_dot`` (13) for state ``x``, thruster forces (N), current and its rate (NED).
+        """``x_dot`` (13) for state ``x``, thruster forces (N), current and its rate (NED),
+        and the fins' deflections (rad) of a fin-steered vehicle (:mod:`smoother.fins`).
 
         Plain floats in and out: the RK4 loop calls this four times a step.
         """
@@ -223,7 +254,10 @@ class TruthDynamics:
             ]
         )
         nu_r = y[self.n_thrusters + 3 : self.n_thrusters + 9]
-        a0, a1, a2, a3, a4, a5 = (self._K @ y - (self._T @ nu_r).reshape(6, 6) @ nu_r).tolist()
+        accelerations = self._K @ y - (self._T @ nu_r).reshape(6, 6) @ nu_r
+        if self._fins is not None and fin_angles is not None:
+            accelerations += self._M_inv @ self._fins.tau(nu_r, fin_angles)
+        a0, a1, a2, a3, a4, a5 = accelerations.tolist()
         dn, de, dd = c_dot_n
         # rate of R_bn c_n: R_bn c_dot_n - omega x (R_bn c_n)
         rate_u = r00 * dn + r10 * de + r20 * dd - (q * cw - r * cv)
@@ -279,7 +313,7 @@ def _navigation_state(x: Sequence[float]) -> NavigationState:
 
 def integrate_truth(
     model: HydrodynamicModel,
-    controller: Controller,
+    controller: Controls,
     guidance: Guidance,
     *,
     current: Current,
@@ -309,22 +343,25 @@ def integrate_truth(
         [initial.p_n, q_start / np.linalg.norm(q_start), initial.nu]
     ).tolist()
     force_state: list[float] = np.asarray(initial.thruster_forces, dtype=float).tolist()
-    inputs = np.zeros(bank.n)
-    target: list[float] = bank.static_forces(inputs).tolist()
+    fins = FinInputs(model.vehicle)
+    inputs = np.zeros(bank.n + fins.n)
+    target: list[float] = bank.static_forces(inputs[: bank.n]).tolist()
+    angles = fins.angles(inputs[bank.n :])
     forces_now = force_state
     x_dot = [0.0] * 13
 
     def start_row(k: int, c: Sequence[float], c_dot: Sequence[float]) -> None:
         """Command (at command steps) and the state derivative at the start of step ``k``."""
-        nonlocal inputs, target, forces_now, x_dot
+        nonlocal inputs, target, angles, forces_now, x_dot
         if k % timing.command_every == 0:
             nav = _navigation_state(x)
             inputs = controller.command(guidance.reference(k * dt, nav), nav)
-            target = bank.static_forces(inputs).tolist()
+            target = bank.static_forces(inputs[: bank.n]).tolist()
+            angles = fins.angles(inputs[bank.n :])
         forces_now = [
             f if lag else t for f, t, lag in zip(force_state, target, lagged, strict=True)
         ]
-        x_dot = dynamics.derivative(x, forces_now, c, c_dot)
+        x_dot = dynamics.derivative(x, forces_now, c, c_dot, angles)
 
     for k0 in range(0, timing.n_steps, chunk_steps):
         k1 = min(k0 + chunk_steps, timing.n_steps)
@@ -348,13 +385,13 @@ def integrate_truth(
             ]
             k_1 = x_dot
             k_2 = dynamics.derivative(
-                [a + half * b for a, b in zip(x, k_1, strict=True)], f_half, c_half, cd_half
+                [a + half * b for a, b in zip(x, k_1, strict=True)], f_half, c_half, cd_half, angles
             )
             k_3 = dynamics.derivative(
-                [a + half * b for a, b in zip(x, k_2, strict=True)], f_half, c_half, cd_half
+                [a + half * b for a, b in zip(x, k_2, strict=True)], f_half, c_half, cd_half, angles
             )
             k_4 = dynamics.derivative(
-                [a + dt * b for a, b in zip(x, k_3, strict=True)], f_end, c_end, cd_end
+                [a + dt * b for a, b in zip(x, k_3, strict=True)], f_end, c_end, cd_end, angles
             )
             x = [
                 a + sixth * (b1 + 2.0 * (b2 + b3) + b4)
