@@ -42,6 +42,14 @@ from smoother.pipeline.runs import COMPARE_RUNS, select_runs
     "or yaw (heading and translation). Default: no alignment (the start is known).",
 )
 @click.option(
+    "--reference-topic",
+    "reference_topic",
+    default=None,
+    metavar="TOPIC",
+    help="A trajectory recorded in the bag (a DVL's own dead reckoning, dvl_msgs/DVLDR, or a "
+    "PoseStamped) shown as one more run next to the estimators.",
+)
+@click.option(
     "--estimator",
     "labels",
     multiple=True,
@@ -78,6 +86,7 @@ def compare(
     bags: tuple[Path, ...],
     config_path: Path,
     reference_path: Path | None,
+    reference_topic: str | None,
     align: str | None,
     labels: tuple[str, ...],
     options: EstimatorOptions,
@@ -113,6 +122,7 @@ def compare(
             progress=progress,
             command=command_line(),
             jobs=jobs,
+            reference_topic=reference_topic,
         )
     if as_json:
         click.echo(json.dumps(metrics_document(content), indent=2))

@@ -18,6 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
+from smoother.bag.trajectory_topic import read_trajectory_topic
 from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
 from smoother.estimate import Estimate, EstimatorOptions
@@ -25,6 +26,7 @@ from smoother.evaluation.verdict import Verdict, judge
 from smoother.output import write_text_atomic
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
+from smoother.pipeline.topic_run import topic_estimate, topic_label
 from smoother.progress import Progress
 from smoother.streams import SensorData
 
@@ -169,6 +171,32 @@ def run_all(
             _log_outcome(done[run.label])
             progress.advance()
     return [done[run.label] for run in runs]
+
+
+def topic_outcome(
+    bags: Sequence[Path],
+    topic: str,
+    data: SensorData,
+    config: Config,
+    common: EstimatorOptions,
+    *,
+    msg_dir: Path | None = None,
+) -> RunOutcome:
+    """The recorded trajectory of ``topic`` as a run (:mod:`smoother.pipeline.topic_run`);
+    its label is ``dvl-dead-reckoning`` for a DVL's own dead reckoning."""
+    started = time.perf_counter()
+    trajectory = read_trajectory_topic(bags, topic, msg_dir=msg_dir)
+    estimate = topic_estimate(trajectory, data, config)
+    run = ComparedRun(topic_label(trajectory), estimate.estimator)
+    return RunOutcome(
+        run=run,
+        options=common,
+        estimate=estimate,
+        error=None,
+        traceback=None,
+        run_time_s=time.perf_counter() - started,
+        verdict=judge(estimate, data, config, common),
+    )
 
 
 def _log_outcome(outcome: RunOutcome) -> None:

@@ -24,7 +24,7 @@ from smoother.errors import HydronavError
 from smoother.estimate import EstimatorOptions
 from smoother.evaluation.alignment import Alignment
 from smoother.evaluation.reference import Reference, SurveyedPath, resolve_reference
-from smoother.pipeline.runs import COMPARE_RUNS, ComparedRun, run_all, write_run
+from smoother.pipeline.runs import COMPARE_RUNS, ComparedRun, run_all, topic_outcome, write_run
 from smoother.progress import Progress
 
 if TYPE_CHECKING:  # the report (matplotlib) loads only when a comparison runs
@@ -47,11 +47,14 @@ def compare_mission(
     command: str | None = None,
     jobs: int = 1,
     overwrite: bool = False,
+    reference_topic: str | None = None,
 ) -> ReportContent:
     """Read, run every estimator, evaluate and write everything into ``out_dir`` (atomically).
 
     ``jobs`` runs that many estimators at once in worker processes (each holds
-    a copy of the data); ``overwrite`` replaces an existing ``out_dir``.
+    a copy of the data); ``overwrite`` replaces an existing ``out_dir``;
+    ``reference_topic``: a trajectory recorded in the bag (a DVL's dead reckoning) shown
+    as one more run (:mod:`smoother.pipeline.topic_run`).
     Returns the report content (metrics rows via :mod:`smoother.report.tables`).
     """
     from smoother.bag import read_mission
@@ -74,6 +77,17 @@ def compare_mission(
             [Path(b) for b in bags], config, msg_dir=msg_dir, progress=progress.update
         )
         outcomes = run_all(mission.data, config, runs, common, progress, jobs=jobs)
+        if reference_topic is not None:
+            outcomes.append(
+                topic_outcome(
+                    [Path(b) for b in bags],
+                    reference_topic,
+                    mission.data,
+                    config,
+                    common,
+                    msg_dir=msg_dir,
+                )
+            )
         progress.stage("write", total=len(outcomes) + 1)
         for outcome in outcomes:
             write_run(staging / outcome.run.label, outcome, mission.data, config)
