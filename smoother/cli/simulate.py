@@ -1,9 +1,10 @@
-"""``hydronav simulate``: write a simulated ROV mission (ROS bag + truth) to a folder."""
+"""``hydronav simulate``: write a simulated mission (ROS bag + truth) to a folder."""
 
 from __future__ import annotations
 
 import signal
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -18,12 +19,13 @@ from smoother.simulate.options import (
     Quirks,
     checked_quirks,
 )
+from smoother.simulate.recording_options import CommandMessage, HeadingTopics, Recording
 from smoother.simulate.scenarios import SCENARIOS
 
 if TYPE_CHECKING:
     from smoother.simulate.recording import MissionSummary
 
-_Choice = TypeVar("_Choice", BagFormat, DvlMessage)
+_Choice = TypeVar("_Choice", BagFormat, DvlMessage, HeadingTopics, CommandMessage)
 
 
 @click.command("simulate")
@@ -60,9 +62,31 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage)
 )
 @click.option(
     "--dvl-message",
-    default=DvlMessage.TWIST.value,
-    show_default=True,
-    help="DVL message: TwistWithCovarianceStamped on /dvl/twist, or the A50 driver's on /dvl/data.",
+    default=None,
+    help="DVL message: twist (TwistWithCovarianceStamped on /dvl/twist), a50 (the A50 ROS 1 "
+    "driver's on /dvl/data) or dvl-msgs (Water Linked's ROS 2 dvl_msgs/DVL and DVLDR). "
+    "Default: the scenario's (twist, dvl-msgs for torpedo-survey).",
+)
+@click.option(
+    "--heading",
+    "heading",
+    default=None,
+    help="Heading topics: magnetometer (/imu/mag), ahrs (the IMU message's own AHRS "
+    "orientation, no magnetometer topic) or both. Default: the scenario's.",
+)
+@click.option(
+    "--ahrs-heading-bias",
+    "ahrs_heading_bias_deg",
+    type=float,
+    default=None,
+    help="A constant offset of the simulated AHRS's heading, deg (with --heading ahrs or both).",
+)
+@click.option(
+    "--command-message",
+    "command_message",
+    default=None,
+    help="Actuator inputs: array (Float64MultiArray) or custom (one controller message with "
+    "fin[] in deg and thruster in percent). Default: the scenario's.",
 )
 @click.option(
     "--truth-rate",
@@ -141,7 +165,10 @@ def simulate(
     bag_format: str,
     perfect_sensors: bool,
     no_mismatch: bool,
-    dvl_message: str,
+    dvl_message: str | None,
+    heading: str | None,
+    ahrs_heading_bias_deg: float | None,
+    command_message: str | None,
     truth_rate_hz: float,
     gyro_unit: str,
     accel_unit: str,
@@ -183,7 +210,10 @@ def simulate(
             perfect_sensors=perfect_sensors,
             mismatch=not no_mismatch,
             config=config,
-            dvl_message=_choice(DvlMessage, dvl_message, "--dvl-message"),
+            dvl_message=(
+                None if dvl_message is None else _choice(DvlMessage, dvl_message, "--dvl-message")
+            ),
+            recording=_recording(scenario, heading, ahrs_heading_bias_deg, command_message),
             truth_rate_hz=truth_rate_hz,
             quirks=quirks,
             quiet=quiet,
@@ -205,6 +235,28 @@ def _choice(enum: type[_Choice], value: str, option: str) -> _Choice:
     except ValueError:
         known = ", ".join(m.value for m in enum)
         raise ScenarioError(f"unknown {option} {value!r}: choose one of {known}") from None
+
+
+def _recording(
+    scenario: str, heading: str | None, bias_deg: float | None, commands: str | None
+) -> Recording | None:
+    """The scenario's recording with the options' changes (None: the scenario's as it is)."""
+    if heading is None and bias_deg is None and commands is None:
+        return None
+    if scenario not in SCENARIOS:
+        return None  # write_mission names the unknown scenario
+    recording = SCENARIOS[scenario].recording
+    if heading is not None:
+        recording = replace(recording, heading=_choice(HeadingTopics, heading, "--heading"))
+    if commands is not None:
+        recording = replace(
+            recording, commands=_choice(CommandMessage, commands, "--command-message")
+        )
+    if bias_deg is not None:
+        if not recording.has_ahrs:
+            raise ScenarioError("--ahrs-heading-bias needs --heading ahrs or both")
+        recording = replace(recording, ahrs=replace(recording.ahrs, heading_bias_deg=bias_deg))
+    return recording
 
 
 def _clock_offset(value: str) -> tuple[str, float]:

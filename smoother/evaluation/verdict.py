@@ -25,6 +25,9 @@ only where its inputs were used:
   is a unit or sign error of the gyro (``1/57.3``: deg/s read as rad/s), and the
   attitude is then not trusted for the depth check. Only where the magnetometer
   was fused.
+- ``gyro_ahrs_scale``: where an AHRS was fused, its heading changes against the
+  gyro's (:mod:`smoother.evaluation.ahrs_consistency`), the same causes as the
+  magnetometer's.
 - ``depth_scale``: the measured depth change against the DVL's vertical
   velocity (rotated into NED with the estimated attitude) integrated over the
   same 10 s windows, fitted as a scale; far from 1 is a pressure unit error
@@ -71,6 +74,7 @@ from smoother.bag.dvl_mounting import (
 from smoother.config.model import Config
 from smoother.config.units import Quantity, unit_factor
 from smoother.estimate import Estimate, EstimatorOptions, InnovationLog, InnovationStatus
+from smoother.evaluation.ahrs_consistency import gyro_ahrs_scale
 from smoother.evaluation.noise import measured_imu_noise
 from smoother.quaternions import to_rotation_matrices
 from smoother.rotations import rpy_to_R, so3_log
@@ -101,7 +105,7 @@ _MIN_VERTICAL_M = 2.0  # total vertical travel needed to judge the depth's scale
 _MOVING_M_S = 0.1
 _HALF_SPAN_NS = 500_000_000
 _DEG_PER_RAD = math.degrees(1.0)
-_NIS_SENSORS = {"dvl": "DVL", "mag": "magnetometer", "depth": "depth sensor"}
+_NIS_SENSORS = {"dvl": "DVL", "mag": "magnetometer", "depth": "depth sensor", "ahrs": "AHRS"}
 #: Checks whose failure makes the DVL's mounting worth fitting from the data.
 _DVL_CHECKS = frozenset(
     {"dvl_rejected", "dvl_nis", "speed_ratio", "dvl_boresight", "surge_model", "sway_model"}
@@ -192,6 +196,11 @@ def judge(
         heading = _heading(data, config, checks)
         attitude_trusted = not heading
         reasons += heading
+    ahrs_log = estimate.innovations.get("ahrs")
+    if ahrs_log is not None and _evaluated(ahrs_log).any():
+        rotation = _ahrs_rotation(estimate, data, config, checks)
+        attitude_trusted = attitude_trusted and not rotation
+        reasons += rotation
     reasons += _depth(estimate, R_nb_out, data, config, checks, attitude_trusted=attitude_trusted)
     worst = max((r.status for r in reasons), key=_RANK.__getitem__, default=Status.OK)
     return Verdict(worst, tuple(reasons), checks)
@@ -467,6 +476,25 @@ def _heading(data: SensorData, config: Config, checks: dict[str, float | None]) 
         f"(over {math.degrees(turned):.0f} deg of rotation)"
     )
     return [Reason("gyro_field_scale", Status.FAILED, finding, _gyro_cause(k))]
+
+
+def _ahrs_rotation(
+    estimate: Estimate, data: SensorData, config: Config, checks: dict[str, float | None]
+) -> list[Reason]:
+    """The gyro against the AHRS's own heading changes
+    (:func:`smoother.evaluation.ahrs_consistency.gyro_ahrs_scale`)."""
+    k, turned = gyro_ahrs_scale(data, config, estimate.t_ns, estimate.q_nb_wxyz)
+    checks["gyro_ahrs_scale"] = k
+    if k is None or abs(k - 1.0) <= HEADING_SCALE_FAILED:
+        return []
+    finding = (
+        f"the AHRS's heading turns {k:.3g} times as fast as the gyro says "
+        f"(over {math.degrees(turned):.0f} deg of turning)"
+    )
+    cause = _gyro_cause(k).replace("magnetometer", "AHRS")
+    if abs(k + 1.0) < 0.25:
+        cause += " (and the AHRS topic's convention and [sensors.ahrs] mounting)"
+    return [Reason("gyro_ahrs_scale", Status.FAILED, finding, cause)]
 
 
 def _integral(t_ns: NDArray[np.int64], rate: FloatArray) -> FloatArray:
