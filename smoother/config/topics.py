@@ -205,8 +205,6 @@ def _field_options(role: Role, t: Table, options: dict[str, object]) -> None:
         options["field"] = _field_path(t, "field", t.raw("field"))
     if t.has("fields"):
         value = t.raw("fields")
-        if shape == "one":
-            raise t.error("fields", f'[topics.{role.value}] reads one value: give field = "..."')
         if not isinstance(value, list) or not value:
             raise t.error("fields", f"must be a non-empty list of field paths, got {value!r}")
         paths = [_field_path(t, "fields", v) for v in value]
