@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from smoother.bag import read_mission
+from smoother.bag import Mission, read_mission
 from smoother.config.model import GeodeticOrigin
 from smoother.errors import BagError
 from smoother.quaternions import to_rotation_matrices, yaw
@@ -39,10 +40,12 @@ def _imu(maker: MessageMaker, n: int = 40, orientation: Any = None) -> list[Mess
     return out
 
 
-def _read(tmp_path, fmt, messages, topics, **config_changes):
+def _read(
+    tmp_path: Path, fmt: str, messages: list[Message], topics: dict[str, Any], **changes: Any
+) -> Mission:
     path = write_bag(bag_path(tmp_path, fmt), fmt, messages)
     config = config_with({"imu": {"topic": IMU}, **topics})
-    return read_mission([path], dataclasses.replace(config, **config_changes))
+    return read_mission([path], dataclasses.replace(config, **changes))
 
 
 #: An IMU frame yawed 30 deg from north, pitched 5 deg up (NED/FRD), and its ROS form.
@@ -258,7 +261,7 @@ def _finned_falcon() -> Any:
 def test_a_custom_controller_message_feeds_thrusters_and_fins_by_field(tmp_path, fmt) -> None:
     maker = MessageMaker(fmt)
     messages = _imu(maker) + _commands(maker)
-    topics = {
+    topics: dict[str, dict[str, Any]] = {
         "thrusters": {"topic": "/controller/command", "field": "thruster"},
         "fins": {"topic": "/controller/command", "fields": [f"fin[{i}]" for i in range(4)]},
     }

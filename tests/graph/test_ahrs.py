@@ -31,7 +31,8 @@ def lake_both() -> Simulation:
 def _yaw_errors_deg(sim: Simulation, t_ns: np.ndarray, q_nb: np.ndarray) -> np.ndarray:
     truth = sim.truth.at(t_ns)
     difference = yaw(q_nb) - yaw(truth.q_nb_wxyz)
-    return np.degrees(np.angle(np.exp(1j * difference)))
+    errors: np.ndarray = np.degrees(np.angle(np.exp(1j * difference)))
+    return errors
 
 
 def test_reports_are_predicted_to_the_keyframe_through_the_gyro() -> None:
