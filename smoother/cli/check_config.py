@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table as RichTable
 
 from smoother.config.loader import load_config
-from smoother.config.model import DepthSpec, DvlSpec, ImuSpec, MagSpec
+from smoother.config.model import AhrsSpec, DepthSpec, DvlSpec, ImuSpec, MagSpec
 from smoother.config.tuning import TUNING_TABLES
 
 
@@ -23,11 +23,11 @@ def check_config(config_path: Path) -> None:
     v = config.vehicle
     console.print(
         f"[bold]{v.name}[/]: mass {v.mass:g} kg, W {v.weight:.1f} N, B {v.buoyancy:.1f} N, "
-        f"{len(v.thrusters)} thrusters"
+        f"{len(v.thrusters)} thrusters" + (f", {len(v.fins)} fins" if v.fins else "")
     )
     table = RichTable("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
     s = config.sensors
-    rows: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec, str]] = [
+    rows: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec | AhrsSpec, str]] = [
         (
             "imu",
             s.imu,
@@ -43,10 +43,18 @@ def check_config(config_path: Path) -> None:
             f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma(v.gravity) * 1e3:.1f} mm)"
         )
         rows.append(("depth", s.depth, depth_noise))
+    if s.ahrs is not None:
+        ahrs_noise = (
+            f"roll/pitch {np.degrees(s.ahrs.roll_pitch_sigma):.2f} deg, heading "
+            f"{np.degrees(s.ahrs.heading_sigma):.2f} deg ({s.ahrs.factor.value}"
+            + (", heading bias estimated)" if s.ahrs.heading_bias else ")")
+        )
+        rows.append(("ahrs", s.ahrs, ahrs_noise))
     for name, sensor, noise in rows:
         t_b_s = np.array2string(sensor.mounting.t_b_s, precision=3)
         table.add_row(name, f"{sensor.rate_hz:g}", t_b_s, noise)
     console.print(table)
+    console.print(f"heading source: {s.heading_source.value}")
     for role, spec in config.topics.items():
         console.print(
             f"topic {role}: {spec.topic} ({spec.msgtype or 'any type'}, {spec.convention.value})"

@@ -48,6 +48,7 @@ CAUSAL_CSV = "causal.csv"
 CURRENT_CSV = "current.csv"
 DVL_RESIDUALS_CSV = "dvl_residuals.csv"
 MAG_RESIDUALS_CSV = "mag_residuals.csv"
+AHRS_RESIDUALS_CSV = "ahrs_residuals.csv"
 CALIBRATION_JSON = "calibration.json"
 
 
@@ -98,6 +99,10 @@ def smoother_files(result: SmootherResult) -> dict[str, str]:
         log = innovations["mag"]
         axes = ("yaw",) if log.innovation.shape[1] == 1 else ("direction_1", "direction_2")
         files[MAG_RESIDUALS_CSV] = residuals_csv(log, axes, "rad")
+    if "ahrs" in innovations:
+        log = innovations["ahrs"]
+        axes = ("yaw",) if log.innovation.shape[1] == 1 else ("north", "east", "down")
+        files[AHRS_RESIDUALS_CSV] = residuals_csv(log, axes, "rad")
     return files
 
 
