@@ -27,14 +27,12 @@ from numpy.typing import NDArray
 from factors.attitude import ahrs_attitude_factor, ahrs_heading_factor
 from factors.keys import AHRS_HEADING_BIAS_KEY
 from smoother.config.model import AhrsFactor, AhrsSpec
-from smoother.graph.measurements import HeldSignal
+from smoother.graph.measurements import HeldSignal, nearest_keyframes
 from smoother.quaternions import multiply, normalize, to_rotation_matrices, yaw
 from smoother.streams import AttitudeSamples
 
 FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
-
-_S_PER_NS = 1e-9
 
 
 def _exp_quaternions(phi: FloatArray) -> FloatArray:
@@ -58,15 +56,8 @@ def keyframe_attitudes(
     """``q_ns_wxyz`` (K, 4) at each keyframe, the reports' mean sigmas (K, 3) and counts.
 
     Rows without reports are NaN (module docstring)."""
-    half_ns = round(0.5 * window_s / _S_PER_NS)
-    t = ahrs.t_ns
-    nearest = np.searchsorted(keyframes_ns, t)
-    before = np.clip(nearest - 1, 0, len(keyframes_ns) - 1)
-    after = np.clip(nearest, 0, len(keyframes_ns) - 1)
-    pick_after = np.abs(keyframes_ns[after] - t) < np.abs(t - keyframes_ns[before])
-    owner = np.where(pick_after, after, before)
-    near = np.abs(keyframes_ns[owner] - t) <= half_ns
-    owner, t_near = owner[near], t[near]
+    owner, near = nearest_keyframes(keyframes_ns, ahrs.t_ns, window_s)
+    owner, t_near = owner[near], ahrs.t_ns[near]
     phi_b = (gyro.integral(keyframes_ns[owner]) - gyro.integral(t_near)) @ np.asarray(R_b_imu).T
     q = multiply(ahrs.q_ns_wxyz[near], _exp_quaternions(phi_b @ np.asarray(R_b_s)))
     count = np.bincount(owner, minlength=len(keyframes_ns)).astype(np.int64)

@@ -38,13 +38,20 @@ class FinTerms:
         ``omega_b`` (N, 3), rad/s, one row per segment)."""
         if self._deflections is None:
             return None
-        bank = self.bank
-        return fin_forcing(
-            axis,
-            positions_b=bank.positions,
-            lift_directions_b=bank.lift_directions,
-            lift_coefficients=bank.lift,
-            drag_coefficients=bank.drag,
-            deflections=self._deflections.mean(edges_ns),
-            omega_b=omega_b,
-        )
+        return bank_forcing(self.bank, axis, self._deflections.mean(edges_ns), omega_b)
+
+
+def bank_forcing(
+    bank: FinBank, axis: int, deflections: FloatArray, omega_b: FloatArray
+) -> FinForcing:
+    """The profiles of ``bank``'s fins along ``axis`` for ``deflections`` (N, n) rad and the
+    body rates ``omega_b`` (N, 3) rad/s held over N segments."""
+    return fin_forcing(
+        axis,
+        positions_b=bank.positions,
+        lift_directions_b=bank.lift_directions,
+        lift_coefficients=bank.lift,
+        drag_coefficients=bank.drag,
+        deflections=deflections,
+        omega_b=omega_b,
+    )

@@ -150,6 +150,20 @@ def _exp_rotate(phi: FloatArray, vectors: FloatArray) -> FloatArray:
     return result
 
 
+def nearest_keyframes(
+    keyframes_ns: Int64Array, t_ns: Int64Array, window_s: float
+) -> tuple[Int64Array, NDArray[np.bool_]]:
+    """The keyframe nearest to each sample at ``t_ns`` and whether it lies within
+    ``window_s / 2`` of it (the samples a keyframe averages)."""
+    half_ns = round(0.5 * window_s / _S_PER_NS)
+    nearest = np.searchsorted(keyframes_ns, t_ns)
+    before = np.clip(nearest - 1, 0, len(keyframes_ns) - 1)
+    after = np.clip(nearest, 0, len(keyframes_ns) - 1)
+    pick_after = np.abs(keyframes_ns[after] - t_ns) < np.abs(t_ns - keyframes_ns[before])
+    owner = np.where(pick_after, after, before)
+    return owner, np.abs(keyframes_ns[owner] - t_ns) <= half_ns
+
+
 @dataclass(frozen=True)
 class KeyframeHeadings:
     """Body-frame magnetic field at each keyframe and how many samples it averages.
@@ -173,15 +187,8 @@ def keyframe_headings(
     window_s: float,
 ) -> KeyframeHeadings:
     """Average the (iron-corrected) ``field_mag`` samples near each keyframe (module docstring)."""
-    half_ns = round(0.5 * window_s / _S_PER_NS)
-    t_mag = mag.t_ns
-    nearest = np.searchsorted(keyframes_ns, t_mag)
-    before = np.clip(nearest - 1, 0, len(keyframes_ns) - 1)
-    after = np.clip(nearest, 0, len(keyframes_ns) - 1)
-    pick_after = np.abs(keyframes_ns[after] - t_mag) < np.abs(t_mag - keyframes_ns[before])
-    owner = np.where(pick_after, after, before)
-    near = np.abs(keyframes_ns[owner] - t_mag) <= half_ns
-    owner, samples_t = owner[near], t_mag[near]
+    owner, near = nearest_keyframes(keyframes_ns, mag.t_ns, window_s)
+    owner, samples_t = owner[near], mag.t_ns[near]
     field_b = np.asarray(field_mag, dtype=float)[near] @ np.asarray(R_b_mag, dtype=float).T
     phi_b = (gyro.integral(keyframes_ns[owner]) - gyro.integral(samples_t)) @ np.asarray(R_b_imu).T
     at_keyframe = _exp_rotate(-phi_b, field_b)

@@ -100,9 +100,9 @@ def smoother_files(result: SmootherResult) -> dict[str, str]:
         axes = ("yaw",) if log.innovation.shape[1] == 1 else ("direction_1", "direction_2")
         files[MAG_RESIDUALS_CSV] = residuals_csv(log, axes, "rad")
     if "ahrs" in innovations:
-        log = innovations["ahrs"]
-        axes = ("yaw",) if log.innovation.shape[1] == 1 else ("north", "east", "down")
-        files[AHRS_RESIDUALS_CSV] = residuals_csv(log, axes, "rad")
+        ahrs = innovations["ahrs"]
+        ahrs_axes = ("yaw",) if ahrs.innovation.shape[1] == 1 else ("north", "east", "down")
+        files[AHRS_RESIDUALS_CSV] = residuals_csv(ahrs, ahrs_axes, "rad")
     return files
 
 

@@ -40,6 +40,7 @@ from smoother.simulate.recorded_messages import (
     recorded_definitions,
     recorded_topics,
 )
+from smoother.simulate.recorded_streams import DVL_BEAM_TYPE, DVL_MSGS_TYPE
 from smoother.simulate.recording_options import STANDARD_RECORDING, Recording
 
 FloatArray = NDArray[np.float64]
@@ -186,6 +187,7 @@ class MessageFactory:
         twist_cov[:3, :3] = np.eye(3) * dvl.noise_sigma**2
         twist_cov[3:, 3:] = -np.eye(3)
         self._twist_cov = twist_cov.ravel()
+        self._dvl_msgs_covariance = (np.eye(3) * dvl.noise_sigma**2).ravel()
         self._pressure_variance = (depth.noise_sigma * self._pressure_per_si) ** 2
         n = self._thruster_count = len(config.vehicle.thrusters)
         self._layout = types["std_msgs/msg/MultiArrayLayout"](
@@ -246,7 +248,7 @@ class MessageFactory:
         )
         for t, log, omega, f, q in rows:
             msg = imu(
-                header=self.header(0, t, "imu_link"),
+                header=self.header(self.slot["imu"], t, "imu_link"),
                 orientation=quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
                 orientation_covariance=self._imu_orientation_cov,
                 angular_velocity=self.vector(omega),
@@ -262,7 +264,7 @@ class MessageFactory:
             m.t_ns.tolist(), m.log_ns.tolist(), (m.m_mag * _FLU).tolist(), strict=True
         ):
             field_msg = mag(
-                header=self.header(1, t, "imu_link"),
+                header=self.header(self.slot["magnetometer"], t, "imu_link"),
                 magnetic_field=self.vector(field),
                 magnetic_field_covariance=self._mag_cov,
             )
@@ -282,13 +284,15 @@ class MessageFactory:
 
     def _dvl_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         c = chunk.dvl
-        velocities = (c.v_dvl * _FLU).tolist()
+        # Water Linked's ROS 2 driver reports in the DVL's own FRD axes, the others FLU
+        frd = self.dvl_message is DvlMessage.DVL_MSGS
+        velocities = (c.v_dvl if frd else c.v_dvl * _FLU).tolist()
         if self.dvl_message is DvlMessage.TWIST:
             twist = self._types[TWIST_TYPE]
             zero = self.vector([0.0, 0.0, 0.0])
             for t, log, v in zip(c.t_ns.tolist(), c.log_ns.tolist(), velocities, strict=True):
                 msg = twist(
-                    header=self.header(2, t, "dvl_link"),
+                    header=self.header(self.slot["dvl"], t, "dvl_link"),
                     twist=self._TwistCov(
                         twist=self._Twist(linear=self.vector(v), angular=zero),
                         covariance=self._twist_cov,
@@ -296,9 +300,11 @@ class MessageFactory:
                 )
                 out.append((log, self.slot["dvl"], bytes(self._serialize(msg, TWIST_TYPE))))
             return
-        if self.dvl_message is not DvlMessage.A50:
-            return  # written by the recording's extras
-        report, beam = self._types[A50_TYPE], self._types[A50_BEAM_TYPE]
+        report_type, beam_type = (
+            (DVL_MSGS_TYPE, DVL_BEAM_TYPE) if frd else (A50_TYPE, A50_BEAM_TYPE)
+        )
+        report, beam = self._types[report_type], self._types[beam_type]
+        covariance = {"covariance": self._dvl_msgs_covariance} if frd else {}
         rows = zip(
             c.t_ns.tolist(),
             c.log_ns.tolist(),
@@ -324,7 +330,7 @@ class MessageFactory:
                 for i, (r, bv) in enumerate(zip(ranges, beam_v, strict=True))
             ]
             msg = report(
-                header=self.header(2, t, "dvl_link"),
+                header=self.header(self.slot["dvl"], t, "dvl_link"),
                 time=since,
                 velocity=self.vector(v),
                 fom=fom,
@@ -333,15 +339,16 @@ class MessageFactory:
                 velocity_valid=valid,
                 status=0,
                 form="json_v3",
+                **covariance,
             )
-            out.append((log, self.slot["dvl"], bytes(self._serialize(msg, A50_TYPE))))
+            out.append((log, self.slot["dvl"], bytes(self._serialize(msg, report_type))))
 
     def _pressure_messages(self, chunk: SensorChunk, out: list[tuple[int, int, bytes]]) -> None:
         fluid = self._types[PRESSURE_TYPE]
         c = chunk.depth
         for t, log, p in zip(c.t_ns.tolist(), c.log_ns.tolist(), c.pressure.tolist(), strict=True):
             msg = fluid(
-                header=self.header(3, t, "pressure_link"),
+                header=self.header(self.slot["depth"], t, "pressure_link"),
                 fluid_pressure=p * self._pressure_per_si,
                 variance=self._pressure_variance,
             )

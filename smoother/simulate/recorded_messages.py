@@ -1,9 +1,9 @@
 """The messages a :class:`~smoother.simulate.recording_options.Recording` adds to the bag.
 
-- dvl_msgs/DVL on ``/dvl/data`` (Water Linked's ROS 2 driver, the DVL's own
-  x-forward, y-right, z-down frame): velocity, ``covariance`` diag(sigma^2),
-  altitude (-1 without lock), four beams, ``velocity_valid``; and dvl_msgs/DVLDR on
-  ``/dvl/position``: the DVL's own dead reckoning (:mod:`smoother.simulate.dvl_dr`);
+- dvl_msgs/DVLDR on ``/dvl/position``: the DVL's own dead reckoning
+  (:mod:`smoother.simulate.dvl_dr`); its dvl_msgs/DVL reports (Water Linked's ROS 2
+  driver, the DVL's own x-forward, y-right, z-down frame, ``covariance`` diag(sigma^2))
+  are written with the A50's (:mod:`smoother.simulate.messages`);
 - ``/controller/command`` (``torpedo_msgs/msg/ControllerCommand``): the fins
   (``float64[N] fin``, degrees) and the propeller (``int64 thruster``, percent), header
   stamp = command time, logged 10 ms later;
@@ -15,18 +15,16 @@ The AHRS orientation rides in the IMU message (:mod:`smoother.simulate.messages`
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from smoother.config.model import Config
-from smoother.simulate.measurements import SensorChunk, required_sensors
+from smoother.simulate.measurements import SensorChunk
 from smoother.simulate.options import DvlMessage
 from smoother.simulate.recorded_streams import (
     COMMAND_TOPIC,
     COMMAND_TYPE,
-    DVL_BEAM_TYPE,
     DVL_DR_TOPIC,
     DVL_DR_TYPE,
     DVL_MSGS_DEFINITIONS,
@@ -84,8 +82,6 @@ class RecordedMessages:
         self.factory = factory
         self.recording = recording
         self.dvl_message = dvl_message
-        _, dvl, _ = required_sensors(config)
-        self._dvl_covariance = (np.eye(3) * dvl.noise_sigma**2).ravel().tolist()
         self._thrusters = len(config.vehicle.thrusters)
         self._fins = len(config.vehicle.fins)
         types = factory.typestore.types
@@ -102,54 +98,15 @@ class RecordedMessages:
     def serialize(self, chunk: SensorChunk, out: Out) -> None:
         """Append the recording's own messages of ``chunk`` to ``out``."""
         if self.dvl_message is DvlMessage.DVL_MSGS:
-            self._dvl(chunk, out)
+            self._dead_reckoning(chunk, out)
         if self.recording.commands is CommandMessage.CUSTOM:
             self._commands(chunk, out)
         elif self._fins:
             self._fin_arrays(chunk, out)
 
-    def _dvl(self, chunk: SensorChunk, out: Out) -> None:
+    def _dead_reckoning(self, chunk: SensorChunk, out: Out) -> None:
         f = self.factory
-        slot = f.slot["dvl"]
-        report, beam = self._types[DVL_MSGS_TYPE], self._types[DVL_BEAM_TYPE]
         c = chunk.dvl
-        rows = zip(
-            c.t_ns.tolist(),
-            c.log_ns.tolist(),
-            c.v_dvl.tolist(),
-            c.valid.tolist(),
-            c.altitude.tolist(),
-            c.beam_ranges.tolist(),
-            c.beam_velocities.tolist(),
-            c.fom.tolist(),
-            c.since_last_ms.tolist(),
-            strict=True,
-        )
-        for t, log, v, valid, altitude, ranges, beam_v, fom, since in rows:
-            beams = [
-                beam(
-                    id=i,
-                    velocity=0.0 if math.isnan(r) else bv,
-                    distance=-1.0 if math.isnan(r) else r,
-                    rssi=-40.0,
-                    nsd=-90.0,
-                    valid=not math.isnan(r),
-                )
-                for i, (r, bv) in enumerate(zip(ranges, beam_v, strict=True))
-            ]
-            msg = report(
-                header=f.header(slot, t, "dvl_link"),
-                time=since,
-                velocity=f.vector(v),
-                fom=fom,
-                covariance=np.array(self._dvl_covariance),
-                altitude=altitude if valid else -1.0,
-                beams=beams,
-                velocity_valid=valid,
-                status=0,
-                form="json_v3",
-            )
-            out.append((log, slot, f.serialized(msg, DVL_MSGS_TYPE)))
         dr = c.dead_reckoning
         if dr is None:
             return

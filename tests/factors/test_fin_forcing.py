@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from factors.axis_parameters import Axis
-from factors.fin_forcing import FinForcing, fin_forcing
+from factors.fin_forcing import FinForcing
 from factors.hydrodynamic_speed import CoriolisCoupling, hydrodynamic_speed_factor
 from factors.keys import KeyframeKeys, model_scales_key
 from factors.testing import check_factor_jacobians
 from smoother.config.model import Fin
 from smoother.fins import FinBank
+from smoother.graph.fin_model import bank_forcing
 from tests.factors.helpers import AXIS_PARAMS as PARAMS
 from tests.factors.helpers import THRUST_SEGMENTS as SEGMENTS
 from tests.factors.test_hydrodynamic_speed import _random_values
@@ -31,18 +32,6 @@ def _bank(positions: np.ndarray) -> FinBank:
     )
 
 
-def _forcing(bank: FinBank, axis: int, deflections: np.ndarray, omega: np.ndarray) -> FinForcing:
-    return fin_forcing(
-        axis,
-        positions_b=bank.positions,
-        lift_directions_b=bank.lift_directions,
-        lift_coefficients=bank.lift,
-        drag_coefficients=bank.drag,
-        deflections=deflections,
-        omega_b=omega,
-    )
-
-
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_the_profiles_give_the_fin_model_for_fins_on_the_body_axis(axis: int) -> None:
     """With the fins on the x axis the turn adds nothing to their forward speed: the
@@ -52,7 +41,7 @@ def test_the_profiles_give_the_fin_model_for_fins_on_the_body_axis(axis: int) ->
     delta = 0.3 * rng.uniform(-1.0, 1.0, size=(3, 4))
     omega = 0.2 * rng.normal(size=(3, 3))
     nu = np.array([1.3, 0.1, -0.05])
-    forcing = _forcing(bank, axis, delta, omega)
+    forcing = bank_forcing(bank, axis, delta, omega)
     scales, _ = FinForcing.scales(nu)
     model = np.array([bank.tau(np.concatenate([nu, omega[k]]), delta[k])[axis] for k in range(3)])
     np.testing.assert_allclose(forcing.profiles @ scales, model, rtol=1e-12, atol=1e-12)
@@ -89,7 +78,7 @@ def test_speed_factor_jacobians_with_fins(axis: Axis, with_scales_key: bool) -> 
         axis=axis,
         scales_key=SCALES_KEY if with_scales_key else None,
         coriolis=CoriolisCoupling(masses_b=np.array([31.0, 66.0, 66.0]), omega_b=omega),
-        fins=_forcing(bank, int(axis), 0.3 * rng.uniform(-1, 1, size=(n, 4)), omega),
+        fins=bank_forcing(bank, int(axis), 0.3 * rng.uniform(-1, 1, size=(n, 4)), omega),
     )
     check_factor_jacobians(factor, _random_values(rng))
 
@@ -103,5 +92,5 @@ def test_fin_rows_must_match_the_segments() -> None:
             SEGMENTS,
             PARAMS,
             sigma=0.05,
-            fins=_forcing(bank, 0, np.zeros((2, 4)), np.zeros((2, 3))),
+            fins=bank_forcing(bank, 0, np.zeros((2, 4)), np.zeros((2, 3))),
         )

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 from smoother.cli import main
 
@@ -34,24 +34,15 @@ def torpedo(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
+def _compare(torpedo: Path, topic: str, out: Path) -> Result:
+    arguments = ["compare", str(torpedo / "mission"), "--config", str(torpedo / "config.toml")]
+    arguments += ["--estimator", "isam2", "--reference-topic", topic, "-q", "-o", str(out)]
+    return CliRunner().invoke(main, arguments)
+
+
 def test_the_dead_reckoning_is_a_run_of_the_comparison(torpedo: Path, tmp_path: Path) -> None:
     out = tmp_path / "cmp"
-    result = CliRunner().invoke(
-        main,
-        [
-            "compare",
-            str(torpedo / "mission"),
-            "--config",
-            str(torpedo / "config.toml"),
-            "--estimator",
-            "isam2",
-            "--reference-topic",
-            "/dvl/position",
-            "-q",
-            "-o",
-            str(out),
-        ],
-    )
+    result = _compare(torpedo, "/dvl/position", out)
     assert result.exit_code == 0, result.output
     rows = {r["estimator"]: r for r in json.loads((out / "metrics.json").read_text())["estimators"]}
     assert set(rows) == {"isam2", "dvl-dead-reckoning"}
@@ -67,22 +58,7 @@ def test_the_dead_reckoning_is_a_run_of_the_comparison(torpedo: Path, tmp_path: 
 def test_a_missing_topic_is_one_line_naming_the_ones_there_are(
     torpedo: Path, tmp_path: Path
 ) -> None:
-    result = CliRunner().invoke(
-        main,
-        [
-            "compare",
-            str(torpedo / "mission"),
-            "--config",
-            str(torpedo / "config.toml"),
-            "--estimator",
-            "isam2",
-            "--reference-topic",
-            "/nav/odom",
-            "-q",
-            "-o",
-            str(tmp_path / "c"),
-        ],
-    )
+    result = _compare(torpedo, "/nav/odom", tmp_path / "c")
     assert result.exit_code == 1
     assert "/nav/odom is not in the bag; trajectory topics there: /dvl/position" in result.output
     assert not (tmp_path / "c").exists()

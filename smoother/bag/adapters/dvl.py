@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from smoother.bag.adapters.base import FloatArray, Int64Array, covariance_to_frd, to_frd
+from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, covariance_to_frd, to_frd
+from smoother.bag.findings import Check, Decision
 from smoother.config.model import Convention
 from smoother.streams import DvlSamples
 
@@ -29,6 +30,24 @@ def covariance_from_rows(rows: FloatArray) -> FloatArray:
     unknown = np.any(diagonal <= 0.0, axis=1) | ~np.all(np.isfinite(diagonal), axis=1)
     cov[unknown] = np.nan
     return cov
+
+
+def flag_invalid(
+    adapter: Adapter, t_ns: Int64Array, valid: NDArray[np.bool_], flag: str = "velocity_valid"
+) -> None:
+    """Report the reports the driver marks invalid (``flag`` false): kept, never fused."""
+    flagged = int((~valid).sum())
+    if flagged:
+        adapter.findings.add(
+            Check.DVL_INVALID_FLAG,
+            Decision.FLAG,
+            f"topic {adapter.spec.topic}: {flagged} of {len(valid)} reports have "
+            f"{flag} = false: kept with valid = False, never fused",
+            role=adapter.role.value,
+            topic=adapter.spec.topic,
+            count=flagged,
+            t_ns=int(t_ns[~valid][0]),
+        )
 
 
 def dvl_samples(

@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
-from smoother.bag.adapters.dvl import covariance_from_rows, dvl_samples
-from smoother.bag.findings import Check, Decision
+from smoother.bag.adapters.dvl import covariance_from_rows, dvl_samples, flag_invalid
 from smoother.roles import Role
 from smoother.streams import DvlSamples
 
@@ -45,18 +44,7 @@ class DvlMsgsAdapter(Adapter):
     def convert(self, t_ns: Int64Array, values: FloatArray) -> DvlSamples:
         """Velocity and covariance in FRD axes; reports the driver marks invalid are flagged."""
         valid = values[:, 4] != 0.0
-        flagged = int((~valid).sum())
-        if flagged:
-            self.findings.add(
-                Check.DVL_INVALID_FLAG,
-                Decision.FLAG,
-                f"topic {self.spec.topic}: {flagged} of {len(valid)} reports have "
-                "velocity_valid = false: kept with valid = False, never fused",
-                role=self.role.value,
-                topic=self.spec.topic,
-                count=flagged,
-                t_ns=int(t_ns[~valid][0]),
-            )
+        flag_invalid(self, t_ns, valid)
         cov = covariance_from_rows(np.nan_to_num(values[:, 5:14], nan=-1.0))
         return dvl_samples(
             t_ns,

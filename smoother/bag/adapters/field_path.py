@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array, option_number
-from smoother.bag.adapters.dvl import dvl_samples
+from smoother.bag.adapters.dvl import dvl_samples, flag_invalid
 from smoother.bag.adapters.orientation import heading_samples
 from smoother.bag.adapters.thrusters import ArrayThrusterAdapter, input_scale
 from smoother.bag.findings import Check, Decision
@@ -153,19 +153,8 @@ class DvlFieldAdapter(FieldPathAdapter):
     def convert(self, t_ns: Int64Array, values: FloatArray) -> DvlSamples:
         """Velocity in FRD axes; reports whose ``valid_field`` is false are flagged."""
         valid = values[:, 3] != 0.0 if values.shape[1] > 3 else None
-        if valid is not None and not np.all(valid):
-            flagged = int((~valid).sum())
-            self.findings.add(
-                Check.DVL_INVALID_FLAG,
-                Decision.FLAG,
-                f"topic {self.spec.topic}: {flagged} of {len(valid)} reports have "
-                f"{self.spec.options.get('valid_field')} false: kept with valid = False, never "
-                "fused",
-                role=self.role.value,
-                topic=self.spec.topic,
-                count=flagged,
-                t_ns=int(t_ns[~valid][0]),
-            )
+        if valid is not None:
+            flag_invalid(self, t_ns, valid, str(self.spec.options.get("valid_field")))
         scale = option_number(self.spec, "scale", 1.0)
         return dvl_samples(t_ns, values[:, 0:3] * scale, None, self.spec.convention, valid=valid)
 

@@ -12,8 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from smoother.bag.adapters.base import Adapter, FloatArray, Int64Array
-from smoother.bag.adapters.dvl import dvl_samples
-from smoother.bag.findings import Check, Decision
+from smoother.bag.adapters.dvl import dvl_samples, flag_invalid
 from smoother.roles import Role
 from smoother.streams import DvlSamples
 
@@ -36,18 +35,7 @@ class WaterLinkedA50Adapter(Adapter):
     def convert(self, t_ns: Int64Array, values: FloatArray) -> DvlSamples:
         """Velocity in FRD axes; reports the driver marks invalid are flagged."""
         valid = values[:, 4] != 0.0
-        flagged = int((~valid).sum())
-        if flagged:
-            self.findings.add(
-                Check.DVL_INVALID_FLAG,
-                Decision.FLAG,
-                f"topic {self.spec.topic}: {flagged} of {len(valid)} reports have "
-                "velocity_valid = false: kept with valid = False, never fused",
-                role=self.role.value,
-                topic=self.spec.topic,
-                count=flagged,
-                t_ns=int(t_ns[~valid][0]),
-            )
+        flag_invalid(self, t_ns, valid)
         return dvl_samples(
             t_ns,
             values[:, 0:3],
