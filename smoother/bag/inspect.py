@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from smoother.bag.adapters import Conversion
+from smoother.bag.adapters.orientation import with_implicit_ahrs
 from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
 from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
@@ -122,7 +123,7 @@ def inspect_bags(
             mapping, mapping_from = dict(config.topics), "config"
         else:
             mapping, mapping_from = suggestion.topics, "detected"
-        ingested = ingest(bags, mapping, conversion)
+        ingested = ingest(bags, with_implicit_ahrs(mapping), conversion)
         report = ingested.report.with_findings(
             check_gyro_against_field(ingested.streams, mapping, conversion)
         )

@@ -10,18 +10,18 @@ of one line; the other findings are in :attr:`Mission.report`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
 from smoother.bag.adapters import Conversion
-from smoother.bag.adapters.orientation import implicit_ahrs_spec
+from smoother.bag.adapters.orientation import with_implicit_ahrs
 from smoother.bag.findings import Decision, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ProgressCallback, ingest
 from smoother.bag.reader import open_bags
-from smoother.config.model import Config, TopicSpec
+from smoother.config.model import Config
 from smoother.errors import BagError, ConfigError
 from smoother.roles import Role
 from smoother.streams import (
@@ -100,17 +100,6 @@ def read_mission(
         fins=_typed(streams.get(Role.FINS.value), FinAngles),
     )
     return Mission(data=data, report=report, paths=bag_paths)
-
-
-def with_implicit_ahrs(topics: Mapping[str, TopicSpec]) -> dict[str, TopicSpec]:
-    """``topics`` with the IMU topic's own orientation as the AHRS when no ``[topics.ahrs]``
-    is given (read only where the messages carry one: REP-145's
-    ``orientation_covariance[0] != -1``)."""
-    out = dict(topics)
-    imu = topics.get(Role.IMU.value)
-    if imu is not None and Role.AHRS.value not in topics:
-        out[Role.AHRS.value] = implicit_ahrs_spec(imu)
-    return out
 
 
 T = TypeVar("T")

@@ -31,6 +31,7 @@ the topic fails with the key to set.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -60,6 +61,17 @@ def implicit_ahrs_spec(imu: TopicSpec) -> TopicSpec:
         time_offset_ns=imu.time_offset_ns,
         options=options | ({"stamp": imu.options["stamp"]} if "stamp" in imu.options else {}),
     )
+
+
+def with_implicit_ahrs(topics: Mapping[str, TopicSpec]) -> dict[str, TopicSpec]:
+    """``topics`` with the IMU topic's own orientation as the AHRS when no ``[topics.ahrs]``
+    is given (read only where the messages carry one: REP-145's
+    ``orientation_covariance[0] != -1``)."""
+    out = dict(topics)
+    imu = topics.get(Role.IMU.value)
+    if imu is not None and Role.AHRS.value not in topics:
+        out[Role.AHRS.value] = implicit_ahrs_spec(imu)
+    return out
 
 
 _Q_NED_ENU = R_to_quat_wxyz(R_NED_ENU)
