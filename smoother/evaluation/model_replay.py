@@ -29,7 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.config.model import Config, Vehicle
-from smoother.streams import DvlSamples, ImuSamples, ThrusterInputs
+from smoother.fins import FinBank
+from smoother.streams import DvlSamples, FinAngles, ImuSamples, ThrusterInputs
 from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
@@ -55,10 +56,13 @@ def replay_model(
     q0_nb_wxyz: FloatArray | None = None,
     nu0_r: FloatArray | None = None,
     step_s: float = DEFAULT_STEP_S,
+    fins: FinAngles | None = None,
 ) -> ModelReplay:
     """Integrate the model over the span of ``inputs`` from ``(q0, nu0)`` (default: level, rest).
 
-    States are returned at every input stamp. ``step_s`` bounds the RK4 step.
+    States are returned at every input stamp. ``step_s`` bounds the RK4 step. ``fins``:
+    a fin-steered vehicle's deflections, held from the inputs' stamps (their forces,
+    :mod:`smoother.fins`, evaluated at every RK4 stage).
     """
     if len(inputs) < 2:
         raise ValueError("replay_model needs at least two thruster input samples")
@@ -75,16 +79,26 @@ def replay_model(
     nu_out[0], q_out[0] = nu, q
 
     lagged = bool(np.any(bank.time_constants > 0.0))
+    fin_bank = FinBank(vehicle.fins)
+    deflections = None
+    if fins is not None and fin_bank.n:
+        held = np.searchsorted(fins.t_ns, inputs.t_ns, side="right") - 1
+        deflections = np.where((held >= 0)[:, None], fins.angle[np.maximum(held, 0)], 0.0)
+    delta = np.zeros(fin_bank.n)
 
     def rates(
         nu_r: FloatArray, q_wxyz: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
+        if deflections is not None:
+            tau = tau + fin_bank.tau(nu_r, delta)
         return model.nu_dot(nu_r, q_wxyz, tau), _quat_rate(q_wxyz, nu_r[3:])
 
     dt_all = np.diff(inputs.t_ns).astype(np.float64) * 1e-9
     for k in range(n - 1):
         substeps = max(1, math.ceil(dt_all[k] / step_s))
         h = dt_all[k] / substeps
+        if deflections is not None:
+            delta = deflections[k]
         for _ in range(substeps):
             forces = bank.lag_step(forces, targets[k], h) if lagged else targets[k]
             tau = model.thrust_tau(forces, nu)

@@ -196,7 +196,7 @@ def _model_figures(
     first = next(iter(estimates.values()), None)
     q0 = None if first is None else first.q_nb_wxyz[0]
     _LOG.info("replaying the hydrodynamic model over %d thruster inputs", len(data.thrusters))
-    replay = replay_model(config.vehicle, data.thrusters, q0_nb_wxyz=q0)
+    replay = replay_model(config.vehicle, data.thrusters, q0_nb_wxyz=q0, fins=data.fins)
     out: list[figures.Figure] = []
     if data.dvl is not None and config.sensors.dvl is not None and data.dvl.valid.any():
         dvl_v = dvl_body_velocity(data.dvl, data.imu, config)

@@ -74,3 +74,26 @@ def test_a_fin_vehicle_with_array_commands_and_a_magnetometer() -> None:
     assert data.thrusters is not None and data.thrusters.u.shape[1] == 1
     assert data.fins is not None and data.fins.angle.shape[1] == 4
     assert sim.config.topics["fins"].topic == "/fins/input"
+
+
+def test_the_model_replay_with_the_fins_follows_the_truth_vehicle() -> None:
+    """The truth equal to the model, no current: replayed from the recorded propeller and
+    fins, the model's surge speed is the truth's; without the fins' drag and lift it is
+    not."""
+    from smoother.evaluation.model_replay import replay_model
+    from smoother.simulate.scenarios import SCENARIOS, Current
+
+    scenario = dataclasses.replace(SCENARIOS["torpedo-survey"], current=Current())
+    sim = run_scenario(scenario, seed=1, duration_s=30.0, perfect_sensors=True, mismatch=False)
+    data = sim.sensor_data
+    assert data.thrusters is not None
+    errors = []
+    for fins in (data.fins, None):
+        replay = replay_model(
+            sim.config.vehicle, data.thrusters, q0_nb_wxyz=sim.truth.q_nb_wxyz[0], fins=fins
+        )
+        inside = replay.t_ns <= sim.truth.t_ns[-1]
+        truth = sim.truth.at(replay.t_ns[inside])
+        errors.append(float(np.sqrt(np.mean((replay.nu_r[inside, 0] - truth.v_b[:, 0]) ** 2))))
+    assert errors[0] < 1e-6  # the same dynamics, fins included, integrated alike
+    assert errors[1] > 0.01
