@@ -175,7 +175,8 @@ def _plan_topic(
     role = spec.role
 
     def fail(check: Check, message: str) -> None:
-        findings.add(check, Decision.FAIL, message, role=role, topic=topic)
+        if not spec.options.get(IMPLICIT):  # an IMU topic's own orientation is optional
+            findings.add(check, Decision.FAIL, message, role=role, topic=topic)
 
     connections = bags.connections(topic)
     if not connections:

@@ -26,11 +26,12 @@ from smoother.bag.adapters.depth import (
     plausible_pressure_unit,
 )
 from smoother.bag.decoders import compile_getter
-from smoother.bag.reader import BagSet, TopicInfo
+from smoother.bag.reader import DAMAGE_ERRORS, BagSet, TopicInfo, describe_damage
 from smoother.bag.selective import selected_messages
 from smoother.bag.suggest import Plausibility, Probe
 from smoother.bag.validation import GRAVITY_RATIO_RANGE
 from smoother.config.units import UNITS, Quantity
+from smoother.errors import BagError
 from smoother.roles import Role
 
 FloatArray = NDArray[np.float64]
@@ -51,9 +52,15 @@ def sample_values(bags: BagSet, info: TopicInfo, paths: tuple[str, ...]) -> Floa
     every = max(1, info.count // SAMPLE_MESSAGES)
     get = compile_getter(paths)
     rows: list[tuple[float, ...]] = []
-    for index, (_, _, raw) in enumerate(selected_messages(bags, bags.connections(info.topic))):
-        if index % every == 0:
-            rows.append(get(bags.deserialize(raw, info.msgtype)))
+    try:
+        messages = selected_messages(bags, bags.connections(info.topic))
+        for index, (_, _, raw) in enumerate(messages):
+            if index % every == 0:
+                rows.append(get(bags.deserialize(raw, info.msgtype)))
+    except DAMAGE_ERRORS as err:  # a damaged bag met while sampling a candidate topic
+        raise BagError(
+            f"{bags.label}: reading topic {info.topic} stopped: {describe_damage(err)}"
+        ) from err
     return np.array(rows, dtype=np.float64).reshape(-1, len(paths))
 
 
