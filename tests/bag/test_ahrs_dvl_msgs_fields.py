@@ -318,3 +318,32 @@ def test_a_path_that_does_not_exist_names_the_fields_there_are(tmp_path) -> None
             messages,
             {"thrusters": {"topic": "/controller/command", "field": "fin[4]"}},
         )
+
+
+def test_field_paths_of_a_type_the_bag_lacks_come_from_the_msg_dir(tmp_path) -> None:
+    """A ROS 2 sqlite3 bag recorded without the controller package's definition: the paths
+    are checked against the --msg-dir definition."""
+    from tests.bag.bagkit import MSG_DIR
+
+    maker = MessageMaker("sqlite3")
+    messages = _imu(maker) + _commands(maker)
+    path = write_bag(
+        bag_path(tmp_path, "sqlite3"),
+        "sqlite3",
+        messages,
+        without_definitions=["torpedo_msgs/msg/ControllerCommand"],
+    )
+    config = config_with(
+        {"imu": {"topic": IMU}, "thrusters": {"topic": "/controller/command", "field": "thruster"}}
+    )
+    one_thruster = dataclasses.replace(
+        config.vehicle, thrusters=(dataclasses.replace(config.vehicle.thrusters[0], name="p"),)
+    )
+    config = dataclasses.replace(config, vehicle=one_thruster)
+    with pytest.raises(
+        BagError, match=r"--msg-dir DIR with DIR/torpedo_msgs/msg/ControllerCommand"
+    ):
+        read_mission([path], config)
+    data = read_mission([path], config, msg_dir=MSG_DIR).data
+    assert data.thrusters is not None
+    np.testing.assert_allclose(data.thrusters.u[:, 0], 50 + np.arange(10))
