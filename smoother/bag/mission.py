@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TypeVar
 
 from smoother.bag.adapters import Conversion
+from smoother.bag.adapters.orientation import with_implicit_ahrs
 from smoother.bag.findings import Check, Decision, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ProgressCallback, ingest
@@ -24,8 +25,10 @@ from smoother.config.model import Config, TopicSpec
 from smoother.errors import BagError, ConfigError
 from smoother.roles import Role
 from smoother.streams import (
+    AttitudeSamples,
     DepthSamples,
     DvlSamples,
+    FinAngles,
     ImuSamples,
     MagSamples,
     SensorData,
@@ -65,8 +68,9 @@ def read_mission(
             "add its output to the configuration"
         )
     conversion = Conversion.from_config(config)
+    topics = with_implicit_ahrs(config.topics)
     with open_bags(bag_paths, msg_dir=msg_dir) as bags:
-        result = ingest(bags, config.topics, conversion, progress=progress)
+        result = ingest(bags, topics, conversion, progress=progress)
         label = bags.label
     report = result.report.with_findings(
         check_gyro_against_field(result.streams, config.topics, conversion)
@@ -92,6 +96,8 @@ def read_mission(
         thrusters=_typed(streams.get(Role.THRUSTERS.value), ThrusterInputs),
         source=label,
         notes=notes,
+        ahrs=_typed(streams.get(Role.AHRS.value), AttitudeSamples),
+        fins=_typed(streams.get(Role.FINS.value), FinAngles),
     )
     return Mission(data=data, report=report, paths=bag_paths)
 

@@ -48,16 +48,35 @@ from smoother.config.topics import IMU_UNITS
 from smoother.config.units import UNITS, Quantity
 from smoother.roles import Role
 from smoother.streams import (
+    AttitudeSamples,
     DepthSamples,
     DvlSamples,
+    FinAngles,
     ImuSamples,
     MagSamples,
     ThrusterInputs,
     per_sample_fields,
 )
 
-Stream = ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs
-S = TypeVar("S", bound=ImuSamples | MagSamples | DvlSamples | DepthSamples | ThrusterInputs)
+Stream = (
+    ImuSamples
+    | MagSamples
+    | DvlSamples
+    | DepthSamples
+    | ThrusterInputs
+    | AttitudeSamples
+    | FinAngles
+)
+S = TypeVar(
+    "S",
+    bound=ImuSamples
+    | MagSamples
+    | DvlSamples
+    | DepthSamples
+    | ThrusterInputs
+    | AttitudeSamples
+    | FinAngles,
+)
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 

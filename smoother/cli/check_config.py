@@ -6,9 +6,10 @@ import json
 from typing import Any
 
 import click
+import numpy as np
 
 from smoother.config.loader import load_config
-from smoother.config.model import Config, DepthSpec, DvlSpec, ImuSpec, MagSpec
+from smoother.config.model import AhrsSpec, Config, DepthSpec, DvlSpec, ImuSpec, MagSpec
 from smoother.config.packaged import config_or_vehicle, packaged_vehicles_line
 from smoother.config.tuning import TUNING_TABLES
 
@@ -36,7 +37,7 @@ def describe(config: Config) -> dict[str, Any]:
     """The vehicle, sensor rows, topics and tuning of ``config`` as JSON-ready values."""
     v = config.vehicle
     s = config.sensors
-    sensors: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec, str]] = [
+    sensors: list[tuple[str, ImuSpec | MagSpec | DvlSpec | DepthSpec | AhrsSpec, str]] = [
         (
             "imu",
             s.imu,
@@ -50,6 +51,13 @@ def describe(config: Config) -> dict[str, Any]:
     if s.depth is not None:
         noise = f"{s.depth.noise_sigma:.0f} Pa ({s.depth.depth_sigma(v.gravity) * 1e3:.1f} mm)"
         sensors.append(("depth", s.depth, noise))
+    if s.ahrs is not None:
+        noise = (
+            f"roll/pitch {np.degrees(s.ahrs.roll_pitch_sigma):.2f} deg, heading "
+            f"{np.degrees(s.ahrs.heading_sigma):.2f} deg ({s.ahrs.factor.value}"
+            + (", heading bias estimated)" if s.ahrs.heading_bias else ")")
+        )
+        sensors.append(("ahrs", s.ahrs, noise))
     return {
         "vehicle": {
             "name": v.name,
@@ -57,6 +65,7 @@ def describe(config: Config) -> dict[str, Any]:
             "weight_n": v.weight,
             "buoyancy_n": v.buoyancy,
             "thrusters": len(v.thrusters),
+            "fins": len(v.fins),
         },
         "sensors": [
             {
@@ -67,6 +76,7 @@ def describe(config: Config) -> dict[str, Any]:
             }
             for name, spec, noise in sensors
         ],
+        "heading_source": s.heading_source.value,
         "topics": {
             role: {
                 "topic": spec.topic,
@@ -90,12 +100,14 @@ def _print(described: dict[str, Any], source: str) -> None:
     console.print(
         f"[bold]{escape(v['name'])}[/]: mass {v['mass_kg']:g} kg, W {v['weight_n']:.1f} N, "
         f"B {v['buoyancy_n']:.1f} N, {v['thrusters']} thrusters"
+        + (f", {v['fins']} fins" if v["fins"] else "")
     )
     table = Table("sensor", "rate (Hz)", "lever arm t_b (m)", "noise")
     for row in described["sensors"]:
         t_b = "[" + " ".join(f"{x:.3f}" for x in row["t_b_m"]) + "]"
         table.add_row(row["sensor"], f"{row['rate_hz']:g}", t_b, row["noise"])
     console.print(table)
+    console.print(f"heading source: {described['heading_source']}", markup=False)
     for role, spec in described["topics"].items():
         console.print(
             f"topic {role}: {spec['topic']} ({spec['type'] or 'any type'}, {spec['convention']})",

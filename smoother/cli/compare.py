@@ -44,6 +44,14 @@ from smoother.pipeline.runs import select_runs
     help="Align each estimate onto the reference before the metrics: se3 (--align alone) "
     "or yaw (heading and translation). Default: no alignment (the start is known).",
 )
+@click.option(
+    "--reference-topic",
+    "reference_topic",
+    default=None,
+    metavar="TOPIC",
+    help="A trajectory recorded in the bag (a DVL's own dead reckoning, dvl_msgs/DVLDR, or a "
+    "PoseStamped) shown as one more run next to the estimators.",
+)
 @runs_option
 @estimator_options(sensor_switches=False)
 @msg_dir_option
@@ -63,6 +71,7 @@ def compare(
     bags: tuple[Path, ...],
     config_path: Path,
     reference_path: Path | None,
+    reference_topic: str | None,
     align: str | None,
     labels: tuple[str, ...],
     options: EstimatorOptions,
@@ -98,6 +107,7 @@ def compare(
             progress=progress,
             command=command_line(),
             jobs=jobs,
+            reference_topic=reference_topic,
         )
     if as_json:
         click.echo(json.dumps(metrics_document(content), indent=2))

@@ -23,7 +23,8 @@ import numpy as np
 
 from smoother.config.model import Config
 from smoother.ekf.core import ProcessModel
-from smoother.ekf.hydrodynamic import HydrodynamicProcess, thrust_from_inputs
+from smoother.ekf.fins import FinnedHydrodynamicProcess, held_inputs
+from smoother.ekf.hydrodynamic import HydrodynamicProcess
 from smoother.ekf.initial import FilterState, align
 from smoother.ekf.kinematic import KinematicModel
 from smoother.ekf.rts import smooth
@@ -38,6 +39,7 @@ from smoother.ekf.tuning import (
 from smoother.ekf.unaided import with_unaided_growth
 from smoother.errors import ConfigError, EstimationError
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.heading_source import AHRS, MAGNETOMETER
 from smoother.navigable import check_minimum_data
 from smoother.progress import Progress
 from smoother.streams import SensorData
@@ -65,10 +67,9 @@ def build_runner(data: SensorData, config: Config, settings: EkfSettings) -> Ekf
                 "[topics.thrusters] or use ekf-kinematic"
             )
         model = HydrodynamicModel(config.vehicle)
-        process = HydrodynamicProcess(
-            model, hydrodynamic_noise(imu, tuning), extended=settings.extended
-        )
-        tau_b = thrust_from_inputs(model, data.thrusters.u)
+        process_type = FinnedHydrodynamicProcess if config.vehicle.fins else HydrodynamicProcess
+        process = process_type(model, hydrodynamic_noise(imu, tuning), extended=settings.extended)
+        tau_b = held_inputs(model, data.thrusters, data.fins)
         # start at the first IMU sample with an input to hold
         first_input = int(data.thrusters.t_ns[0])
         later = data.imu.t_ns[data.imu.t_ns >= first_input]
@@ -109,11 +110,13 @@ def initial_state(
             t0_ns=runner.t0_ns,
             use_dvl=settings.dvl_fused,
             use_mag=settings.use_mag,
+            use_ahrs=runner.heading_source == AHRS,
         )
     tau_b = None
     if data.thrusters is not None and settings.kind is FilterKind.HYDRODYNAMIC:
-        k = int(np.searchsorted(data.thrusters.t_ns, state.t_ns, side="right")) - 1
-        tau_b = thrust_from_inputs(HydrodynamicModel(config.vehicle), data.thrusters.u[max(k, 0)])
+        k = max(int(np.searchsorted(data.thrusters.t_ns, state.t_ns, side="right")) - 1, 0)
+        model = HydrodynamicModel(config.vehicle)
+        tau_b = held_inputs(model, data.thrusters, data.fins)[k]
     return FilterState(t_ns=state.t_ns, x=state.x.copy(), P=state.P.copy(), tau_b=tau_b)
 
 
@@ -145,7 +148,8 @@ def run_ekf(
         "filter": settings.kind.value,
         "mode": "extended" if settings.extended else "paper",
         "dvl_fused": settings.dvl_fused,
-        "magnetometer_fused": settings.use_mag,
+        "magnetometer_fused": runner.heading_source == MAGNETOMETER,
+        "heading_source": runner.heading_source,
         "covariance_form": settings.covariance_form.value,
         "gate_probability": settings.gate_probability,
         "epochs": forward.epochs,

@@ -9,12 +9,17 @@ Decisions (each one recorded as a note in the summary):
   report is usable (valid, finite, outside the outages); otherwise the mission
   is navigated without it.
 - Thruster inputs (hydrodynamic model): used when enabled and present; the
-  input columns must match the configured thrusters.
+  input columns must match the configured thrusters, and a vehicle's fins their
+  deflections (``[topics.fins]``; without them the model runs without the fins).
 - No DVL and no thruster model: nothing measures the velocity, the horizontal
   position is unobservable: EstimationError.
-- Magnetometer: without it (or with ``use_mag`` off) yaw is anchored only by
-  the initial prior at 0: the trajectory is in a frame whose north is the
-  initial heading (documented fallback).
+- Heading source (``[sensors] heading_source``, :func:`choose_heading`): ``auto``
+  takes the magnetometer, else the AHRS (an IMU's own orientation, or
+  ``[topics.ahrs]``), else none; an AHRS whose heading bias is estimated
+  (``[sensors.ahrs] heading_bias``) is fused beside the magnetometer too, the one
+  heading its bias can be seen against. Without either (or with ``use_mag`` off
+  and no AHRS) yaw is anchored only by the initial prior at 0: the trajectory is in
+  a frame whose north is the initial heading (documented fallback).
 - Depth: without it the vertical position rests on the IMU (and DVL).
 - Water current: with DVL reports it is estimated (random walk,
   ``current_random_walk``, zero-mean prior ``current_prior_sigma``). With
@@ -42,8 +47,17 @@ from smoother.config.model import Config
 from smoother.errors import EstimationError
 from smoother.graph.keyframes import usable_dvl_rows
 from smoother.graph.options import SmootherOptions
+from smoother.heading_source import choose_heading
 from smoother.navigable import check_minimum_data
-from smoother.streams import DepthSamples, DvlSamples, MagSamples, SensorData, ThrusterInputs
+from smoother.streams import (
+    AttitudeSamples,
+    DepthSamples,
+    DvlSamples,
+    FinAngles,
+    MagSamples,
+    SensorData,
+    ThrusterInputs,
+)
 
 Int64Array = NDArray[np.int64]
 
@@ -58,7 +72,9 @@ class SensorPlan:
 
     ``dvl_rows``: usable DVL rows (empty when the DVL is not used);
     ``calibrate_model``, ``calibrate_dvl_scale``, ``calibrate_dvl_boresight``: estimate
-    those globals;
+    those globals; ``ahrs``: the AHRS reports fused (``None``: not used);
+    ``heading_source``: what gives the absolute heading (``magnetometer``, ``ahrs``,
+    ``magnetometer+ahrs`` or ``none``); ``fins``: the fin deflections the model uses;
     ``notes``: one line per decision that changed what is estimated.
     """
 
@@ -75,6 +91,9 @@ class SensorPlan:
     current_prior_sigma: float
     current_random_walk: float
     notes: tuple[str, ...]
+    ahrs: AttitudeSamples | None = None
+    heading_source: str = "none"
+    fins: FinAngles | None = None
 
     @property
     def uses_dvl(self) -> bool:
@@ -117,6 +136,7 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
                     "[[vehicle.thrusters]] or the thruster topic"
                 )
             thrusters = data.thrusters
+    fins = _fins(data, config, notes) if thrusters is not None else None
 
     if dvl is None and thrusters is None:
         raise EstimationError(
@@ -125,14 +145,9 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
             "record the DVL or the thruster inputs, or drop --no-dvl/--no-hydro"
         )
 
-    mag: MagSamples | None = None
-    if options.use_mag and data.mag is not None and len(data.mag) > 0 and sensors.mag is not None:
-        mag = data.mag
-    else:
-        notes.append(
-            "no heading source (magnetometer off or absent): yaw is relative to the initial "
-            "heading, which defines north of the output frame"
-        )
+    heading = choose_heading(data, config, use_mag=options.use_mag)
+    mag, ahrs = heading.mag, heading.ahrs
+    notes.extend(heading.notes)
 
     depth: DepthSamples | None = None
     usable_depth = data.depth is not None and len(data.depth) > 0 and sensors.depth is not None
@@ -171,7 +186,30 @@ def plan_sensors(data: SensorData, config: Config, options: SmootherOptions) -> 
             options.current_random_walk if dvl is not None else _HELD_CURRENT_WALK
         ),
         notes=tuple(notes),
+        ahrs=ahrs,
+        heading_source=heading.source,
+        fins=fins,
     )
+
+
+def _fins(data: SensorData, config: Config, notes: list[str]) -> FinAngles | None:
+    """The fin deflections for the model, or None (with a note when fins are configured)."""
+    count = len(config.vehicle.fins)
+    if count == 0:
+        return None
+    if data.fins is None or len(data.fins) == 0:
+        notes.append(
+            f"the vehicle has {count} fins but the recording no fin inputs: the model runs "
+            "without the fins' forces"
+        )
+        return None
+    columns = int(data.fins.angle.shape[1])
+    if columns != count:
+        raise EstimationError(
+            f"{data.source}: the fin inputs have {columns} columns but the vehicle "
+            f"{config.vehicle.name!r} has {count} fins: fix [[vehicle.fins]] or [topics.fins]"
+        )
+    return data.fins
 
 
 def _scales_text(scales: tuple[float, float]) -> str:
