@@ -148,7 +148,7 @@ def magnetometer_rows(seeds: list[int]) -> None:
     print("\nMagnetometer (hard iron 50 % of the field, soft iron 20 %, 180 s at 20 Hz):\n")
     print(
         "| seed | recording | model | coverage (%) | spread before (%) | after (%) | "
-        "hard iron error (nT) | soft iron error |"
+        "hard iron error (nT) | soft iron error (max entry) |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     t = np.arange(3600) / 20.0
@@ -163,7 +163,10 @@ def magnetometer_rows(seeds: list[int]) -> None:
             hard = np.abs(c.hard_iron - iron.hard_iron)
             soft = np.abs(c.soft_iron - iron.soft_iron)
             if c.model.value == "horizontal components":
-                hard, soft = hard[:2], soft[:2, :2]  # what that model claims
+                # what that model claims, level: b_xy plus the soft iron's share of the down
+                # field (A_xz, A_yz times F_D), and the horizontal 2x2 block
+                level = iron.hard_iron[:2] + iron.soft_iron[:2, 2] * spec.field_n[2]
+                hard, soft = np.abs(c.hard_iron[:2] - level), soft[:2, :2]
             print(
                 f"| {seed} | {dance} | {c.model.value} | {100 * c.coverage:.0f} | "
                 f"{100 * c.spread_before:.2f} | {100 * c.spread_after:.2f} | "

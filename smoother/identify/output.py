@@ -48,9 +48,8 @@ def identified_toml(identification: Identification, *, config_name: str) -> str:
     if identification.held_out:
         header += ["held out (replay only):", *(f"  {m}" for m in identification.held_out)]
     header += [
-        "Identified values carry their 1-sigma in the comment above their key; every other",
-        "value is as in the input. Each identified value is within its sigma of the data's",
-        "own answer only where the data excite it (fit report beside this file).",
+        "Identified values carry their 1-sigma in the comment above their key; values the data",
+        "do not excite, and everything else, are as in the input (fit report beside this file).",
         *_wrapped(FORCE_REFERENCE),
         *(line for w in fit.warnings for line in _wrapped(f"WARNING: {w}")),
         "",

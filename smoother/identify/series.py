@@ -3,12 +3,12 @@
 The smoother (with the DVL) gives, at its keyframes, the velocity over ground ``v_b``
 (m/s, body FRD), the attitude ``q_nb_wxyz`` and the water current ``c_n`` (m/s, NED).
 :func:`mission_series` brings them to the IMU stamps (every k-th, at most
-``GRID_RATE_HZ``), velocity and current linearly, the
-attitude through the gyro: from keyframe ``k`` on, ``q(t) = q_k Exp(phi(t)) Exp(alpha
-rho)`` with ``phi`` the integrated body rate since ``t_k`` and ``rho`` the small rotation
-left at ``t_{k+1}``, spread linearly (``alpha`` from 0 to 1) so that ``q`` meets
-``q_{k+1}``. (The roll and pitch oscillations of an ROV last about a second: a linear
-interpolation of keyframes a quarter of a second apart would flatten them.) Also
+``GRID_RATE_HZ``): velocity and current linearly, the attitude through the gyro: from
+keyframe ``k`` on, ``q(t) = q_k Exp(phi(t)) Exp(alpha rho)`` with ``phi`` the integrated
+body rate since ``t_k`` and ``rho`` the small rotation left at ``t_{k+1}``, spread linearly
+(``alpha`` from 0 to 1) so that ``q`` meets ``q_{k+1}``. (The roll and pitch oscillations of
+an ROV last about a second: a linear interpolation of keyframes a quarter of a second apart
+would flatten them.) Also
 
 - the body rates ``omega_b = R_b_imu (omega_imu - b_g)`` of the gyro with the smoother's
   final gyro bias ``b_g`` removed (rad/s), lightly averaged over ``RATE_WINDOW`` samples;
