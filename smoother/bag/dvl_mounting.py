@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.findings import Check, ConfigFix, Decision, Findings
+from smoother.bag.window_preintegration import preintegrate_windows
 from smoother.config.model import Mounting
 from smoother.roles import Role
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
@@ -64,8 +65,6 @@ GYRO_BIAS_PRIOR = 0.005
 ACCEL_BIAS_PRIOR = 0.1
 #: A rotation sigma above this (deg) means the manoeuvres do not determine that axis.
 UNDETERMINED_DEG = 45.0
-#: Windows processed together (bounds the memory of the batched integration).
-_BATCH = 48
 
 
 @dataclass(frozen=True)
@@ -112,17 +111,6 @@ def _skew(v: FloatArray) -> FloatArray:
     out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
     return out
-
-
-def _exp(phi: FloatArray) -> FloatArray:
-    """(..., 3) rotation vectors -> (..., 3, 3) rotations (Rodrigues)."""
-    angle = np.linalg.norm(phi, axis=-1)[..., None, None]
-    K = _skew(phi)
-    small = angle < 1e-8
-    safe = np.where(small, 1.0, angle)
-    a = np.where(small, 1.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / safe**2)
-    return np.asarray(np.eye(3) + a * K + b * (K @ K), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -184,64 +172,21 @@ def _windows(t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float) -> tuple[I
 
 
 def _preintegrate(
-    t_ns: Int64Array,
-    omega_b: FloatArray,
-    f_b: FloatArray,
-    *,
-    starts: Int64Array,
-    length: int,
-    pairs: _Pairs,
+    t_ns: Int64Array, omega_b: FloatArray, f_b: FloatArray, *, starts: Int64Array, pairs: _Pairs
 ) -> _Preintegrated:
-    """Batched preintegration over the windows, read out at every pair (Forster et al.)."""
-    n = pairs.window.shape[0]
-    out = _Preintegrated(
-        R=np.zeros((n, 3, 3)),
-        F=np.zeros((n, 3)),
-        A=np.zeros((n, 3, 3)),
-        B=np.zeros((n, 3, 3)),
-        C=np.zeros((n, 3, 3)),
-        omega=omega_b[starts[pairs.window] + pairs.local],
+    """Preintegration over the windows, read out at every pair (Forster et al.)."""
+    R, F, A, B, C = preintegrate_windows(
+        t_ns,
+        omega_b,
+        f_b,
+        starts=starts,
+        pair_window=pairs.window,
+        pair_local=pairs.local,
+        pair_partial_s=pairs.partial_s,
     )
-    dt_all = np.diff(t_ns) * 1e-9
-    eye = np.eye(3)
-    for first in range(0, starts.shape[0], _BATCH):
-        batch = starts[first : first + _BATCH]
-        nb = batch.shape[0]
-        mine = np.flatnonzero((pairs.window >= first) & (pairs.window < first + nb))
-        if mine.size == 0:
-            continue
-        R = np.broadcast_to(eye, (nb, 3, 3)).copy()
-        F = np.zeros((nb, 3))
-        A = np.zeros((nb, 3, 3))
-        B = np.zeros((nb, 3, 3))
-        C = np.zeros((nb, 3, 3))
-        hist = [np.zeros((nb, length, *shape)) for shape in ((3, 3), (3,), (3, 3), (3, 3), (3, 3))]
-        for k in range(length):
-            idx = batch + k
-            for h, value in zip(hist, (R, F, A, B, C), strict=True):
-                h[:, k] = value
-            w, f, dt = omega_b[idx], f_b[idx], dt_all[idx][:, None]
-            Rf = np.einsum("nij,nj->ni", R, f)
-            RFx = R @ _skew(f)
-            F = F + Rf * dt
-            B = B - (RFx @ A) * dt[..., None]
-            C = C - R * dt[..., None]
-            dR = _exp(w * dt)
-            A = np.swapaxes(dR, 1, 2) @ A - eye * dt[..., None]
-            R = R @ dR
-        wi = pairs.window[mine] - first
-        lk = pairs.local[mine]
-        R_k, F_k, A_k, B_k, C_k = (h[wi, lk] for h in hist)
-        idx = batch[wi] + lk
-        w, f = omega_b[idx], f_b[idx]
-        d = pairs.partial_s[mine][:, None]
-        dR = _exp(w * d)
-        out.R[mine] = R_k @ dR
-        out.F[mine] = F_k + np.einsum("nij,nj->ni", R_k, f) * d
-        out.B[mine] = B_k - (R_k @ _skew(f) @ A_k) * d[..., None]
-        out.C[mine] = C_k - R_k * d[..., None]
-        out.A[mine] = np.swapaxes(dR, 1, 2) @ A_k - eye * d[..., None]
-    return out
+    return _Preintegrated(
+        R=R, F=F, A=A, B=B, C=C, omega=omega_b[starts[pairs.window] + pairs.local]
+    )
 
 
 def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
@@ -257,8 +202,8 @@ def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> Flo
             continue
         basis = np.stack([np.ones(rows.shape[0]), pairs.tau_s[rows]], axis=1)
         Q, _ = np.linalg.qr(basis)
-        block = columns[rows]
-        out[rows] = block - np.einsum("ia,ja,j...->i...", Q, Q, block)
+        block = columns[rows].reshape(rows.shape[0], -1)
+        out[rows] = (block - Q @ (Q.T @ block)).reshape(columns[rows].shape)
     return out
 
 
@@ -293,7 +238,6 @@ def fit_dvl_mounting(
     starts, pairs = _windows(imu.t_ns, d_t, window_s)
     if pairs.window.shape[0] < 20:
         return None
-    length = int(np.max(pairs.local)) + 1
     arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
     v_j = v[pairs.sample]
     b_g, b_a = np.zeros(3), np.zeros(3)
@@ -301,9 +245,7 @@ def fit_dvl_mounting(
     M: FloatArray | None = None
     result: tuple[FloatArray, FloatArray, FloatArray] | None = None
     for iteration in range(ITERATIONS + 1):
-        pre = _preintegrate(
-            imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, length=length, pairs=pairs
-        )
+        pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, pairs=pairs)
         lever = np.cross(pre.omega, arm)
         if M is None:
             # free 3x3 M (and an accelerometer bias) by linear least squares
@@ -388,7 +330,7 @@ def _solve(
     J = np.vstack([both[keep, :, :-1].reshape(-1, p), prior_rows])
     y = np.concatenate([both[keep, :, -1].reshape(-1), -weight * prior.value])
     normal = J.T @ J
-    x = np.linalg.lstsq(J, y, rcond=None)[0]
+    x = np.linalg.lstsq(normal, J.T @ y, rcond=None)[0]  # p x p: the minimum-norm solution
     residual = both[..., -1] - np.einsum("nip,p->ni", both[..., :-1], x)
     residual[~keep] = both[~keep, :, -1] - np.einsum("nip,p->ni", both[~keep, :, :-1], x)
     return x, residual, normal
@@ -411,12 +353,16 @@ def _covariances(
     groups = np.array_split(windows, min(JACKKNIFE_GROUPS, windows.shape[0]))
     if len(groups) < 3:
         return formal, formal
+    # each group left out in turn: the normal equations of the data rows minus the group's
+    J_all, r_all = projected[keep].reshape(-1, p), residual[keep].reshape(-1)
+    data_normal, data_rhs = J_all.T @ J_all, J_all.T @ r_all
     estimates = []
     for group in groups:
-        rows = keep & ~np.isin(pairs.window, group)
+        rows = keep & np.isin(pairs.window, group)
         J = projected[rows].reshape(-1, p)
         r = residual[rows].reshape(-1)
-        estimates.append(np.linalg.lstsq(J, r, rcond=None)[0][:3])
+        solved = np.linalg.lstsq(data_normal - J.T @ J, data_rhs - J.T @ r, rcond=None)[0]
+        estimates.append(solved[:3])
     deltas = np.array(estimates)
     g = len(groups)
     centred = deltas - deltas.mean(axis=0)

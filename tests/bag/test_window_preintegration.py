@@ -1,0 +1,89 @@
+"""The compiled window preintegration against a direct integration, and its bias Jacobians
+against central differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smoother.bag.window_preintegration import preintegrate_windows
+from smoother.rotations import so3_exp, so3_log
+
+RATE_HZ = 100.0
+
+
+def _recording(seed: int, n: int = 400) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    t_ns = np.round(np.arange(n) * 1e9 / RATE_HZ + rng.uniform(-1e6, 1e6, n)).astype(np.int64)
+    omega = 0.3 * np.sin(np.linspace(0.0, 6.0, n))[:, None] * rng.normal(size=3)
+    f = np.array([0.0, 0.0, -9.81]) + 0.5 * rng.normal(size=(n, 3))
+    return np.sort(t_ns), omega, f
+
+
+def _direct(
+    t_ns: np.ndarray, omega: np.ndarray, f: np.ndarray, *, start: int, local: int, partial: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """R_0j and F_0j step by step with so3_exp (the definition)."""
+    R, F = np.eye(3), np.zeros(3)
+    dt = np.diff(t_ns) * 1e-9
+    for k in range(start, start + local):
+        F = F + R @ f[k] * dt[k]
+        R = R @ so3_exp(omega[k] * dt[k])
+    i = start + local
+    return R @ so3_exp(omega[i] * partial), F + R @ f[i] * partial
+
+
+def _pairs() -> dict[str, np.ndarray]:
+    return {
+        "starts": np.array([0, 100, 150], dtype=np.int64),
+        "pair_window": np.array([0, 0, 0, 1, 1, 2], dtype=np.int64),
+        "pair_local": np.array([0, 7, 120, 3, 3, 200], dtype=np.int64),
+        "pair_partial_s": np.array([0.004, 0.0, 0.009, 0.001, 0.006, 0.005]),
+    }
+
+
+def test_the_readouts_are_the_direct_integration() -> None:
+    t_ns, omega, f = _recording(1)
+    pairs = _pairs()
+    R, F, *_ = preintegrate_windows(t_ns, omega, f, **pairs)
+    for p in range(pairs["pair_window"].shape[0]):
+        start = int(pairs["starts"][pairs["pair_window"][p]])
+        R_ref, F_ref = _direct(
+            t_ns,
+            omega,
+            f,
+            start=start,
+            local=int(pairs["pair_local"][p]),
+            partial=float(pairs["pair_partial_s"][p]),
+        )
+        np.testing.assert_allclose(R[p], R_ref, atol=1e-12)
+        np.testing.assert_allclose(F[p], F_ref, atol=1e-12)
+
+
+@pytest.mark.parametrize("axis", range(3))
+def test_the_bias_jacobians_are_central_differences(axis: int) -> None:
+    """A = d log(R0^T R(b_g)) / d b_g, B = dF/d b_g, C = dF/d b_a, with the bias removed
+    from the samples (omega - b_g, f - b_a)."""
+    t_ns, omega, f = _recording(2)
+    pairs = _pairs()
+    _, _, A, B, C = preintegrate_windows(t_ns, omega, f, **pairs)
+    h = 1e-6
+    step = np.zeros(3)
+    step[axis] = h
+    R_p, F_p, *_ = preintegrate_windows(t_ns, omega - step, f, **pairs)
+    R_m, F_m, *_ = preintegrate_windows(t_ns, omega + step, f, **pairs)
+    for p in range(R_p.shape[0]):
+        d_log = so3_log(R_m[p].T @ R_p[p]) / (2 * h)
+        np.testing.assert_allclose(d_log, A[p][:, axis], atol=1e-6)
+    np.testing.assert_allclose((F_p - F_m) / (2 * h), B[:, :, axis], atol=1e-6)
+    _, F_pa, *_ = preintegrate_windows(t_ns, omega, f - step, **pairs)
+    _, F_ma, *_ = preintegrate_windows(t_ns, omega, f + step, **pairs)
+    np.testing.assert_allclose((F_pa - F_ma) / (2 * h), C[:, :, axis], atol=1e-6)
+
+
+def test_unsorted_pairs_are_refused() -> None:
+    t_ns, omega, f = _recording(3)
+    pairs = _pairs()
+    pairs["pair_local"] = pairs["pair_local"][::-1].copy()
+    with pytest.raises(ValueError, match="sorted"):
+        preintegrate_windows(t_ns, omega, f, **pairs)
