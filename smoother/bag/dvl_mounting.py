@@ -51,10 +51,17 @@ WINDOW_S = 10.0
 #: Span of the moving mean over the DVL velocities, s: their noise, multiplied by the
 #: unknown rotation, would otherwise shrink the fit (errors in the regressors).
 SMOOTHING_S = 1.0
-#: Gauss-Newton iterations (each re-integrates the IMU with the new biases).
-ITERATIONS = 5
-#: Residuals beyond this many robust sigmas are outliers.
+#: Gauss-Newton iterations at most (each re-integrates the IMU with the new biases); they
+#: stop earlier when an update moves the rotation by less than CONVERGED_RAD and the
+#: integrated velocity of a window by less than CONVERGED_M_S.
+ITERATIONS = 10
+CONVERGED_RAD = 1e-5
+CONVERGED_M_S = 1e-4
+#: Residuals beyond this many robust sigmas are outliers, chosen anew in the first
+#: OUTLIER_PASSES iterations only: samples near the threshold would otherwise flip in and
+#: out, and the solution with them (by 0.4 deg of pitch on the lake transect), without end.
 OUTLIER_SIGMAS = 4.0
+OUTLIER_PASSES = 2
 #: Groups of consecutive windows of the block jackknife.
 JACKKNIFE_GROUPS = 10
 #: Velocity residual the priors are weighed against, m/s.
@@ -271,9 +278,10 @@ def fit_dvl_mounting(
             first=3,
         )
         x, residual, normal = _solve(pairs, cols, -e0, keep, prior)
-        robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
-        keep = np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6)
-        if iteration == ITERATIONS:
+        if iteration <= OUTLIER_PASSES:  # then fixed: a moving set need not converge
+            robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
+            keep = np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6)
+        elif _negligible(x, window_s) or iteration == ITERATIONS:
             result = (residual, normal, cols)
             break
         M = M @ so3_exp(x[:3])
@@ -299,6 +307,14 @@ def fit_dvl_mounting(
         gyro_bias=b_g,
         accel_bias=b_a,
     )
+
+
+def _negligible(x: FloatArray, window_s: float) -> bool:
+    """Whether a Gauss-Newton update ``(dtheta, db_g, db_a)`` moves the rotation, and over a
+    window the integrated rotation and velocity, by less than the convergence bounds."""
+    rotation = max(float(np.max(np.abs(x[:3]))), float(np.max(np.abs(x[3:6]))) * window_s)
+    velocity = float(np.max(np.abs(x[6:9]))) * window_s
+    return rotation < CONVERGED_RAD and velocity < CONVERGED_M_S
 
 
 @dataclass(frozen=True)
