@@ -55,8 +55,11 @@ SMOOTHING_S = 1.0
 #: stop earlier when an update moves the rotation by less than CONVERGED_RAD and the
 #: integrated velocity of a window by less than CONVERGED_M_S.
 ITERATIONS = 10
-CONVERGED_RAD = 1e-5
-CONVERGED_M_S = 1e-4
+#: Iterations of a quick fit (one that only has to tell whether the configured mounting is
+#: wrong, the verdict's diagnosis; more than OUTLIER_PASSES).
+DIAGNOSIS_ITERATIONS = 4
+CONVERGED_RAD = 1e-4
+CONVERGED_M_S = 1e-3
 #: Residuals beyond this many robust sigmas are outliers, chosen anew in the first
 #: OUTLIER_PASSES iterations only: samples near the threshold would otherwise flip in and
 #: out, and the solution with them (by 0.4 deg of pitch on the lake transect), without end.
@@ -143,12 +146,16 @@ class _Preintegrated:
     omega: FloatArray
 
 
-def _windows(t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float) -> tuple[Int64Array, _Pairs]:
-    """Window start indices (IMU) and the DVL samples inside each window."""
+def _windows(
+    t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float, *, overlap: bool = True
+) -> tuple[Int64Array, _Pairs]:
+    """Window start indices (IMU) and the DVL samples inside each window; windows overlap
+    by half (``overlap``) or follow each other end to end."""
     dt = np.diff(t_ns) * 1e-9
     step = float(np.median(dt))
     length = max(2, round(window_s / step))
-    starts = np.arange(0, t_ns.shape[0] - 1 - length, max(1, length // 2), dtype=np.int64)
+    stride = max(1, length // 2 if overlap else length)
+    starts = np.arange(0, t_ns.shape[0] - 1 - length, stride, dtype=np.int64)
     big = dt > 5.0 * step
     cum_big = np.concatenate([[0], np.cumsum(big)])
     starts = starts[cum_big[starts + length] == cum_big[starts]]
@@ -233,8 +240,14 @@ def fit_dvl_mounting(
     t_b_imu: FloatArray,
     t_b_dvl: FloatArray,
     window_s: float = WINDOW_S,
+    quick: bool = False,
 ) -> MountingFit | None:
-    """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows)."""
+    """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows).
+
+    ``quick``: windows end to end instead of overlapping and :data:`DIAGNOSIS_ITERATIONS`
+    Gauss-Newton iterations, at a third of the cost: a rotation within a few tenths of a
+    degree of the full fit, enough to tell a wrong mounting (the verdict's diagnosis)."""
+    iterations = DIAGNOSIS_ITERATIONS if quick else ITERATIONS
     use = dvl.valid & np.all(np.isfinite(dvl.v_dvl), axis=1)
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
     if len(imu) < 10 or np.count_nonzero(use) < 20:
@@ -242,7 +255,7 @@ def fit_dvl_mounting(
     d_t, v = dvl.t_ns[use], _smoothed(dvl.t_ns[use], dvl.v_dvl[use], SMOOTHING_S)
     omega_raw = imu.omega_imu @ R_b_imu.T
     f_raw = imu.f_imu @ R_b_imu.T
-    starts, pairs = _windows(imu.t_ns, d_t, window_s)
+    starts, pairs = _windows(imu.t_ns, d_t, window_s, overlap=not quick)
     if pairs.window.shape[0] < 20:
         return None
     arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
@@ -251,7 +264,7 @@ def fit_dvl_mounting(
     keep = np.ones(pairs.window.shape[0], dtype=bool)
     M: FloatArray | None = None
     result: tuple[FloatArray, FloatArray, FloatArray] | None = None
-    for iteration in range(ITERATIONS + 1):
+    for iteration in range(iterations + 1):
         pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, pairs=pairs)
         lever = np.cross(pre.omega, arm)
         if M is None:
@@ -281,7 +294,7 @@ def fit_dvl_mounting(
         if iteration <= OUTLIER_PASSES:  # then fixed: a moving set need not converge
             robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
             keep = np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6)
-        elif _negligible(x, window_s) or iteration == ITERATIONS:
+        elif _negligible(x, window_s) or iteration == iterations:
             result = (residual, normal, cols)
             break
         M = M @ so3_exp(x[:3])

@@ -39,11 +39,12 @@ only where its inputs were used:
   thrust or drag scale came out not positive (failed) or outside
   ``[1/MODEL_SCALE_SUSPECT, MODEL_SCALE_SUSPECT]`` (suspect).
 - ``dvl_mounting_deg``: only when a DVL check above is not ``ok`` or the DVL's NIS
-  exceeds :data:`DVL_NIS_DIAGNOSE` times its expectation (the fit costs about 6 ms per
-  second of mission), the DVL's rotation fitted from the IMU and the DVL
-  alone (:func:`smoother.bag.dvl_mounting.fit_dvl_mounting`) against the configured
-  one; further than ``FAIL_DEG`` failed, beyond its own 3 sigma suspect, with the
-  mounting to set.
+  exceeds :data:`DVL_NIS_DIAGNOSE` times its expectation (the quick fit costs about 0.2 ms
+  per second of mission), the DVL's rotation fitted from the IMU
+  and the DVL alone (:func:`smoother.bag.dvl_mounting.fit_dvl_mounting`, its quick fit)
+  against the
+  configured one; further than ``FAIL_DEG`` failed, beyond its own 3 sigma suspect, with
+  the mounting to set.
 - ``gyro_noise``, ``accel_noise``: the IMU's per-sample noise measured from its own
   samples over the configured one (:func:`smoother.evaluation.noise.measured_imu_noise`);
   above :data:`IMU_NOISE_SUSPECT` the configured IMU noise is too small for this
@@ -183,9 +184,10 @@ def judge(
     mag_fused = mag_log is not None and _evaluated(mag_log).any()
     if dvl_log is not None and dvl_fused:
         reasons += _dvl_rejections(dvl_log, checks)
+    paper_mode = estimate.summary.get("mode") == "paper"
     for sensor, log in estimate.innovations.items():
         if sensor in _NIS_SENSORS:
-            reasons += _nis(sensor, log, checks, paper_mode=estimate.summary.get("mode") == "paper")
+            reasons += _nis(sensor, log, checks, paper_mode=paper_mode)
     if dvl_fused:
         reasons += _speed(estimate, data, options, checks)
     reasons += _calibration(estimate.summary.get("calibration"), checks)
@@ -315,7 +317,12 @@ def _mounting(data: SensorData, config: Config, checks: dict[str, float | None])
         return []
     imu = config.sensors.imu.mounting
     fit = fit_dvl_mounting(
-        data.imu, data.dvl, R_b_imu=imu.R_b_s, t_b_imu=imu.t_b_s, t_b_dvl=spec.mounting.t_b_s
+        data.imu,
+        data.dvl,
+        R_b_imu=imu.R_b_s,
+        t_b_imu=imu.t_b_s,
+        t_b_dvl=spec.mounting.t_b_s,
+        quick=True,
     )
     if fit is None:
         return []
