@@ -194,16 +194,12 @@ class MessageMaker:
         cov9: np.ndarray,
         altitude: float,
         ranges: Sequence[float],
+        *,
+        orientations_xyzw: Sequence[Sequence[float]] | None = None,
     ) -> Any:
-        pose = self.new(
-            "geometry_msgs/msg/PoseStamped",
-            header=self.header(t_ns, "dvl_link"),
-            pose=self.new(
-                "geometry_msgs/msg/Pose",
-                position=self.new("geometry_msgs/msg/Point", x=0.0, y=0.0, z=0.0),
-                orientation=self.new("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0),
-            ),
-        )
+        """``orientations_xyzw``: each beam's pose orientation as the message holds it
+        (identity when not given)."""
+        orientations = orientations_xyzw or [(0.0, 0.0, 0.0, 1.0)] * len(ranges)
         beams = [
             self.new(
                 "uuv_sensor_ros_plugins_msgs/msg/DVLBeam",
@@ -211,9 +207,20 @@ class MessageMaker:
                 range_covariance=0.01,
                 velocity=0.0,
                 velocity_covariance=0.01,
-                pose=pose,
+                pose=self.new(
+                    "geometry_msgs/msg/PoseStamped",
+                    header=self.header(t_ns, f"dvl_beam_{i}_link"),
+                    pose=self.new(
+                        "geometry_msgs/msg/Pose",
+                        position=self.new("geometry_msgs/msg/Point", x=0.0, y=0.0, z=0.0),
+                        orientation=self.new(
+                            "geometry_msgs/msg/Quaternion",
+                            **dict(zip("xyzw", (float(c) for c in q), strict=True)),
+                        ),
+                    ),
+                ),
             )
-            for r in ranges
+            for i, (r, q) in enumerate(zip(ranges, orientations, strict=True))
         ]
         return self.new(
             "uuv_sensor_ros_plugins_msgs/msg/DVL",

@@ -72,6 +72,60 @@ def test_missing_definition_fails_clearly_and_msg_dir_fixes_it(tmp_path, fmt):
     np.testing.assert_allclose(dvl.beam_ranges[0], [5.0, 5.1, 5.2, 5.3])
 
 
+def _beam_link_orientations(
+    directions_flu: np.ndarray, *, plugin_form: bool
+) -> list[tuple[float, float, float, float]]:
+    """Orientations whose +x axis is each direction: the plugin's (axis, cos(angle / 2))
+    form, or a unit quaternion (x, y, z, w)."""
+    out = []
+    for d in directions_flu:
+        axis = np.cross([1.0, 0.0, 0.0], d)
+        angle = float(np.arccos(np.clip(d[0], -1.0, 1.0)))
+        axis = axis / np.linalg.norm(axis)
+        if plugin_form:
+            out.append((*axis.tolist(), float(np.cos(angle / 2))))
+        else:
+            out.append((*(axis * np.sin(angle / 2)).tolist(), float(np.cos(angle / 2))))
+    return out
+
+
+@pytest.mark.parametrize("plugin_form", [True, False], ids=["axis and cos", "unit quaternion"])
+def test_the_beam_directions_come_from_the_beam_poses(tmp_path, plugin_form):
+    """Four beams 22.5 deg from down at azimuths 45 + k 90 deg (DVL link frame, FLU):
+    ``beam_unit_dvl`` is their direction in FRD axes, whichever way the pose is written."""
+    tilt = np.deg2rad(22.5)
+    azimuth = np.deg2rad([45.0, 135.0, 225.0, 315.0])
+    directions_flu = np.stack(
+        [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.full(4, np.cos(tilt))],
+        axis=1,
+    )
+    maker = MessageMaker("mcap")
+    messages, expected = nav_mission(maker, duration_s=1.0)
+    imu = [m for m in messages if m.topic == "/imu/data"]
+    assert expected.dvl is not None
+    orientations = _beam_link_orientations(directions_flu, plugin_form=plugin_form)
+    dvl = [
+        Message(
+            "/rexrov/dvl",
+            UUV_DVL,
+            int(t) + 1_000_000,
+            maker.uuv_dvl(
+                int(t),
+                np.diag(R_FLU_FRD) * v,
+                np.eye(3) * 1e-4,
+                4.5,
+                [5.0] * 4,
+                orientations_xyzw=orientations,
+            ),
+        )
+        for t, v in zip(expected.dvl.t_ns, expected.dvl.v_dvl, strict=True)
+    ]
+    path = write_bag(bag_path(tmp_path, "mcap"), "mcap", imu + dvl, without_definitions=[])
+    dvl_read = read_mission([path], config_with(TOPICS)).data.dvl
+    assert dvl_read is not None and dvl_read.beam_unit_dvl is not None
+    np.testing.assert_allclose(dvl_read.beam_unit_dvl, directions_flu @ R_FLU_FRD.T, atol=1e-9)
+
+
 def test_a_bag_without_any_definition_uses_standard_types_and_the_msg_dir(tmp_path):
     """A bag recorded before ROS 2 Iron stores no definitions at all."""
     everything = [
