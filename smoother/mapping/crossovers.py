@@ -141,10 +141,11 @@ def find_crossings(points: SeabedPoints, options: CrossoverOptions | None = None
     if pairs.size == 0:
         return []
     t_s = (t_ns - t_ns[0]) * 1e-9
-    early = np.where(t_s[pairs[:, 0]] <= t_s[pairs[:, 1]], pairs[:, 0], pairs[:, 1])
-    late = np.where(t_s[pairs[:, 0]] <= t_s[pairs[:, 1]], pairs[:, 1], pairs[:, 0])
-    keep = t_s[late] - t_s[early] > options.min_separation_s
-    early, late = early[keep], late[keep]
+    t_first, t_second = t_s[pairs[:, 0]], t_s[pairs[:, 1]]
+    keep = np.abs(t_second - t_first) > options.min_separation_s  # most pairs: one pass
+    pairs, in_order = pairs[keep], (t_first <= t_second)[keep]
+    early = np.where(in_order, pairs[:, 0], pairs[:, 1])
+    late = np.where(in_order, pairs[:, 1], pairs[:, 0])
     if early.size == 0:
         return []
     bins = int(t_s[-1] // options.link_s) + 1
@@ -152,13 +153,15 @@ def find_crossings(points: SeabedPoints, options: CrossoverOptions | None = None
     bin_b = (t_s[late] // options.link_s).astype(np.int64)
     occupied = np.zeros((bins, bins), dtype=bool)
     occupied[bin_a, bin_b] = True
-    labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=int))
+    labels, _ = ndimage.label(occupied, structure=np.ones((3, 3), dtype=int))
     group = labels[bin_a, bin_b]
+    order = np.argsort(group, kind="stable")
+    _, starts, sizes = np.unique(group[order], return_index=True, return_counts=True)
     crossings = []
-    for label in range(1, count + 1):
-        members = group == label
-        if np.count_nonzero(members) < options.min_pairs:
+    for start, size in zip(starts, sizes, strict=True):
+        if size < options.min_pairs:
             continue
+        members = order[start : start + size]
         crossing = _crossing(
             points,
             t_ns=t_ns,
@@ -176,8 +179,13 @@ def find_crossings(points: SeabedPoints, options: CrossoverOptions | None = None
 def _patch(
     points: SeabedPoints, centre_n: FloatArray, t_lo_ns: int, t_hi_ns: int, radius_m: float
 ) -> SeabedPoints:
-    near = np.linalg.norm(points.p_n[:, :2] - centre_n, axis=1) < radius_m
-    return points.rows(near & (points.t_ns >= t_lo_ns) & (points.t_ns <= t_hi_ns))
+    """The points stamped within ``[t_lo_ns, t_hi_ns]`` (they are in time order) closer
+    than ``radius_m`` to ``centre_n`` horizontally."""
+    first = int(np.searchsorted(points.t_ns, t_lo_ns, side="left"))
+    end = int(np.searchsorted(points.t_ns, t_hi_ns, side="right"))
+    window = np.arange(first, end)
+    near = np.linalg.norm(points.p_n[window, :2] - centre_n, axis=1) < radius_m
+    return points.rows(window[near])
 
 
 def _window(patch: SeabedPoints, centre_n: FloatArray) -> PassWindow:

@@ -149,14 +149,14 @@ def _coarse_candidates(
     side = 2 * reach + 1
     costs = np.full((side, side), np.inf)
     for si in range(-reach, reach + 1):
-        for sj in range(-reach, reach + 1):
-            moved = grid_b[reach - si : h - reach - si, reach - sj : w - reach - sj]
-            d = core_a - moved
-            d = d[np.isfinite(d)]
-            if d.size >= 12:
-                costs[si + reach, sj + reach] = float(np.mean((d - np.median(d)) ** 2)) * (
-                    1.0 + 4.0 / d.size
-                )
+        # every east shift sj of this north shift at once: row k is sj = k - reach
+        moved = np.stack(
+            [
+                grid_b[reach - si : h - reach - si, reach - sj : w - reach - sj]
+                for sj in range(-reach, reach + 1)
+            ]
+        ).reshape(side, -1)
+        costs[si + reach] = _shift_costs(core_a.reshape(-1) - moved)
     padded = np.pad(costs, 1, constant_values=np.inf)
     neighbours = np.stack(
         [
@@ -170,6 +170,24 @@ def _coarse_candidates(
     rows, cols = np.nonzero(minima)
     order = np.argsort(costs[rows, cols])[:count]
     return [np.array([(rows[k] - reach) * cell, (cols[k] - reach) * cell]) for k in order]
+
+
+def _shift_costs(d: FloatArray) -> FloatArray:
+    """Per row of depth differences ``d`` (S, C; NaN where a cell is empty in either pass)
+    the coarse cost ``mean((d - median d)^2) (1 + 4 / n)`` over its ``n`` finite values;
+    inf for rows with fewer than 12."""
+    finite = np.isfinite(d)
+    n = np.count_nonzero(finite, axis=1)
+    ordered = np.sort(d, axis=1)  # NaN last: the finite values lead, in order
+    rows = np.arange(d.shape[0])
+    usable = n >= 12
+    low = ordered[rows, np.maximum(n - 1, 0) // 2]
+    high = ordered[rows, n // 2 * (n > 0)]
+    median = np.where(usable, 0.5 * (low + high), 0.0)
+    squares = np.where(finite, (d - median[:, None]) ** 2, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cost = np.sum(squares, axis=1) / n * (1.0 + 4.0 / n)
+    return np.where(usable, cost, np.inf)
 
 
 @dataclass(frozen=True)
@@ -189,14 +207,26 @@ class _Cells:
         return cls(*(np.zeros((0, 2)), np.zeros(0)) * 2, np.zeros((0, 2)), np.zeros((0, 2, 2)))
 
 
-def _common_cells(
-    a: FloatArray,
-    b_moved: FloatArray,
-    tree_a: cKDTree,
-    options: RegistrationOptions,
-) -> _Cells:
-    """Cells of ``cell_m`` holding points of both A and B moved, with per-cell means and the
-    seabed gradient fitted to both passes' points around the cell."""
+@dataclass(frozen=True)
+class _Patches:
+    """Both passes' points (NED, m) and k-d trees over their horizontal positions."""
+
+    a: FloatArray
+    b: FloatArray
+    tree_a: cKDTree
+    tree_b: cKDTree
+
+    @classmethod
+    def of(cls, a: FloatArray, b: FloatArray) -> _Patches:
+        """The patches ``a`` and ``b`` with their trees."""
+        return cls(a, b, cKDTree(a[:, :2]), cKDTree(b[:, :2]))
+
+
+def _common_cells(patches: _Patches, move: FloatArray, options: RegistrationOptions) -> _Cells:
+    """Cells of ``cell_m`` holding points of both A and B moved by ``move`` (north, east,
+    depth; m), with per-cell means and the seabed gradient fitted to both passes' points
+    around the cell."""
+    a, b_moved = patches.a, patches.b + move
     both = np.vstack([a, b_moved])
     spec = GridSpec.covering(both, options.cell_m)
     size = spec.shape[0] * spec.shape[1]
@@ -213,25 +243,8 @@ def _common_cells(
     common = np.flatnonzero((count_a > 0) & (count_b > 0))
     mean_a = sum_a[common] / count_a[common, None]
     mean_b = sum_b[common] / count_b[common, None]
-    tree_b = cKDTree(b_moved[:, :2])
     centres = 0.5 * (mean_a[:, :2] + mean_b[:, :2])
-    near_a = tree_a.query_ball_point(centres, options.fit_radius_m)
-    near_b = tree_b.query_ball_point(centres, options.fit_radius_m)
-    gradient = np.full((common.size, 2), np.nan)
-    gradient_cov = np.full((common.size, 2, 2), np.nan)
-    for k in range(common.size):
-        points = np.vstack([a[near_a[k]], b_moved[near_b[k]]])
-        if points.shape[0] < 6:
-            continue
-        X = np.column_stack([np.ones(points.shape[0]), points[:, :2] - centres[k]])
-        coef, *_ = np.linalg.lstsq(X, points[:, 2], rcond=None)
-        residual = points[:, 2] - X @ coef
-        information = X.T @ X
-        if np.linalg.cond(information) > 1e8:
-            continue
-        variance = float(residual @ residual) / max(points.shape[0] - 3, 1)
-        gradient[k] = coef[1:]
-        gradient_cov[k] = variance * np.linalg.inv(information)[1:, 1:]
+    gradient, gradient_cov = _plane_gradients(centres, patches, move, options.fit_radius_m)
     usable = np.isfinite(gradient[:, 0])
     return _Cells(
         x_a=mean_a[usable, :2],
@@ -241,6 +254,60 @@ def _common_cells(
         gradient=gradient[usable],
         gradient_cov=gradient_cov[usable],
     )
+
+
+#: Plane fits with fewer points, or a worse-conditioned ``X^T X``, give no gradient.
+_MIN_FIT_POINTS = 6
+_MAX_FIT_CONDITION = 1e8
+
+
+def _plane_gradients(
+    centres: FloatArray, patches: _Patches, move: FloatArray, radius_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """Per centre (K, 2) the gradient (K, 2) of the plane ``z = c0 + g . (x - centre)`` fitted
+    by least squares to the points of A and of B moved by ``move`` within ``radius_m``
+    (the trees of the unmoved patches, queried at the centres moved back), and its
+    covariance (K, 2, 2) ``s^2 [(X^T X)^-1]_g`` (``s^2`` the residual variance with 3
+    parameters); NaN where fewer than :data:`_MIN_FIT_POINTS` points or ``X^T X`` worse
+    conditioned than :data:`_MAX_FIT_CONDITION`. All fits at once: the normal equations
+    summed per centre over its (centre, point) pairs."""
+    k = centres.shape[0]
+    gradient = np.full((k, 2), np.nan)
+    gradient_cov = np.full((k, 2, 2), np.nan)
+    if k == 0:
+        return gradient, gradient_cov
+    pairs_a = cKDTree(centres).sparse_distance_matrix(
+        patches.tree_a, radius_m, output_type="ndarray"
+    )
+    pairs_b = cKDTree(centres - move[:2]).sparse_distance_matrix(
+        patches.tree_b, radius_m, output_type="ndarray"
+    )
+    cell = np.concatenate([pairs_a["i"], pairs_b["i"]]).astype(np.int64)
+    xyz = np.vstack([patches.a[pairs_a["j"]], patches.b[pairs_b["j"]] + move])
+    X = np.column_stack([np.ones(cell.size), xyz[:, :2] - centres[cell]])
+    z = xyz[:, 2]
+    upper = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+    sums = {(i, j): np.bincount(cell, X[:, i] * X[:, j], minlength=k) for i, j in upper}
+    XtX = np.stack(
+        [sums[min(i, j), max(i, j)] for i in range(3) for j in range(3)], axis=1
+    ).reshape(k, 3, 3)
+    Xtz = np.stack([np.bincount(cell, X[:, i] * z, minlength=k) for i in range(3)], axis=1)
+    n = np.bincount(cell, minlength=k)
+    eigenvalues = np.linalg.eigvalsh(XtX)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        condition = eigenvalues[:, -1] / eigenvalues[:, 0]
+    fit = (n >= _MIN_FIT_POINTS) & (eigenvalues[:, 0] > 0.0) & (condition <= _MAX_FIT_CONDITION)
+    if not fit.any():
+        return gradient, gradient_cov
+    inverse = np.linalg.inv(XtX[fit])
+    coef = np.full((k, 3), np.nan)
+    coef[fit] = np.einsum("kij,kj->ki", inverse, Xtz[fit])
+    residual = z - np.sum(X * coef[cell], axis=1)
+    rss = np.bincount(cell, np.where(fit[cell], residual, 0.0) ** 2, minlength=k)
+    variance = rss[fit] / np.maximum(n[fit] - 3, 1)
+    gradient[fit] = coef[fit, 1:]
+    gradient_cov[fit] = variance[:, None, None] * inverse[:, 1:, 1:]
+    return gradient, gradient_cov
 
 
 def _residuals(cells: _Cells, step: FloatArray) -> FloatArray:
@@ -267,9 +334,9 @@ def register_patches(
     offset is not determined.
     """
     options = options or RegistrationOptions()
-    tree_a = cKDTree(a[:, :2])
+    patches = _Patches.of(a, b)
     fits = [
-        _refine(a, b, tree_a, np.array([shift[0], shift[1], 0.0]), options)
+        _refine(patches, np.array([shift[0], shift[1], 0.0]), options)
         for shift in _coarse_candidates(a, b, search_m, options.coarse_cell_m, options.candidates)
     ]
     fits = [f for f in fits if f.rms < math.inf]
@@ -295,17 +362,15 @@ class _Fit:
     rms: float
 
 
-def _refine(
-    a: FloatArray, b: FloatArray, tree_a: cKDTree, move: FloatArray, options: RegistrationOptions
-) -> _Fit:
+def _refine(patches: _Patches, move: FloatArray, options: RegistrationOptions) -> _Fit:
     """Gauss-Newton from ``move`` (step 2 of the module docstring)."""
-    cells = _common_cells(a, b + move, tree_a, options)
+    cells = _common_cells(patches, move, options)
     if cells.z_a.size:
         move = move.copy()
         move[2] = -float(np.median(_residuals(cells, np.zeros(3))))
     weights = np.ones(0)
     for _ in range(options.iterations):
-        cells = _common_cells(a, b + move, tree_a, options)
+        cells = _common_cells(patches, move, options)
         if cells.z_a.size < options.min_cells:
             return _Fit(move, cells, np.ones(0), math.inf)
         residual = _residuals(cells, np.zeros(3))
@@ -319,7 +384,7 @@ def _refine(
         move = move + step
         if float(np.linalg.norm(step[:2])) < 1e-3:
             break
-    cells = _common_cells(a, b + move, tree_a, options)
+    cells = _common_cells(patches, move, options)
     if cells.z_a.size < options.min_cells:
         return _Fit(move, cells, np.ones(0), math.inf)
     residual = _residuals(cells, np.zeros(3))
