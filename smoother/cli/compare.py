@@ -55,6 +55,12 @@ from smoother.pipeline.runs import select_runs
     help="Output folder (must not exist).",
 )
 @jobs_option(default=1)
+@click.option(
+    "--no-map",
+    is_flag=True,
+    help="Do not map the seabed per estimator (by default each estimate is mapped when the "
+    "DVL's messages carry beam ranges and hydronav[3d] is installed).",
+)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars and no summary table.")
 @verbose_option
 @click.option("--json", "as_json", is_flag=True, help="Print metrics.json on stdout.")
@@ -69,6 +75,7 @@ def compare(
     msg_dir: Path | None,
     output: Path,
     jobs: int,
+    no_map: bool,
     quiet: bool,
     verbose: int,
     as_json: bool,
@@ -77,7 +84,9 @@ def compare(
 
     OUTPUT gets one folder per run (trajectory.tum, trajectory.csv,
     summary.json), metrics.json, metrics.csv and report.html, written
-    atomically.
+    atomically. When the DVL's messages carry beam ranges (and hydronav[3d] is
+    installed) each run is also mapped: its seabed files, and the crossover check
+    per estimator in its summary.json, metrics and the report.
     """
     from smoother.progress import Progress
     from smoother.report.compare import compare_mission
@@ -98,6 +107,7 @@ def compare(
             progress=progress,
             command=command_line(),
             jobs=jobs,
+            map_seabed=not no_map,
         )
     if as_json:
         click.echo(json.dumps(metrics_document(content), indent=2))
@@ -119,11 +129,28 @@ def summary_line(row: dict[str, Any]) -> str:
     if row.get("verdict", "ok") != "ok":
         name = f"{name} [{row['verdict']}]"
     if "rms_horizontal_m" in row:
-        return (
+        line = (
             f"{name} horizontal RMS {row['rms_horizontal_m']:.2f} m, final "
             f"{row['final_horizontal_m']:.2f} m ({row['final_horizontal_pct_distance']:.2f} % of "
             f"{row['distance_m']:.0f} m), {row.get('run_time_s', 0.0):.1f} s"
         )
-    if "rms_distance_m" in row:
-        return f"{name} RMS distance to the path {row['rms_distance_m']:.2f} m"
-    return f"{name} final 1-sigma {row['final_sigma_horizontal_m']:.2f} m"
+    elif "rms_distance_m" in row:
+        line = f"{name} RMS distance to the path {row['rms_distance_m']:.2f} m"
+    else:
+        line = f"{name} final 1-sigma {row['final_sigma_horizontal_m']:.2f} m"
+    return line + _crossover_part(row)
+
+
+def _crossover_part(row: dict[str, Any]) -> str:
+    """The crossover check of a mapped run, for its summary line ("" when not mapped)."""
+    if "crossings" not in row:
+        return ""
+    if not row["crossings"]:
+        return "; seabed mapped, no crossing"
+    height, offset = row["crossover_height_rms_m"], row["crossover_offset_rms_m"]
+    return (
+        f"; {row['crossings']} crossings, height RMS "
+        f"{'n/a' if height is None else f'{height:.3f} m'}, offset RMS "
+        f"{'n/a' if offset is None else f'{offset:.2f} m'} "
+        f"({row['crossings_determined']} determined)"
+    )

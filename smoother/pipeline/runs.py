@@ -3,7 +3,8 @@
 Each run of :data:`COMPARE_RUNS` is a registered estimator with its options;
 :func:`run_all` runs them in order or in worker processes, recording a failing
 run's error (one line) and traceback instead of raising, so the others still
-finish; :func:`write_run` writes one run's folder (``OUT/<run>/``).
+finish; :func:`write_run` writes one run's folder (``OUT/<run>/``), with its seabed map's
+files and ``seabed`` summary entry when the run was mapped.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from smoother.config.model import Config
 from smoother.errors import ConfigError, HydronavError
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.evaluation.verdict import Verdict, judge
+from smoother.mapping.seabed_map import MapOptions, SeabedMap, write_map
 from smoother.output import write_text_atomic
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
@@ -179,14 +181,30 @@ def _log_outcome(outcome: RunOutcome) -> None:
     _LOG.debug("%s", outcome.traceback)
 
 
-def write_run(folder: Path, outcome: RunOutcome, data: SensorData, config: Config) -> None:
+def write_run(
+    folder: Path,
+    outcome: RunOutcome,
+    data: SensorData,
+    config: Config,
+    *,
+    seabed: SeabedMap | None = None,
+    map_options: MapOptions | None = None,
+) -> None:
     """Write one run's folder ``folder`` (new): the estimator's output folder
     (:func:`~smoother.pipeline.folder.write_estimator_folder`), or ``error.txt`` with the
-    error and its traceback for a failed run."""
+    error and its traceback for a failed run. With ``seabed`` (the run's map), also the
+    map's files and the summary's ``seabed`` entry
+    (:func:`~smoother.mapping.seabed_map.write_map` with ``map_options``)."""
     folder.mkdir()
     if outcome.estimate is None:
         write_text_atomic(folder / ERROR_TXT, f"{outcome.error}\n\n{outcome.traceback or ''}")
         return
+    fields: dict[str, object] = {
+        "run": outcome.run.label,
+        "timing_s": {"total": outcome.run_time_s},
+    }
+    if seabed is not None:
+        fields["seabed"] = write_map(folder, seabed, config, map_options)
     write_estimator_folder(
         folder,
         outcome.estimate,
@@ -194,6 +212,6 @@ def write_run(folder: Path, outcome: RunOutcome, data: SensorData, config: Confi
         data=data,
         config=config,
         options=outcome.options,
-        fields={"run": outcome.run.label, "timing_s": {"total": outcome.run_time_s}},
+        fields=fields,
         verdict=outcome.verdict,
     )

@@ -1,18 +1,25 @@
-"""The seabed map of a reconstruction: ``reconstruct --map`` and ``hydronav map RUN_DIR``.
+"""The seabed map of a reconstruction: ``reconstruct --map``, ``hydronav map RUN_DIR`` and
+the maps per estimator of ``hydronav compare``.
 
 :func:`map_into` maps one estimate and writes the files into its output folder
 (:mod:`smoother.mapping`); :func:`map_run_folder` does the same afterwards for a folder
 ``hydronav reconstruct`` (or ``batch``) wrote: it reads the bags and the configuration
 that folder's ``summary.json`` records (``inputs``), the trajectory (``trajectory.csv``:
 the pose marginals' diagonals) and adds the ``seabed`` entry to ``summary.json``.
+:func:`unmappable` says why a mission cannot be mapped (no beam ranges, no extra) and
+:func:`map_estimates` maps several estimates of one mission (a comparison's runs), each
+failure recorded, not raised.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from smoother.config.model import Config
 from smoother.errors import MapError
@@ -32,6 +39,47 @@ def check_extra() -> None:
     """MapError in one line unless open3d and rasterio import (the ``hydronav[3d]`` extra)."""
     require("open3d")
     require("rasterio")
+
+
+def has_beam_ranges(data: SensorData, config: Config) -> bool:
+    """Whether the mission's DVL stream (configured in ``[sensors.dvl]``) has a beam range."""
+    dvl = data.dvl
+    return (
+        dvl is not None
+        and config.sensors.dvl is not None
+        and dvl.beam_ranges.shape[1] > 0
+        and bool(np.isfinite(dvl.beam_ranges).any())
+    )
+
+
+def unmappable(data: SensorData, config: Config) -> str | None:
+    """Why the mission's seabed cannot be mapped (one line), or ``None`` when it can: it
+    needs the DVL's beam ranges and the ``hydronav[3d]`` extra."""
+    if not has_beam_ranges(data, config):
+        return "the DVL topic carries no beam ranges: no seabed map"
+    try:
+        check_extra()
+    except MapError as err:
+        return str(err)
+    return None
+
+
+def map_estimates(
+    estimates: Mapping[str, Estimate],
+    data: SensorData,
+    config: Config,
+    options: MapOptions | None = None,
+) -> tuple[dict[str, SeabedMap], dict[str, str]]:
+    """The map of each estimate (:func:`~smoother.mapping.seabed_map.build_map`, no files)
+    and, for those that cannot be mapped, the reason (one line), by the same names."""
+    maps: dict[str, SeabedMap] = {}
+    errors: dict[str, str] = {}
+    for name, estimate in estimates.items():
+        try:
+            maps[name] = build_map(estimate, data, config, options)
+        except MapError as err:
+            errors[name] = str(err)
+    return maps, errors
 
 
 def map_into(

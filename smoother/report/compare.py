@@ -9,6 +9,13 @@ finish. ``OUT`` receives, atomically: one folder per run
 (:func:`smoother.pipeline.runs.write_run`), ``metrics.json``, ``metrics.csv`` and
 ``report.html``.
 
+When the DVL's messages carry beam ranges and the ``hydronav[3d]`` extra is installed,
+every estimate is also mapped (:func:`smoother.pipeline.seabed.map_estimates`): each run's
+folder gets its seabed files and ``seabed`` summary entry, and the report its seabed
+section, whose crossover check compares the estimators without a reference (the EKF
+against the smoother: two passes over the same seabed disagree by the difference of their
+navigation errors). Otherwise the report says why there is no map.
+
 Without a reference path, a simulator ``truth.tum`` beside the (first) bag is
 used and the report says so.
 """
@@ -28,6 +35,7 @@ from smoother.pipeline.runs import COMPARE_RUNS, ComparedRun, run_all, write_run
 from smoother.progress import Progress
 
 if TYPE_CHECKING:  # the report (matplotlib) loads only when a comparison runs
+    from smoother.mapping.seabed_map import SeabedMap
     from smoother.report.content import ReportContent
 
 _LOG = logging.getLogger(__name__)
@@ -47,16 +55,20 @@ def compare_mission(
     command: str | None = None,
     jobs: int = 1,
     overwrite: bool = False,
+    map_seabed: bool = True,
 ) -> ReportContent:
     """Read, run every estimator, evaluate and write everything into ``out_dir`` (atomically).
 
     ``jobs`` runs that many estimators at once in worker processes (each holds
-    a copy of the data); ``overwrite`` replaces an existing ``out_dir``.
+    a copy of the data); ``overwrite`` replaces an existing ``out_dir``; ``map_seabed``
+    maps every estimate's seabed when the mission allows it (module docstring).
     Returns the report content (metrics rows via :mod:`smoother.report.tables`).
     """
     from smoother.bag import read_mission
     from smoother.config.loader import load_config
+    from smoother.mapping.seabed_map import MapOptions
     from smoother.output import atomic_output_dir
+    from smoother.pipeline.seabed import map_estimates, unmappable
     from smoother.report.content import ReportInputs, build_content
     from smoother.report.html import write_report_html
     from smoother.report.tables import write_metrics
@@ -74,12 +86,30 @@ def compare_mission(
             [Path(b) for b in bags], config, msg_dir=msg_dir, progress=progress.update
         )
         outcomes = run_all(mission.data, config, runs, common, progress, jobs=jobs)
+        estimates = {o.run.label: o.estimate for o in outcomes if o.estimate is not None}
+        map_options = MapOptions()
+        reason = unmappable(mission.data, config) if map_seabed else None
+        maps: dict[str, SeabedMap] = {}
+        map_errors: dict[str, str] = {}
+        if map_seabed and reason is None:
+            progress.stage("map", total=None)
+            maps, map_errors = map_estimates(estimates, mission.data, config, map_options)
         progress.stage("write", total=len(outcomes) + 1)
         for outcome in outcomes:
-            write_run(staging / outcome.run.label, outcome, mission.data, config)
+            label = outcome.run.label
+            write_run(
+                staging / label,
+                outcome,
+                mission.data,
+                config,
+                seabed=maps.get(label),
+                map_options=map_options,
+            )
             progress.advance()
+        notes = [] if reason is None else [f"No seabed map: {reason}."]
+        notes.extend(f"No seabed map of {name}: {error}." for name, error in map_errors.items())
         content = build_content(
-            {o.run.label: o.estimate for o in outcomes if o.estimate is not None},
+            estimates,
             reference=reference,
             data=mission.data,
             config=config,
@@ -90,6 +120,8 @@ def compare_mission(
             failures={o.run.label: o.error for o in outcomes if o.error is not None},
             run_times_s={o.run.label: o.run_time_s for o in outcomes},
             verdicts={o.run.label: o.verdict for o in outcomes if o.verdict is not None},
+            seabed=maps,
+            notes=notes,
         )
         write_metrics(staging, content)
         write_report_html(staging, content)

@@ -143,6 +143,7 @@ def build_content(
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
     seabed: Mapping[str, SeabedMap] | None = None,
+    notes: Sequence[str] = (),
 ) -> ReportContent:
     """Evaluate ``estimates`` against ``reference`` and draw the report's figures.
 
@@ -150,9 +151,10 @@ def build_content(
     ``run_times_s`` their wall times, for the metrics table; ``verdicts`` the verdict on
     each estimate against its own inputs (:func:`smoother.evaluation.verdict.judge`),
     shown at the top and per row; ``seabed`` the seabed maps per estimator (the map and
-    crossover figures of each, and the crossover table).
+    crossover figures of each, and the crossover table); ``notes`` the caller's own notes,
+    shown before those the report adds.
     """
-    notes: list[str] = []
+    notes = list(notes)
     failed = dict(failures or {})
     evaluations, problems = evaluate_all(estimates, reference, alignment)
     colours = figures.estimator_colours([*estimates, *failed])
@@ -174,11 +176,7 @@ def build_content(
     else:
         notes.append("No estimator logged innovations: the histograms are left out.")
     maps = dict(seabed or {})
-    for name, seabed_map in maps.items():
-        if name in estimates:
-            drawn.append(seabed_figures.bathymetry_figure(seabed_map, estimates[name]))
-            if seabed_map.crossings:
-                drawn.append(seabed_figures.offsets_figure(seabed_map))
+    drawn.extend(_seabed_figures(maps, estimates, colours))
     if reference is None:
         notes.append("No reference was given: the metrics are the estimators' own summaries.")
     return ReportContent(
@@ -198,6 +196,26 @@ def build_content(
         seabed=maps,
         t0_ns=t0,
     )
+
+
+def _seabed_figures(
+    maps: Mapping[str, SeabedMap], estimates: Mapping[str, Estimate], colours: Mapping[str, str]
+) -> list[figures.Figure]:
+    """One map: its bathymetry and offsets; several (a comparison): the maps side by side
+    and every estimator's determined offsets in one figure."""
+    mapped = {name: m for name, m in maps.items() if name in estimates}
+    if len(mapped) == 1:
+        name, seabed_map = next(iter(mapped.items()))
+        out = [seabed_figures.bathymetry_figure(seabed_map, estimates[name])]
+        if seabed_map.crossings:
+            out.append(seabed_figures.offsets_figure(seabed_map))
+        return out
+    if not mapped:
+        return []
+    out = [seabed_figures.bathymetry_panels(mapped, estimates)]
+    if any(m.crossings for m in mapped.values()):
+        out.append(seabed_figures.offsets_comparison_figure(mapped, colours))
+    return out
 
 
 def _model_figures(

@@ -132,8 +132,9 @@ def render_report(content: ReportContent) -> str:
         _metrics_table(content),
         "</section>",
     ]
-    parts.append(_seabed(content))
-    parts.extend(_figure_html(i, figure) for i, figure in enumerate(content.figures, start=1))
+    numbered = list(enumerate(_ordered_figures(content), start=1))
+    parts.extend(_figure_html(i, f) for i, f in numbered if not seabed_figures.is_seabed(f))
+    parts.append(_seabed(content, [(i, f) for i, f in numbered if seabed_figures.is_seabed(f)]))
     if content.notes:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')
         parts.extend(f"<li>{escape(note)}</li>" for note in content.notes)
@@ -179,32 +180,50 @@ def _verdicts(content: ReportContent) -> str:
     )
 
 
-def _seabed(content: ReportContent) -> str:
-    """The crossover check per estimator and each map's crossings (the figures follow)."""
+def _ordered_figures(content: ReportContent) -> list[Figure]:
+    """The figures in the order of the page: the seabed section's come last, inside it."""
+    figures = list(content.figures)
+    return [f for f in figures if not seabed_figures.is_seabed(f)] + [
+        f for f in figures if seabed_figures.is_seabed(f)
+    ]
+
+
+def _seabed(content: ReportContent, numbered: list[tuple[int, Figure]]) -> str:
+    """The crossover check per estimator, each map's crossings and the section's figures
+    (``numbered``: their numbers on the page)."""
     if not content.seabed:
         return ""
     parts = [
         '<section id="seabed"><h2>Seabed and crossovers</h2>',
         "<p>Where passes cross, two passes see the same seabed: their depth difference "
         "(height RMS, robust spread) and the registered horizontal offset measure the "
-        "navigation's consistency without a reference (docs/mapping.md).</p>",
+        "navigation's consistency without a reference (docs/mapping.md); in a comparison "
+        "each estimator's own passes are checked alike, the EKF against the smoother.</p>",
         seabed_figures.crossover_rows(content.seabed),
     ]
+    single = len(content.seabed) == 1  # a comparison folds each estimator's crossings away
     for name, seabed_map in content.seabed.items():
         if seabed_map.crossings:
-            parts.append(f"<h3>Crossings of {escape(name)}</h3>")
-            parts.append(seabed_figures.crossings_table(seabed_map, content.t0_ns))
+            parts.append(
+                f"<details{' open' if single else ''}><summary>Crossings of {escape(name)} "
+                f"({len(seabed_map.crossings)})</summary>"
+                f"{seabed_figures.crossings_table(seabed_map, content.t0_ns)}</details>"
+            )
+    parts.extend(_figure_html(i, figure) for i, figure in numbered)
     parts.append("</section>")
     return "\n".join(parts)
 
 
 def _contents(content: ReportContent) -> str:
+    def link(figure: Figure) -> str:
+        return f'<li><a href="#fig-{escape(figure.name)}">{escape(figure.title)}</a></li>'
+
+    ordered = _ordered_figures(content)
     items = ['<li><a href="#metrics">Metrics</a></li>']
+    items.extend(link(f) for f in ordered if not seabed_figures.is_seabed(f))
     if content.seabed:
         items.append('<li><a href="#seabed">Seabed and crossovers</a></li>')
-    items.extend(
-        f'<li><a href="#fig-{escape(f.name)}">{escape(f.title)}</a></li>' for f in content.figures
-    )
+        items.extend(link(f) for f in ordered if seabed_figures.is_seabed(f))
     if content.notes:
         items.append('<li><a href="#notes">Notes</a></li>')
     items.append('<li><a href="#repairs">Data repairs</a></li>')
@@ -356,4 +375,7 @@ figure { margin: 0; }
 figure img { display: block; max-width: 100%; height: auto; border: 1px solid #e3e6ea; }
 figcaption { font-size: 13px; color: #4a5560; margin-top: 6px; }
 ul { padding-left: 20px; }
+details { margin: 8px 0; }
+summary { cursor: pointer; font-weight: 600; font-size: 15px; }
+details > div.scroll { margin-top: 6px; }
 """

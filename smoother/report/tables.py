@@ -5,7 +5,10 @@ One row per estimator, in the order they were run: ``status`` is ``ok``,
 (an estimate exists but could not be compared with the reference). Metric
 keys are those of :class:`~smoother.evaluation.metrics.TrajectoryMetrics` or
 :class:`~smoother.evaluation.metrics.PathMetrics`, plus every estimate's
-``final_sigma_horizontal_m`` and ``duration_s`` and the ``run_time_s`` when known.
+``final_sigma_horizontal_m`` and ``duration_s`` and the ``run_time_s`` when known; a
+mapped estimate's crossover check (``crossings``, ``crossings_determined``,
+``crossover_height_rms_m``, ``crossover_offset_rms_m``:
+:func:`~smoother.mapping.seabed_map.crossover_summary`).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from smoother.mapping.seabed_map import crossover_summary
 from smoother.output import write_text_atomic
 from smoother.report.content import ReportContent
 
@@ -45,6 +49,12 @@ def metric_rows(content: ReportContent) -> list[dict[str, Any]]:
                 row.update(metrics)
                 if isinstance(transform, dict):
                     row.update({f"alignment_{k}": v for k, v in transform.items()})
+        if name in content.seabed:
+            crossovers = crossover_summary(content.seabed[name].crossings)
+            row["crossings"] = crossovers["count"]
+            row["crossings_determined"] = crossovers["determined"]
+            row["crossover_height_rms_m"] = crossovers["height_rms_m"]
+            row["crossover_offset_rms_m"] = crossovers["offset_rms_m"]
         if name in content.verdicts:
             row["verdict"] = content.verdicts[name].status.value
         if name in content.run_times_s:
