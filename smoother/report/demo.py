@@ -5,7 +5,8 @@ sample folder as ``hydronav simulate`` writes one (``mission/``,
 ``config.toml``, ``truth.tum`` beside it; ``make demo`` passes
 ``data/sample/lake-transect``), or, without one, the ``lake-transect``
 scenario simulated with seed 1 into ``OUT/simulated/`` (what an installed
-wheel does: it needs no file of the checkout). The comparison goes to
+wheel does: it needs no file of the checkout), with the A50 DVL message as the
+sample has it: its beam ranges give the report's seabed map. The comparison goes to
 ``OUT/compare/`` (``report.html``, ``metrics.json``, ``metrics.csv``, one
 folder per estimator). ``OUT`` is written atomically; an earlier demo output in
 the same place is replaced, any other existing folder is left alone.
@@ -22,10 +23,12 @@ from smoother.pipeline.runs import ComparedRun
 from smoother.progress import Progress
 from smoother.report.compare import compare_mission
 from smoother.report.content import ReportContent
+from smoother.simulate.options import DvlMessage
 from smoother.simulate.recording import write_mission
 
-#: The scenario and seed of the demonstration mission (those of data/sample/lake-transect).
-SCENARIO, SEED = "lake-transect", 1
+#: The scenario, seed and DVL message of the demonstration mission (those of
+#: data/sample/lake-transect).
+SCENARIO, SEED, DVL_MESSAGE = "lake-transect", 1, DvlMessage.A50
 #: Where the report lands inside the demo folder.
 REPORT = Path("compare") / "report.html"
 
@@ -63,7 +66,9 @@ def run_demo(
             sample = staging / "simulated"
             if progress is not None:
                 progress.stage("simulate", total=None)
-            write_mission(sample, SCENARIO, seed=SEED, duration_s=duration_s)
+            write_mission(
+                sample, SCENARIO, seed=SEED, duration_s=duration_s, dvl_message=DVL_MESSAGE
+            )
         return compare_mission(
             [sample / "mission"],
             sample / "config.toml",

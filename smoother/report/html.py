@@ -201,6 +201,11 @@ def _seabed(content: ReportContent, numbered: list[tuple[int, Figure]]) -> str:
         "each estimator's own passes are checked alike, the EKF against the smoother.</p>",
         seabed_figures.crossover_rows(content.seabed),
     ]
+    if not any(m.crossings for m in content.seabed.values()):
+        parts.append(
+            "<p>The mission's passes do not cross (no two passes see the same seabed more than "
+            "a minute apart): there is no crossover check, only the map.</p>"
+        )
     single = len(content.seabed) == 1  # a comparison folds each estimator's crossings away
     for name, seabed_map in content.seabed.items():
         if seabed_map.crossings:

@@ -21,6 +21,8 @@ def test_demo_simulates_compares_and_replaces_an_earlier_demo(tmp_path: Path, mo
     assert (tmp_path / "out" / "compare" / "report.html").is_file()
     assert (tmp_path / "out" / "simulated" / "truth.tum").is_file()
     assert "isam2" in first.output and "horizontal RMS" in first.output
+    assert "seabed mapped" in first.output  # the A50 message's beam ranges
+    assert 'id="seabed"' in (tmp_path / "out" / "compare" / "report.html").read_text()
     again = runner.invoke(main, [*args, "--json"])  # an earlier demo's folder is replaced
     assert again.exit_code == 0, again.output
     assert json.loads(again.output)["estimators"][0]["estimator"] == "isam2"

@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 220026817522
+    nanoseconds: 220039318933
   files:
   - duration:
-      nanoseconds: 220026817522
-    message_count: 52215
+      nanoseconds: 220039318933
+    message_count: 52315
     path: mission.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000007019296
-  message_count: 52215
+  message_count: 52315
   relative_file_paths:
   - mission.mcap
   ros_distro: rosbags
@@ -35,14 +35,14 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/MagneticField
       type_description_hash: 
         RIHS01_e80f32f56a20486c9923008fc1a1db07bbb273cbbf6a5b3bfa00835ee00e4dff
-  - message_count: 1614
+  - message_count: 1714
     topic_metadata:
-      name: /dvl/twist
+      name: /dvl/data
       offered_qos_profiles: []
       serialization_format: cdr
-      type: geometry_msgs/msg/TwistWithCovarianceStamped
+      type: waterlinked_a50_ros_driver/msg/DVL
       type_description_hash: 
-        RIHS01_77b67434531e6529b7a0091357b186b6ebdb17fd9ffd3e0c7ce9d3fb11a44563
+        RIHS01_0bd8cfdb32cf99f3f446bfb15e406b7ec48fc417441e7774bad4a4405edb9306
   - message_count: 2200
     topic_metadata:
       name: /pressure
