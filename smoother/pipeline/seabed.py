@@ -56,7 +56,7 @@ def unmappable(data: SensorData, config: Config) -> str | None:
     """Why the mission's seabed cannot be mapped (one line), or ``None`` when it can: it
     needs the DVL's beam ranges and the ``hydronav[3d]`` extra."""
     if not has_beam_ranges(data, config):
-        return "the DVL topic carries no beam ranges: no seabed map"
+        return "the DVL topic carries no beam ranges"
     try:
         check_extra()
     except MapError as err:
