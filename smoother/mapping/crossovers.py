@@ -153,10 +153,11 @@ def find_crossings(points: SeabedPoints, options: CrossoverOptions | None = None
     bin_b = (t_s[late] // options.link_s).astype(np.int64)
     occupied = np.zeros((bins, bins), dtype=bool)
     occupied[bin_a, bin_b] = True
-    labels, _ = ndimage.label(occupied, structure=np.ones((3, 3), dtype=int))
-    group = labels[bin_a, bin_b]
+    labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=int))
+    group = labels[bin_a, bin_b]  # 1 .. count: every pair's bin is occupied
     order = np.argsort(group, kind="stable")
-    _, starts, sizes = np.unique(group[order], return_index=True, return_counts=True)
+    sizes = np.bincount(group, minlength=count + 1)[1:]
+    starts = np.cumsum(sizes) - sizes
     crossings = []
     for start, size in zip(starts, sizes, strict=True):
         if size < options.min_pairs:
