@@ -31,13 +31,13 @@ direction of travel) has an infinite sigma.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from smoother.bag.findings import Check, ConfigFix, Decision, Findings
-from smoother.bag.window_preintegration import preintegrate_windows
+from smoother.bag.window_preintegration import preintegrate_windows, rebiased
 from smoother.config.model import Mounting
 from smoother.roles import Role
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
@@ -146,16 +146,13 @@ class _Preintegrated:
     omega: FloatArray
 
 
-def _windows(
-    t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float, *, overlap: bool = True
-) -> tuple[Int64Array, _Pairs]:
-    """Window start indices (IMU) and the DVL samples inside each window; windows overlap
-    by half (``overlap``) or follow each other end to end."""
+def _windows(t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float) -> tuple[Int64Array, _Pairs]:
+    """Window start indices (IMU) and the DVL samples inside each window (overlapping by
+    half)."""
     dt = np.diff(t_ns) * 1e-9
     step = float(np.median(dt))
     length = max(2, round(window_s / step))
-    stride = max(1, length // 2 if overlap else length)
-    starts = np.arange(0, t_ns.shape[0] - 1 - length, stride, dtype=np.int64)
+    starts = np.arange(0, t_ns.shape[0] - 1 - length, max(1, length // 2), dtype=np.int64)
     big = dt > 5.0 * step
     cum_big = np.concatenate([[0], np.cumsum(big)])
     starts = starts[cum_big[starts + length] == cum_big[starts]]
@@ -244,9 +241,10 @@ def fit_dvl_mounting(
 ) -> MountingFit | None:
     """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows).
 
-    ``quick``: windows end to end instead of overlapping and :data:`DIAGNOSIS_ITERATIONS`
-    Gauss-Newton iterations, at a third of the cost: a rotation within a few tenths of a
-    degree of the full fit, enough to tell a wrong mounting (the verdict's diagnosis)."""
+    ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
+    and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
+    a rotation within a few tenths of a degree of the full fit, its sigmas the same, enough
+    to tell a wrong mounting (the verdict's diagnosis)."""
     iterations = DIAGNOSIS_ITERATIONS if quick else ITERATIONS
     use = dvl.valid & np.all(np.isfinite(dvl.v_dvl), axis=1)
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
@@ -255,7 +253,7 @@ def fit_dvl_mounting(
     d_t, v = dvl.t_ns[use], _smoothed(dvl.t_ns[use], dvl.v_dvl[use], SMOOTHING_S)
     omega_raw = imu.omega_imu @ R_b_imu.T
     f_raw = imu.f_imu @ R_b_imu.T
-    starts, pairs = _windows(imu.t_ns, d_t, window_s, overlap=not quick)
+    starts, pairs = _windows(imu.t_ns, d_t, window_s)
     if pairs.window.shape[0] < 20:
         return None
     arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
@@ -264,8 +262,17 @@ def fit_dvl_mounting(
     keep = np.ones(pairs.window.shape[0], dtype=bool)
     M: FloatArray | None = None
     result: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    unbiased = _preintegrate(imu.t_ns, omega_raw, f_raw, starts=starts, pairs=pairs)
     for iteration in range(iterations + 1):
-        pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, pairs=pairs)
+        if iteration == 0:
+            pre = unbiased
+        elif quick:
+            R, F = rebiased(
+                unbiased.R, unbiased.F, unbiased.A, unbiased.B, unbiased.C, delta_g=b_g, delta_a=b_a
+            )
+            pre = replace(unbiased, R=R, F=F, omega=unbiased.omega - b_g)
+        else:
+            pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, pairs=pairs)
         lever = np.cross(pre.omega, arm)
         if M is None:
             # free 3x3 M (and an accelerometer bias) by linear least squares

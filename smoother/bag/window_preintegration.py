@@ -190,3 +190,54 @@ def preintegrate_windows(
         C_out,
     )
     return R_out, F_out, A_out, B_out, C_out
+
+
+@compiled
+def _rebias(
+    R0: FloatArray,
+    F0: FloatArray,
+    A: FloatArray,
+    B: FloatArray,
+    C: FloatArray,
+    delta_g: FloatArray,
+    delta_a: FloatArray,
+    R_out: FloatArray,
+    F_out: FloatArray,
+) -> None:
+    """``R = R0 Exp(A delta_g)``, ``F = F0 + B delta_g + C delta_a`` at every pair."""
+    dR = np.zeros((3, 3))
+    jr = np.zeros((3, 3))
+    for p in range(R0.shape[0]):
+        phi = A[p] @ delta_g
+        _exp_into(phi[0], phi[1], phi[2], dR, jr)
+        R_out[p] = R0[p] @ dR
+        F_out[p] = F0[p] + B[p] @ delta_g + C[p] @ delta_a
+
+
+def rebiased(
+    R0: FloatArray,
+    F0: FloatArray,
+    A: FloatArray,
+    B: FloatArray,
+    C: FloatArray,
+    *,
+    delta_g: FloatArray,
+    delta_a: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``(R_0j, F_0j)`` for biases changed by ``delta_g`` (rad/s) and ``delta_a`` (m/s^2)
+    to first order, from a preintegration and its Jacobians (Forster et al. eq. 44): no
+    re-integration. Its error is second order in the rotation ``A delta_g``: for 3.5 mrad
+    over a 2 s window about 1e-5 rad and 1e-4 m/s."""
+    R_out, F_out = np.empty_like(R0), np.empty_like(F0)
+    _rebias(
+        R0,
+        F0,
+        A,
+        B,
+        C,
+        np.asarray(delta_g, dtype=np.float64),
+        np.asarray(delta_a, dtype=np.float64),
+        R_out,
+        F_out,
+    )
+    return R_out, F_out

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smoother.bag.window_preintegration import preintegrate_windows
+from smoother.bag.window_preintegration import preintegrate_windows, rebiased
 from smoother.rotations import so3_exp, so3_log
 
 RATE_HZ = 100.0
@@ -87,3 +87,21 @@ def test_unsorted_pairs_are_refused() -> None:
     pairs["pair_local"] = pairs["pair_local"][::-1].copy()
     with pytest.raises(ValueError, match="sorted"):
         preintegrate_windows(t_ns, omega, f, **pairs)
+
+
+def test_rebiased_is_the_reintegration_to_first_order() -> None:
+    """A bias change of 0.1 deg/s and 0.01 m/s^2 applied through the Jacobians agrees with
+    integrating the changed samples to second order: over windows of up to 2 s the rotation
+    within 1e-5 rad and the velocity within 2e-4 m/s (half the square of the 3.5 mrad the
+    bias turns, times gravity and the window)."""
+    t_ns, omega, f = _recording(4)
+    pairs = _pairs()
+    R0, F0, A, B, C = preintegrate_windows(t_ns, omega, f, **pairs)
+    delta_g, delta_a = np.deg2rad([0.1, -0.1, 0.05]), np.array([0.01, -0.005, 0.008])
+    R, F = rebiased(R0, F0, A, B, C, delta_g=delta_g, delta_a=delta_a)
+    R_ref, F_ref, *_ = preintegrate_windows(t_ns, omega - delta_g, f - delta_a, **pairs)
+    for p in range(R.shape[0]):
+        assert np.linalg.norm(so3_log(R_ref[p].T @ R[p])) < 1e-5
+    np.testing.assert_allclose(F, F_ref, atol=2e-4)
+    moved = max(np.linalg.norm(so3_log(R0[p].T @ R_ref[p])) for p in range(R.shape[0]))
+    assert moved > 1e-3  # the change itself is not negligible
