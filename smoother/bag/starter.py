@@ -116,8 +116,15 @@ def starter_config(
     if Role.THRUSTERS.value in document["topics"] and (vehicle is None or failing):
         left_out = {
             "sensors": {"thrusters": document["sensors"].pop(SENSOR_TABLES[Role.THRUSTERS])},
-            "topics": {"thrusters": document["topics"].pop(Role.THRUSTERS.value)},
+            "topics": {
+                role.value: document["topics"].pop(role.value)
+                for role in (Role.THRUSTERS, Role.FINS)  # the fins act only with the model
+                if role.value in document["topics"]
+            },
         }
+        removed = [f"{group}.{name}." for group, tables in left_out.items() for name in tables]
+        for key in [k for k in notes if any(k.startswith(prefix) for prefix in removed)]:
+            del notes[key]  # their keys are in the commented tables now
         advice.append(
             "the thruster inputs are left out (commented at the end): "
             + (

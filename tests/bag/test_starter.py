@@ -88,3 +88,20 @@ def test_init_applies_the_unit_and_mounting_findings(tmp_path: Path) -> None:
     assert "rpy_deg from the data (hydronav inspect)" in starter.text
     assert not starter.inspection.report.failures
     assert not starter.notes
+
+
+def test_init_without_a_vehicle_on_a_fin_steered_vehicles_recording(tmp_path: Path) -> None:
+    """A recording with thruster and fin inputs (the REMUS-100 class vehicle flying the
+    survey): the generic configuration leaves the model's inputs out and loads."""
+    from smoother.config.packaged import packaged_vehicle_path
+
+    folder = tmp_path / "sim"
+    remus = load_config(packaged_vehicle_path("remus100"))
+    write_mission(folder, "survey", seed=SEED, duration_s=30.0, config=remus)
+    starter = starter_config([folder / "mission"])
+    document = tomllib.loads(starter.text)
+    assert "thrusters" not in document["topics"] and "fins" not in document["topics"]
+    assert "\n# [topics.thrusters]\n" in starter.text
+    path = tmp_path / "generic.toml"
+    path.write_text(starter.text)
+    load_config(path)
