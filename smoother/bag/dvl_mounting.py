@@ -56,15 +56,14 @@ SMOOTHING_S = 1.0
 #: integrated velocity of a window by less than CONVERGED_M_S.
 ITERATIONS = 10
 #: Iterations of a quick fit (one that only has to tell whether the configured mounting is
-#: wrong, the verdict's diagnosis; more than OUTLIER_PASSES).
+#: wrong: the verdict's diagnosis).
 DIAGNOSIS_ITERATIONS = 4
 CONVERGED_RAD = 1e-4
 CONVERGED_M_S = 1e-3
-#: Residuals beyond this many robust sigmas are outliers, chosen anew in the first
-#: OUTLIER_PASSES iterations only: samples near the threshold would otherwise flip in and
-#: out, and the solution with them (by 0.4 deg of pitch on the lake transect), without end.
+#: Residuals beyond this many robust sigmas are outliers. A sample once left out stays
+#: out: re-admitted, samples near the threshold flipped in and out, and the solution with
+#: them (by 0.4 deg of pitch on the lake transect), without end.
 OUTLIER_SIGMAS = 4.0
-OUTLIER_PASSES = 2
 #: Groups of consecutive windows of the block jackknife.
 JACKKNIFE_GROUPS = 10
 #: Velocity residual the priors are weighed against, m/s.
@@ -298,10 +297,11 @@ def fit_dvl_mounting(
             first=3,
         )
         x, residual, normal = _solve(pairs, cols, -e0, keep, prior)
-        if iteration <= OUTLIER_PASSES:  # then fixed: a moving set need not converge
-            robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
-            keep = np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6)
-        elif _negligible(x, window_s) or iteration == iterations:
+        robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
+        inliers = keep & (np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6))
+        settled = bool(np.array_equal(inliers, keep))
+        keep = inliers  # a sample once out stays out: the set can only shrink, so it settles
+        if (settled and _negligible(x, window_s)) or iteration == iterations:
             result = (residual, normal, cols)
             break
         M = M @ so3_exp(x[:3])
