@@ -466,14 +466,32 @@ def _angles(rpy_deg: FloatArray) -> str:
     return "[" + ", ".join(f"{a + 0.0:.1f}" for a in np.round(rpy_deg, 1)) + "]"
 
 
+#: A fit whose velocity residual exceeds this many times the DVL's noise does not explain
+#: the data: its angles check nothing.
+MOUNTING_RESIDUAL_RATIO = 2.0
+
+
+def explains_data(fit: MountingFit, dvl_noise_sigma: float | None) -> bool:
+    """Whether the fit's velocity residual (m/s) is within :data:`MOUNTING_RESIDUAL_RATIO`
+    times the DVL's noise sigma (m/s; ``None``: not known, taken as explained)."""
+    return dvl_noise_sigma is None or fit.residual_m_s <= MOUNTING_RESIDUAL_RATIO * dvl_noise_sigma
+
+
 def report_mounting(
-    fit: MountingFit | None, configured: Mounting, findings: Findings, *, topic: str
+    fit: MountingFit | None,
+    configured: Mounting,
+    findings: Findings,
+    *,
+    topic: str,
+    dvl_noise_sigma: float | None = None,
 ) -> None:
     """The fitted DVL rotation against ``configured``, with the ``[sensors.dvl]`` fix.
 
     Within ``max(1 deg, 3 sigma)`` of the configuration: agrees (keep). Further
     than :data:`FAIL_DEG` (an axis swap, a sign flip, a wrong yaw): fail.
-    In between: a misalignment (keep) with the fitted angles to set.
+    In between: a misalignment (keep) with the fitted angles to set. A fit that does not
+    explain the data (:func:`explains_data` with the configured DVL noise) checks
+    nothing: keep, no fix, and the message says so.
     """
     if fit is None:
         message, decision, fix, count = (
@@ -483,7 +501,7 @@ def report_mounting(
             0,
         )
     else:
-        message, decision, fix = _judged(fit, configured, topic)
+        message, decision, fix = _judged(fit, configured, topic, dvl_noise_sigma)
         count = fit.samples
     findings.add(
         Check.DVL_MOUNTING,
@@ -497,7 +515,7 @@ def report_mounting(
 
 
 def _judged(
-    fit: MountingFit, configured: Mounting, topic: str
+    fit: MountingFit, configured: Mounting, topic: str, dvl_noise_sigma: float | None
 ) -> tuple[str, Decision, ConfigFix | None]:
     """The finding's message, decision and fix (the proposed ``rpy_deg``, 0.1 deg) for
     ``fit`` against ``configured``."""
@@ -510,6 +528,16 @@ def _judged(
         f"{apart:.1f} deg from the configured mounting (rpy "
         f"{_angles(rpy_deg_of(configured.R_b_s))})"
     )
+    if not explains_data(fit, dvl_noise_sigma):
+        assert dvl_noise_sigma is not None
+        return (
+            f"{what}; the fit leaves {fit.residual_m_s * 1e3:.0f} mm/s against the DVL's "
+            f"{dvl_noise_sigma * 1e3:.0f} mm/s of noise and does not explain the data, so it "
+            "cannot check the mounting (look for a wrong lever arm, a time offset between "
+            "the IMU and the DVL, or DVL noise above the configured)",
+            Decision.KEEP,
+            None,
+        )
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else 1.0)
     determined = finite.size == 3

@@ -207,7 +207,10 @@ def _mounting(
         t_b_dvl=dvl_mounting.t_b_s,
     )
     findings = Findings()
-    report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
+    noise = sensors.dvl.noise_sigma if sensors is not None and sensors.dvl else None
+    report_mounting(
+        fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic, dvl_noise_sigma=noise
+    )
     return fit, tuple(findings.items)
 
 

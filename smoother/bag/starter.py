@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from smoother.bag.dvl_mounting import explains_data
 from smoother.bag.findings import Check, ConfigFix, Decision, ValidationReport
 from smoother.bag.inspect import InspectionResult, inspect_bags
 from smoother.bag.mission import read_mission
@@ -47,8 +48,6 @@ from smoother.roles import Role
 MAX_ROUNDS = 4
 #: The table of the DVL mounting fix.
 MOUNTING_TABLE = "sensors.dvl.mounting"
-#: A DVL mounting fit whose velocity residual exceeds this many DVL noise sigmas is not applied.
-MOUNTING_RESIDUAL_RATIO = 2.0
 #: The ``[sensors]`` table of each role.
 SENSOR_TABLES: dict[Role, str] = {
     Role.IMU: "imu",
@@ -160,11 +159,11 @@ def starter_config(
 
 
 def _doubtful_mounting(inspection: InspectionResult, config: Config) -> str | None:
-    """Why the DVL mounting fitted from the data is not applied, if it is not: its velocity
-    residual is over :data:`MOUNTING_RESIDUAL_RATIO` times the DVL's noise (the fit does not
-    explain the data, so neither do its angles)."""
+    """Why the DVL mounting fitted from the data is not applied, if it is not: it does not
+    explain the data (:func:`~smoother.bag.dvl_mounting.explains_data`), so neither do its
+    angles."""
     fit, dvl = inspection.dvl_mounting, config.sensors.dvl
-    if fit is None or dvl is None or fit.residual_m_s <= MOUNTING_RESIDUAL_RATIO * dvl.noise_sigma:
+    if fit is None or dvl is None or explains_data(fit, dvl.noise_sigma):
         return None
     return (
         f"the DVL mounting fitted from the data leaves a residual of "

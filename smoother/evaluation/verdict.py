@@ -69,6 +69,7 @@ from numpy.typing import NDArray
 
 from smoother.bag.dvl_mounting import (
     FAIL_DEG,
+    explains_data,
     fit_dvl_mounting,
     mounting_fix,
     rotation_error_deg,
@@ -328,6 +329,8 @@ def _mounting(data: SensorData, config: Config, checks: dict[str, float | None])
         return []
     apart = rotation_error_deg(spec.mounting.R_b_s, fit.R_b_dvl)
     checks["dvl_mounting_deg"] = apart
+    if not explains_data(fit, spec.noise_sigma):
+        return []  # its angles check nothing (the other checks name the trouble)
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else FAIL_DEG)
     if apart <= tolerance:
