@@ -200,20 +200,36 @@ def _preintegrate(
 
 
 def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
-    """Remove each window's ``v0 + g0 tau`` from (n, 3, p) rows (kept rows only)."""
+    """Remove each window's ``v0 + g0 tau`` from (n, 3, p) rows (kept rows only; rows not
+    kept, and windows with fewer than 4 kept rows, are zero).
+
+    The least-squares fit of ``a + b tau`` per window, in closed form for all windows at
+    once: ``y - mean(y) - (tau - mean(tau)) S_ty / S_tt``."""
     out = np.zeros_like(columns)
-    order = np.argsort(pairs.window, kind="stable")
-    windows, first = np.unique(pairs.window[order], return_index=True)
-    bounds = np.append(first, order.shape[0])
-    for i in range(windows.shape[0]):
-        rows = order[bounds[i] : bounds[i + 1]]
-        rows = rows[keep[rows]]
-        if rows.shape[0] < 4:
-            continue
-        basis = np.stack([np.ones(rows.shape[0]), pairs.tau_s[rows]], axis=1)
-        Q, _ = np.linalg.qr(basis)
-        block = columns[rows].reshape(rows.shape[0], -1)
-        out[rows] = (block - Q @ (Q.T @ block)).reshape(columns[rows].shape)
+    rows = np.flatnonzero(keep)
+    if rows.size == 0:
+        return out
+    window = pairs.window[rows]
+    count = np.bincount(window)
+    used = count[window] >= 4
+    rows, window = rows[used], window[used]
+    if rows.size == 0:
+        return out
+    n_windows = int(window.max()) + 1
+    count = np.bincount(window, minlength=n_windows).astype(float)
+    tau = pairs.tau_s[rows]
+    y = columns[rows].reshape(rows.size, -1)
+    safe = np.maximum(count, 1.0)
+    tau_mean = np.bincount(window, weights=tau, minlength=n_windows) / safe
+    y_sum = np.zeros((n_windows, y.shape[1]))
+    np.add.at(y_sum, window, y)
+    dt = tau - tau_mean[window]
+    s_tt = np.bincount(window, weights=dt * dt, minlength=n_windows)
+    s_ty = np.zeros_like(y_sum)
+    np.add.at(s_ty, window, dt[:, None] * y)
+    slope = s_ty / np.where(s_tt > 0.0, s_tt, 1.0)[:, None]
+    fitted = (y_sum / safe[:, None])[window] + dt[:, None] * slope[window]
+    out[rows] = (y - fitted).reshape(columns[rows].shape)
     return out
 
 

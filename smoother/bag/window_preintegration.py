@@ -208,10 +208,18 @@ def _rebias(
     dR = np.zeros((3, 3))
     jr = np.zeros((3, 3))
     for p in range(R0.shape[0]):
-        phi = A[p] @ delta_g
+        phi = np.zeros(3)
+        for i in range(3):
+            phi[i] = A[p, i, 0] * delta_g[0] + A[p, i, 1] * delta_g[1] + A[p, i, 2] * delta_g[2]
         _exp_into(phi[0], phi[1], phi[2], dR, jr)
-        R_out[p] = R0[p] @ dR
-        F_out[p] = F0[p] + B[p] @ delta_g + C[p] @ delta_a
+        for i in range(3):
+            for j in range(3):
+                R_out[p, i, j] = (
+                    R0[p, i, 0] * dR[0, j] + R0[p, i, 1] * dR[1, j] + R0[p, i, 2] * dR[2, j]
+                )
+            F_out[p, i] = F0[p, i]
+            for k in range(3):
+                F_out[p, i] += B[p, i, k] * delta_g[k] + C[p, i, k] * delta_a[k]
 
 
 def rebiased(
