@@ -38,6 +38,12 @@ from smoother.pipeline.registry import DEFAULT_ESTIMATOR, USES_MODEL_CALIBRATION
     help="Map the seabed from the DVL's beam ranges (needs the extra hydronav[3d]).",
 )
 @click.option(
+    "--terrain-loops",
+    is_flag=True,
+    help="Close loops on the terrain: the crossovers of the seabed map (DVL beam ranges) "
+    "become smoother factors, in rounds until they agree (isam2; docs/terrain-loops.md).",
+)
+@click.option(
     "-o",
     "--output",
     "output",
@@ -67,6 +73,7 @@ def reconstruct(
     options: EstimatorOptions,
     no_report: bool,
     seabed: bool,
+    terrain_loops: bool,
     output: Path,
     quiet: bool,
     as_json: bool,
@@ -79,7 +86,8 @@ def reconstruct(
     OUTPUT gets trajectory.tum, trajectory.csv, the estimator's own files (the
     smoother's causal estimate, current, residuals, calibration), summary.json
     and report.html, written atomically (nothing is left behind if the run
-    fails); with --map the seabed map too (docs/mapping.md). A result that
+    fails); with --map the seabed map too (docs/mapping.md), with --terrain-loops the
+    smoother closes loops on the seabed's crossovers (docs/terrain-loops.md). A result that
     disagrees with its own sensors prints one line per reason on stderr
     (summary.json: verdict); --strict makes that exit status 1.
     """
@@ -97,6 +105,11 @@ def reconstruct(
     if options.model_calibration is not None and name not in USES_MODEL_CALIBRATION:
         users = ", ".join(sorted(USES_MODEL_CALIBRATION))
         click.echo(f"note: {name} does not use --calibration (only {users} does)", err=True)
+    loops = None
+    if terrain_loops:
+        from smoother.pipeline.terrain_loops import TerrainLoopOptions
+
+        loops = TerrainLoopOptions()
     console = stderr_console(verbose)
     with (
         Progress(enabled=not quiet, console=console) as progress,
@@ -112,6 +125,7 @@ def reconstruct(
             report=None if no_report else MissionReport(command=command_line()),
             adapt_noise=adapt_noise,
             seabed=MapOptions() if seabed else None,
+            terrain_loops=loops,
         )
     summary = result.summary
     if repairs := repairs_line(summary["repairs"]):

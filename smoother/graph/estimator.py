@@ -19,7 +19,7 @@ from smoother.config.model import Config
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.outputs import smoother_files
-from smoother.graph.run import run_isam2
+from smoother.graph.run import SmootherResult, run_isam2
 from smoother.progress import Progress
 from smoother.streams import SensorData
 
@@ -47,7 +47,14 @@ def isam2(
     progress: Progress | None = None,
 ) -> Estimate:
     """Smooth the mission with :func:`smoother.graph.run.run_isam2` (module docstring)."""
-    result = run_isam2(data, config, smoother_options(options, config), progress=progress)
+    return smoothed_estimate(
+        run_isam2(data, config, smoother_options(options, config), progress=progress), options
+    )
+
+
+def smoothed_estimate(result: SmootherResult, options: EstimatorOptions) -> Estimate:
+    """The estimate ``isam2`` returns for ``result``: the keyframes (at most
+    ``options.output_rate_hz``) with the run's summary and the smoother's other files."""
     smoothed = result.smoothed
     if options.output_rate_hz is not None:
         smoothed = smoothed.decimated(options.output_rate_hz)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gtsam
@@ -101,6 +101,159 @@ def prepare(data: SensorData, config: Config, options: SmootherOptions) -> Prepa
     return Preparation(plan=plan, schedule=schedule, initial=initial, builder=builder)
 
 
+@dataclass(frozen=True)
+class SmootherState:
+    """A finished smoothing, kept to smooth again with more factors
+    (:func:`smoother.graph.closures.resmooth`): the inputs, the preparation, the causal pass
+    (its graph holds every factor but the extra ones), the full pass and its marginals,
+    the extra factors of the full pass and the time per stage (s)."""
+
+    data: SensorData
+    options: SmootherOptions
+    prepared: Preparation
+    forward: ForwardPass
+    batch: BatchResult
+    marginals: KeyframeMarginals | None
+    extra: gtsam.NonlinearFactorGraph
+    stage_seconds: dict[str, float]
+
+
+def smooth(
+    data: SensorData,
+    config: Config,
+    options: SmootherOptions | None = None,
+    *,
+    progress: Progress | None = None,
+) -> SmootherState:
+    """Stages 1-4 of the module docstring; :func:`smoother_result` makes the result."""
+    options = options if options is not None else SmootherOptions()
+    stage_seconds: dict[str, float] = {}
+    if progress is not None:
+        progress.stage("plan", total=None)
+    clock = time.perf_counter()
+    prepared = prepare(data, config, options)
+    schedule = prepared.schedule
+    stage_seconds["plan"] = time.perf_counter() - clock
+
+    try:
+        if progress is not None:
+            progress.stage("forward", total=len(schedule))
+        clock = time.perf_counter()
+        forward = run_forward(prepared.builder, prepared.initial, progress)
+        stage_seconds["forward"] = time.perf_counter() - clock
+    except RuntimeError as err:
+        raise solver_error(err, schedule.t_ns, data.source) from err
+    extra = gtsam.NonlinearFactorGraph()
+    batch, marginals, stage_seconds = _full_pass(
+        data,
+        options,
+        prepared,
+        forward,
+        extra,
+        start=forward.values,
+        ordering=None,
+        marginals=True,
+        progress=progress,
+        stage_seconds=stage_seconds,
+    )
+    return SmootherState(data, options, prepared, forward, batch, marginals, extra, stage_seconds)
+
+
+def full_pass(
+    state: SmootherState,
+    extra: gtsam.NonlinearFactorGraph,
+    *,
+    start: gtsam.Values,
+    ordering: gtsam.Ordering | None = None,
+    marginals: bool = True,
+    progress: Progress | None = None,
+) -> SmootherState:
+    """Stages 3 and 4 again on the causal pass's graph plus ``extra`` (instead of the
+    state's extra factors) from ``start``, in the keyframes' time order unless
+    ``ordering``; marginals when the options and ``marginals`` ask for them."""
+    batch, covariances, stage_seconds = _full_pass(
+        state.data,
+        state.options,
+        state.prepared,
+        state.forward,
+        extra,
+        start=start,
+        ordering=ordering,
+        marginals=marginals,
+        progress=progress,
+        stage_seconds=state.stage_seconds,
+    )
+    return replace(
+        state, batch=batch, marginals=covariances, extra=extra, stage_seconds=stage_seconds
+    )
+
+
+def _full_pass(
+    data: SensorData,
+    options: SmootherOptions,
+    prepared: Preparation,
+    forward: ForwardPass,
+    extra: gtsam.NonlinearFactorGraph,
+    *,
+    start: gtsam.Values,
+    ordering: gtsam.Ordering | None,
+    marginals: bool,
+    progress: Progress | None,
+    stage_seconds: dict[str, float],
+) -> tuple[BatchResult, KeyframeMarginals | None, dict[str, float]]:
+    """Gauss-Newton over the causal pass's graph and ``extra``, then the marginals."""
+    schedule = prepared.schedule
+    graph = gtsam.NonlinearFactorGraph()
+    graph.push_back(forward.graph)
+    graph.push_back(extra)
+    global_keys = prepared.builder.global_keys()
+    seconds = dict(stage_seconds)
+    try:
+        if progress is not None:
+            progress.stage("batch", total=None)
+        batch = gauss_newton(
+            graph,
+            start,
+            ordering or keyframe_ordering(len(schedule), global_keys),
+            max_iterations=options.batch_max_iterations,
+            relative_tolerance=options.batch_relative_tolerance,
+        )
+        seconds["batch"] = batch.seconds
+        covariances = None
+        if options.compute_marginals and marginals:
+            if progress is not None:
+                progress.stage("marginals", total=None)
+            covariances = keyframe_marginals(batch.linear, batch.values, len(schedule), global_keys)
+            seconds["marginals"] = covariances.seconds
+    except RuntimeError as err:
+        raise solver_error(err, schedule.t_ns, data.source) from err
+    return batch, covariances, seconds
+
+
+def smoother_result(state: SmootherState) -> SmootherResult:
+    """The estimates, calibration and summary of a smoothing (module docstring)."""
+    plan, schedule, builder = state.prepared.plan, state.prepared.schedule, state.prepared.builder
+    forward, batch, marginals = state.forward, state.batch, state.marginals
+    residuals = _residuals(forward, batch.values, schedule, state.options)
+    smoothed = _smoothed_estimate(batch.values, schedule, marginals, residuals)
+    causal = _causal_estimate(forward.causal, schedule)
+    calibration = _calibration(builder, batch.values, marginals)
+    summary = _summary(
+        state.data,
+        plan=plan,
+        schedule=schedule,
+        options=state.options,
+        forward=forward,
+        batch=batch,
+        smoothed=smoothed,
+        stage_seconds=state.stage_seconds,
+        calibration=calibration,
+    )
+    return SmootherResult(
+        smoothed=smoothed, causal=causal, calibration=calibration, summary=summary
+    )
+
+
 def run_isam2(
     data: SensorData,
     config: Config,
@@ -109,59 +262,7 @@ def run_isam2(
     progress: Progress | None = None,
 ) -> SmootherResult:
     """Smooth one mission (see the module docstring)."""
-    options = options if options is not None else SmootherOptions()
-    stage_seconds: dict[str, float] = {}
-    if progress is not None:
-        progress.stage("plan", total=None)
-    clock = time.perf_counter()
-    prepared = prepare(data, config, options)
-    plan, schedule, builder = prepared.plan, prepared.schedule, prepared.builder
-    stage_seconds["plan"] = time.perf_counter() - clock
-
-    try:
-        if progress is not None:
-            progress.stage("forward", total=len(schedule))
-        clock = time.perf_counter()
-        forward = run_forward(builder, prepared.initial, progress)
-        stage_seconds["forward"] = time.perf_counter() - clock
-        if progress is not None:
-            progress.stage("batch", total=None)
-        global_keys = builder.global_keys()
-        batch = gauss_newton(
-            forward.graph,
-            forward.values,
-            keyframe_ordering(len(schedule), global_keys),
-            max_iterations=options.batch_max_iterations,
-            relative_tolerance=options.batch_relative_tolerance,
-        )
-        stage_seconds["batch"] = batch.seconds
-        marginals = None
-        if options.compute_marginals:
-            if progress is not None:
-                progress.stage("marginals", total=None)
-            marginals = keyframe_marginals(batch.linear, batch.values, len(schedule), global_keys)
-            stage_seconds["marginals"] = marginals.seconds
-    except RuntimeError as err:
-        raise solver_error(err, schedule.t_ns, data.source) from err
-
-    residuals = _residuals(forward, batch.values, schedule, options)
-    smoothed = _smoothed_estimate(batch.values, schedule, marginals, residuals)
-    causal = _causal_estimate(forward.causal, schedule)
-    calibration = _calibration(builder, batch.values, marginals)
-    summary = _summary(
-        data,
-        plan=plan,
-        schedule=schedule,
-        options=options,
-        forward=forward,
-        batch=batch,
-        smoothed=smoothed,
-        stage_seconds=stage_seconds,
-        calibration=calibration,
-    )
-    return SmootherResult(
-        smoothed=smoothed, causal=causal, calibration=calibration, summary=summary
-    )
+    return smoother_result(smooth(data, config, options, progress=progress))
 
 
 def _nan_covariances(count: int) -> FloatArray:

@@ -15,22 +15,25 @@ read, estimate, verdict, report, write, total; s).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from smoother import __version__
 from smoother.config.model import Config
 from smoother.config.tuning import tuning_to_toml
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.evaluation.verdict import Verdict, judge
-from smoother.mapping.seabed_map import MapOptions, SeabedMap
+from smoother.mapping.seabed_map import MapOptions, SeabedMap, write_map
 from smoother.pipeline.adapt import estimate_with_adapted_noise
 from smoother.pipeline.folder import write_estimator_folder
 from smoother.pipeline.registry import get_estimator
 from smoother.pipeline.timing import StageClock
 from smoother.progress import Progress
 from smoother.streams import SensorData
+
+if TYPE_CHECKING:  # the smoother (gtsam) loads only when terrain loops are asked for
+    from smoother.pipeline.terrain_loops import TerrainLoopOptions, TerrainLoopRun
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,7 @@ def reconstruct_mission(
     report: ReportWriter | None = None,
     adapt_noise: bool = False,
     seabed: MapOptions | None = None,
+    terrain_loops: TerrainLoopOptions | None = None,
 ) -> Reconstruction:
     """Read ``paths`` (one mission), estimate with ``estimator``, write the outputs into the
     existing folder ``out_dir`` (with ``report``, ``report.html`` too; with ``seabed``, the
@@ -84,6 +88,11 @@ def reconstruct_mission(
     ``adapt_noise``: the noise scaled to fit the recording
     (:func:`smoother.pipeline.adapt.estimate_with_adapted_noise`); the summary then has
     ``noise_scales`` and ``noise_runs``, and the verdict judges the adapted run.
+
+    ``terrain_loops``: the smoother with terrain loop closures
+    (:func:`smoother.pipeline.terrain_loops.smooth_with_terrain_loops`; ``isam2`` only,
+    not with ``adapt_noise``); the summary then has ``terrain_loops``, and with
+    ``seabed`` the map written is the final round's.
     """
     from smoother.bag import read_mission
     from smoother.bag.findings import repair_records
@@ -91,6 +100,12 @@ def reconstruct_mission(
 
     options = EstimatorOptions() if options is None else options
     estimate_fn = get_estimator(estimator)
+    if terrain_loops is not None:
+        from smoother.pipeline.terrain_loops import check_terrain_loops
+
+        check_terrain_loops(estimator, adapt_noise=adapt_noise)
+        if seabed is not None:
+            terrain_loops = replace(terrain_loops, map=seabed)
     if seabed is not None:
         check_extra()  # fail before the work, in one line
     clock = StageClock()
@@ -101,8 +116,17 @@ def reconstruct_mission(
         mission = read_mission(list(bags), config)
     data, used_config = mission.data, config
     adapted: dict[str, Any] = {}
+    loops: TerrainLoopRun | None = None
     with clock.stage("estimate"):
-        if adapt_noise:
+        if terrain_loops is not None:
+            from smoother.pipeline.terrain_loops import smooth_with_terrain_loops
+
+            loops = smooth_with_terrain_loops(
+                data, config, options, terrain_loops, progress=progress
+            )
+            estimate = loops.estimate
+            adapted = {"terrain_loops": loops.to_json()}
+        elif adapt_noise:
             run = estimate_with_adapted_noise(data, config, estimator, options, progress=progress)
             estimate, data, used_config = run.estimate, run.data, run.config
             adapted = {"noise_scales": run.scales.to_json(), "noise_runs": run.runs}
@@ -116,9 +140,13 @@ def reconstruct_mission(
         if progress is not None:
             progress.stage("map", total=None)
         with clock.stage("map"):
-            seabed_map, seabed_fields["seabed"] = map_into(
-                out_dir, estimate, data, used_config, seabed
-            )
+            if loops is None:
+                seabed_map, seabed_fields["seabed"] = map_into(
+                    out_dir, estimate, data, used_config, seabed
+                )
+            else:
+                seabed_map = loops.seabed
+                seabed_fields["seabed"] = write_map(out_dir, seabed_map, used_config, seabed)
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)

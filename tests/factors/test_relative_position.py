@@ -63,7 +63,9 @@ def test_one_direction_moves_the_pose_only_along_it() -> None:
     loose = gtsam.noiseModel.Isotropic.Sigma(6, 10.0)
     graph.add(gtsam.PriorFactorPose3(X(0), a, prior))
     graph.add(gtsam.PriorFactorPose3(X(1), b, loose))
-    graph.add(relative_position_factor(X(0), X(1), z, directions=ACROSS, covariance=[[1e-4]]))
+    graph.add(
+        relative_position_factor(X(0), X(1), z, directions=ACROSS, covariance=np.array([[1e-4]]))
+    )
     solved = gtsam.GaussNewtonOptimizer(graph, _values(a, b)).optimize().atPose3(X(1))
     moved = solved.translation() - b.translation()
     u = ACROSS[0]

@@ -1,0 +1,353 @@
+"""Terrain loop closures: the crossovers of the seabed map become factors of the smoother.
+
+``reconstruct --terrain-loops`` (docs/terrain-loops.md). Rounds::
+
+    smooth -> map -> register the crossings -> closures -> smooth again -> map -> ...
+
+1. The smoother (``isam2``) runs once (:func:`smoother.graph.run.smooth`); its estimate is
+   mapped (:func:`smoother.mapping.seabed_map.build_map`).
+2. Every crossing whose registration fixes the horizontal offset in both directions
+   (``determined``) or one (``partly determined``: across straight sand waves) becomes a
+   closure between the keyframes nearest the two passes' ``t_closest_ns``
+   (:func:`closures_from_crossings`). The registration's ``offset_n`` is ``e_B - e_A``,
+   so with the map's own keyframe positions the measurement is
+   ``z = (p_B - p_A) - offset_n``: the two passes' true relative position, whichever
+   keyframes of the passes are chosen (the navigation error changes by millimetres
+   between neighbouring keyframes). Its covariance is the registration's plus
+   ``sigma_floor_m^2`` per direction: the registration's own sigma comes from the
+   terrain's slopes only, and the registered offsets' errors on the simulated survey
+   were 2-5 times larger (docs/results.md, "Seabed map").
+3. The full pass again with the closures (:func:`smoother.graph.closures.resmooth`), then
+   a new map. Round 1 uses a Huber kernel (convex: from the drifted first estimate every
+   closure has a large error, and the agreeing majority moves the trajectory); later
+   rounds a Cauchy kernel, whose weight ``1 / (1 + r^2 / k^2)`` vanishes for errors
+   far beyond the others (a wrong registration on ambiguous terrain). A closure whose
+   whitened error after the round exceeds ``reject_sigmas`` (Cauchy weight below 0.1
+   by default) is rejected; it stays in the graph at that negligible weight and is
+   counted as rejected.
+4. Stop when the closures measured on the new map agree with those just used: on the
+   crossings in both, each new registered offset equal, within ``converged_m``, to the used
+   closure's error in the solution (what the map should show if the registrations did
+   not change with the trajectory they were made from), at the latest after
+   ``max_rounds``; at least two rounds (the Huber one and a Cauchy one). The final
+   estimate has the marginals of the graph with its closures.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smoother.config.model import Config
+from smoother.errors import ConfigError
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.graph.closures import (
+    PositionClosure,
+    closure_errors,
+    keyframe_positions,
+    keyframe_times,
+    resmooth,
+)
+from smoother.graph.estimator import smoothed_estimate, smoother_options
+from smoother.graph.run import ESTIMATOR_NAME, SmootherState, smooth, smoother_result
+from smoother.mapping.crossovers import Crossing
+from smoother.mapping.registration import DETERMINED, PARTLY_DETERMINED
+from smoother.mapping.seabed_map import MapOptions, SeabedMap, build_map, crossover_summary
+from smoother.progress import Progress
+from smoother.streams import SensorData
+
+FloatArray = NDArray[np.float64]
+Int64Array = NDArray[np.int64]
+
+#: Two closures belong to the same crossing when both passes' keyframes are this close (s).
+_SAME_CROSSING_S = 10.0
+
+
+@dataclass(frozen=True)
+class TerrainLoopOptions:
+    """The rounds (module docstring): most rounds, the sigma added to each registration
+    (m), the Huber threshold of round 1 and the Cauchy scale of later ones (sigmas), the
+    whitened error beyond which a closure is rejected (sigmas), the largest change of a
+    measurement between rounds that counts as converged (m), and the map's options."""
+
+    max_rounds: int = 4
+    sigma_floor_m: float = 0.1
+    huber_k: float = 1.345
+    cauchy_k: float = 3.0
+    reject_sigmas: float = 9.0
+    converged_m: float = 0.05
+    map: MapOptions = field(default_factory=MapOptions)
+
+
+@dataclass(frozen=True)
+class Closure:
+    """One crossing's closure: the crossing's index in its map, the keyframes of pass A
+    and B, the registered offset (m, north, east) and status, the closure itself."""
+
+    crossing: int
+    status: str
+    offset_n: FloatArray
+    closure: PositionClosure
+
+    @property
+    def pair(self) -> tuple[int, int]:
+        """The keyframes of pass A and B."""
+        return self.closure.keyframe_a, self.closure.keyframe_b
+
+
+def closures_from_crossings(
+    crossings: Sequence[Crossing],
+    t_ns: Int64Array,
+    p_n: FloatArray,
+    sigma_floor_m: float,
+) -> list[Closure]:
+    """The closures of ``crossings`` between keyframes at ``t_ns`` with positions ``p_n``
+    (K, 3; the trajectory the map was made from), module docstring step 2."""
+    out: list[Closure] = []
+    floor2 = sigma_floor_m**2
+    for index, crossing in enumerate(crossings):
+        registration = crossing.registration
+        if registration.status not in (DETERMINED, PARTLY_DETERMINED):
+            continue
+        a = _nearest(t_ns, crossing.pass_a.t_closest_ns)
+        b = _nearest(t_ns, crossing.pass_b.t_closest_ns)
+        if a >= b:
+            continue
+        offset = np.array([registration.offset_n[0], registration.offset_n[1], 0.0])
+        if registration.status == DETERMINED:
+            directions = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+            covariance = registration.cov_n + floor2 * np.eye(2)
+        else:
+            major = math.radians(registration.major_direction_deg)
+            directions = np.array([[-math.sin(major), math.cos(major), 0.0]])
+            covariance = np.array([[registration.sigma_minor_m**2 + floor2]])
+        closure = PositionClosure(a, b, p_n[b] - p_n[a] - offset, directions, covariance)
+        out.append(Closure(index, registration.status, registration.offset_n.copy(), closure))
+    return out
+
+
+def _nearest(t_ns: Int64Array, t: int) -> int:
+    """The index of the instant of ``t_ns`` (increasing) nearest ``t``."""
+    k = int(np.searchsorted(t_ns, t))
+    if k == 0:
+        return 0
+    if k >= t_ns.size:
+        return int(t_ns.size - 1)
+    return k if t_ns[k] - t < t - t_ns[k - 1] else k - 1
+
+
+@dataclass(frozen=True)
+class LoopRound:
+    """One round: its kernel, the closures used, their whitened errors after the solve
+    (sigmas), which were accepted, how far the closures measured on the new map moved from
+    them (m, :func:`_change`; inf when the crossings differ) and the time it took (s:
+    solve, map)."""
+
+    kernel: str
+    closures: tuple[Closure, ...]
+    errors: FloatArray
+    accepted: NDArray[np.bool_]
+    change_m: float
+    solve_s: float
+    map_s: float
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain values for summary.json."""
+        return {
+            "kernel": self.kernel,
+            "closures": len(self.closures),
+            "accepted": int(np.count_nonzero(self.accepted)),
+            "rejected": int(np.count_nonzero(~self.accepted)),
+            "largest_change_m": self.change_m if math.isfinite(self.change_m) else None,
+            "solve_s": self.solve_s,
+            "map_s": self.map_s,
+            "closure_list": [
+                {
+                    "crossing": c.crossing,
+                    "status": c.status,
+                    "keyframes": list(c.pair),
+                    "offset_n_m": c.offset_n.tolist(),
+                    "measured_n_m": c.closure.measured_n.tolist(),
+                    "sigma_m": np.sqrt(np.diag(c.closure.covariance)).tolist(),
+                    "error_sigmas": float(e),
+                    "accepted": bool(ok),
+                }
+                for c, e, ok in zip(self.closures, self.errors, self.accepted, strict=True)
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class TerrainLoopRun:
+    """The result: the final estimate and its map, the first estimate and map (before any
+    closure), the rounds, whether they converged, and the time of the first smoothing and
+    in all (s)."""
+
+    estimate: Estimate
+    seabed: SeabedMap
+    first_estimate: Estimate
+    first_seabed: SeabedMap
+    rounds: tuple[LoopRound, ...]
+    converged: bool
+    smooth_s: float
+    total_s: float
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``terrain_loops`` entry of summary.json."""
+        before = crossover_summary(self.first_seabed.crossings)
+        after = crossover_summary(self.seabed.crossings)
+        final = self.rounds[-1] if self.rounds else None
+        return {
+            "rounds": len(self.rounds),
+            "converged": self.converged,
+            "closures": 0 if final is None else len(final.closures),
+            "accepted": 0 if final is None else int(np.count_nonzero(final.accepted)),
+            "rejected": 0 if final is None else int(np.count_nonzero(~final.accepted)),
+            "crossovers_before": {k: v for k, v in before.items() if k != "crossings"},
+            "crossovers_after": {k: v for k, v in after.items() if k != "crossings"},
+            "smooth_s": self.smooth_s,
+            "total_s": self.total_s,
+            "round_list": [r.to_json() for r in self.rounds],
+        }
+
+
+def _change(
+    previous: Sequence[Closure], current: Sequence[Closure], t_ns: Int64Array, p_n: FloatArray
+) -> float:
+    """The largest change of a closure between rounds (m): each closure measured on the new
+    map (``current``; positions ``p_n`` at ``t_ns``) against the one of the same crossing
+    used in the round (``previous``: both passes' keyframes within ``_SAME_CROSSING_S``),
+    as the new registered offset minus the used closure's error in the solution, along the
+    new closure's directions, over the crossings in both (a crossing whose registration
+    passes its tests in one round only sits at their thresholds); inf when none is."""
+    window = round(_SAME_CROSSING_S * 1e9)
+    largest = -math.inf
+    for closure in current:
+        a, b = closure.pair
+        near = [
+            k
+            for k, old in enumerate(previous)
+            if abs(int(t_ns[old.pair[0]] - t_ns[a])) <= window
+            and abs(int(t_ns[old.pair[1]] - t_ns[b])) <= window
+        ]
+        if not near:
+            continue
+        old = previous[near[0]]
+        used_error = p_n[old.pair[1]] - p_n[old.pair[0]] - old.closure.measured_n
+        offset = np.array([closure.offset_n[0], closure.offset_n[1], 0.0])
+        moved = closure.closure.directions @ (offset - used_error)
+        largest = max(largest, float(np.linalg.norm(moved)))
+    return largest if largest >= 0.0 else math.inf
+
+
+def _estimate(state: SmootherState, options: EstimatorOptions, first: Estimate) -> Estimate:
+    """The state's estimate; without marginals of its own, the first estimate's
+    covariances (those of the graph without closures: larger, so the map's search
+    radii only widen)."""
+    estimate = smoothed_estimate(smoother_result(state), options)
+    if state.marginals is not None:
+        return estimate
+    return replace(
+        estimate,
+        cov_p_n=first.cov_p_n,
+        cov_v_n=first.cov_v_n,
+        cov_theta_b=first.cov_theta_b,
+        cov_c_n=first.cov_c_n,
+    )
+
+
+def check_terrain_loops(estimator: str, *, adapt_noise: bool) -> None:
+    """ConfigError in one line unless terrain loops can run with these choices."""
+    if estimator != ESTIMATOR_NAME:
+        raise ConfigError(
+            f"--terrain-loops closes loops in the smoother: use --estimator {ESTIMATOR_NAME} "
+            f"(not {estimator})"
+        )
+    if adapt_noise:
+        raise ConfigError("--terrain-loops and --adapt-noise cannot be combined: choose one")
+
+
+def smooth_with_terrain_loops(
+    data: SensorData,
+    config: Config,
+    options: EstimatorOptions,
+    loops: TerrainLoopOptions | None = None,
+    *,
+    progress: Progress | None = None,
+) -> TerrainLoopRun:
+    """The rounds of the module docstring on one mission."""
+    loops = loops or TerrainLoopOptions()
+    started = time.perf_counter()
+    state = smooth(data, config, smoother_options(options, config), progress=progress)
+    first = smoothed_estimate(smoother_result(state), options)
+    smooth_s = time.perf_counter() - started
+    if progress is not None:
+        progress.stage("map", total=None)
+    first_seabed = build_map(first, data, config, loops.map)
+    seabed, estimate = first_seabed, first
+    closures = _closures(seabed, state, loops)
+    rounds: list[LoopRound] = []
+    converged = not closures
+    while closures and len(rounds) < loops.max_rounds:
+        kernel, parameter = _kernel(loops, first_round=not rounds)
+        clock = time.perf_counter()
+        state = resmooth(state, [c.closure for c in closures], kernel, parameter, marginals=False)
+        errors = closure_errors(state, [c.closure for c in closures])
+        solve_s = time.perf_counter() - clock
+        clock = time.perf_counter()
+        estimate = _estimate(state, options, first)
+        seabed = build_map(estimate, data, config, loops.map)
+        map_s = time.perf_counter() - clock
+        following = _closures(seabed, state, loops)
+        change = _change(closures, following, keyframe_times(state), keyframe_positions(state))
+        rounds.append(
+            LoopRound(
+                kernel=kernel,
+                closures=tuple(closures),
+                errors=errors,
+                accepted=errors <= loops.reject_sigmas,
+                change_m=change,
+                solve_s=solve_s,
+                map_s=map_s,
+            )
+        )
+        converged = len(rounds) >= 2 and change <= loops.converged_m
+        if converged:
+            break
+        closures = following
+    if rounds:
+        last = rounds[-1]
+        kernel, parameter = _kernel(loops, first_round=len(rounds) == 1)
+        state = resmooth(
+            state, [c.closure for c in last.closures], kernel, parameter, progress=progress
+        )
+        estimate = smoothed_estimate(smoother_result(state), options)
+        seabed = build_map(estimate, data, config, loops.map)
+    return TerrainLoopRun(
+        estimate=estimate,
+        seabed=seabed,
+        first_estimate=first,
+        first_seabed=first_seabed,
+        rounds=tuple(rounds),
+        converged=converged,
+        smooth_s=smooth_s,
+        total_s=time.perf_counter() - started,
+    )
+
+
+def _kernel(loops: TerrainLoopOptions, *, first_round: bool) -> tuple[str, float]:
+    """The closures' robust kernel and its parameter (sigmas): Huber in round 1, else Cauchy."""
+    return ("huber", loops.huber_k) if first_round else ("cauchy", loops.cauchy_k)
+
+
+def _closures(seabed: SeabedMap, state: SmootherState, loops: TerrainLoopOptions) -> list[Closure]:
+    """The closures of a map made from ``state``'s keyframes."""
+    return closures_from_crossings(
+        seabed.crossings, keyframe_times(state), keyframe_positions(state), loops.sigma_floor_m
+    )
