@@ -39,8 +39,8 @@ if TYPE_CHECKING:  # the smoother (gtsam) loads only when terrain loops are aske
 @dataclass(frozen=True)
 class ReportJob:
     """What a report of one reconstruction is made from: the estimate of ``estimator``
-    (run in ``run_time_s``) and its verdict, the mission's data and configuration, and the
-    bags read."""
+    (run in ``run_time_s``) and its verdict, the mission's data and configuration, the
+    bags read, the seabed map and the terrain loop closures' summary entry if any."""
 
     estimator: str
     estimate: Estimate
@@ -50,6 +50,7 @@ class ReportJob:
     paths: tuple[Path, ...]
     run_time_s: float
     seabed: SeabedMap | None = None
+    terrain_loops: dict[str, Any] | None = None
 
 
 #: Writes ``report.html`` of a :class:`ReportJob` into the given folder
@@ -117,6 +118,7 @@ def reconstruct_mission(
     data, used_config = mission.data, config
     adapted: dict[str, Any] = {}
     loops: TerrainLoopRun | None = None
+    loops_entry: dict[str, Any] | None = None
     with clock.stage("estimate"):
         if terrain_loops is not None:
             from smoother.pipeline.terrain_loops import smooth_with_terrain_loops
@@ -125,7 +127,8 @@ def reconstruct_mission(
                 data, config, options, terrain_loops, progress=progress
             )
             estimate = loops.estimate
-            adapted = {"terrain_loops": loops.to_json()}
+            loops_entry = loops.to_json()
+            adapted = {"terrain_loops": loops_entry}
         elif adapt_noise:
             run = estimate_with_adapted_noise(data, config, estimator, options, progress=progress)
             estimate, data, used_config = run.estimate, run.data, run.config
@@ -159,6 +162,7 @@ def reconstruct_mission(
             bags,
             clock.seconds("estimate"),
             seabed_map,
+            loops_entry,
         )
         with clock.stage("report"):
             report(out_dir, job)

@@ -14,6 +14,7 @@ import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from smoother import __version__
 from smoother.config.model import Config
@@ -112,6 +113,7 @@ class ReportContent:
     verdicts: Mapping[str, Verdict] = field(default_factory=dict)
     repairs: tuple[str, ...] = field(default=())
     seabed: Mapping[str, SeabedMap] = field(default_factory=dict)
+    terrain_loops: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     t0_ns: int = 0
 
 
@@ -143,6 +145,7 @@ def build_content(
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
     seabed: Mapping[str, SeabedMap] | None = None,
+    terrain_loops: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> ReportContent:
     """Evaluate ``estimates`` against ``reference`` and draw the report's figures.
 
@@ -150,7 +153,8 @@ def build_content(
     ``run_times_s`` their wall times, for the metrics table; ``verdicts`` the verdict on
     each estimate against its own inputs (:func:`smoother.evaluation.verdict.judge`),
     shown at the top and per row; ``seabed`` the seabed maps per estimator (the map and
-    crossover figures of each, and the crossover table).
+    crossover figures of each, and the crossover table); ``terrain_loops`` the
+    ``terrain_loops`` summary entries per estimator (docs/terrain-loops.md).
     """
     notes: list[str] = []
     failed = dict(failures or {})
@@ -196,6 +200,7 @@ def build_content(
         notes=tuple(notes),
         repairs=data.notes,
         seabed=maps,
+        terrain_loops=dict(terrain_loops or {}),
         t0_ns=t0,
     )
 

@@ -28,6 +28,7 @@ from smoother.report import seabed as seabed_figures
 from smoother.report.content import ReportContent, ReportInputs, build_content
 from smoother.report.figures import Figure
 from smoother.report.tables import metric_rows
+from smoother.report.terrain_loops import loops_section
 from smoother.streams import SensorData
 
 REPORT_HTML = "report.html"
@@ -82,6 +83,7 @@ def write_report(
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
     seabed: Mapping[str, SeabedMap] | None = None,
+    terrain_loops: Mapping[str, Mapping[str, Any]] | None = None,
     name: str = REPORT_HTML,
 ) -> Path:
     """Evaluate, draw and write ``out_dir/<name>`` (atomically); returns its path."""
@@ -96,6 +98,7 @@ def write_report(
         run_times_s=run_times_s,
         verdicts=verdicts,
         seabed=seabed,
+        terrain_loops=terrain_loops,
     )
     return write_report_html(out_dir, content, name=name)
 
@@ -133,6 +136,7 @@ def render_report(content: ReportContent) -> str:
         "</section>",
     ]
     parts.append(_seabed(content))
+    parts.append(loops_section(content.terrain_loops))
     parts.extend(_figure_html(i, figure) for i, figure in enumerate(content.figures, start=1))
     if content.notes:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')

@@ -35,4 +35,7 @@ class MissionReport:
             run_times_s={job.estimator: job.run_time_s},
             verdicts={job.estimator: job.verdict},
             seabed=None if job.seabed is None else {job.estimator: job.seabed},
+            terrain_loops=(
+                None if job.terrain_loops is None else {job.estimator: job.terrain_loops}
+            ),
         )

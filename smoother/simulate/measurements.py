@@ -31,6 +31,7 @@ from smoother.simulate.sensor_errors import (
     DvlStatus,
     ErrorLevels,
     ErrorStreams,
+    HeadingDrift,
     ImuErrors,
     TransportDelays,
     dvl_misalignment,
@@ -171,6 +172,7 @@ class SensorSynthesizer:
         hard_iron: FloatArray,
         soft_iron: FloatArray,
         R_dvl_rotation: FloatArray | None = None,
+        heading_drift: HeadingDrift | None = None,
     ) -> None:
         s = config.sensors
         mag_spec, dvl_spec, depth_spec = required_sensors(config)
@@ -206,6 +208,7 @@ class SensorSynthesizer:
         )
         self._depth_spec = depth_spec
         self._mag_every = timing.imu_every * _rate_ratio(s.imu.rate_hz, mag_spec.rate_hz)
+        self._heading_drift = heading_drift
         self.outages_s = outages_s
         outages_ns = tuple(
             (timing.epoch_ns + round(a * 1e9), timing.epoch_ns + round(b * 1e9))
@@ -271,9 +274,11 @@ class SensorSynthesizer:
         """Magnetometer samples on IMU instants (every one at equal rates: one Xsens unit)."""
         rows = self._rows(truth, k0, self._mag_every, self.timing.imu_offset, last=last)
         at = truth.rows(rows)
-        m_true = sensors.magnetometer(
-            quaternions.to_rotation_matrices(at.q_nb_wxyz), self._mag_truth
-        )
+        R_nb = quaternions.to_rotation_matrices(at.q_nb_wxyz)
+        if self._heading_drift is not None:
+            t_s = (at.t_ns - self.timing.epoch_ns).astype(np.float64) * 1e-9
+            R_nb = self._heading_drift.apply(t_s, R_nb)
+        m_true = sensors.magnetometer(R_nb, self._mag_truth)
         noise = self.streams["mag_noise"].standard_normal((len(at), 3))
         sigma = self._mag_truth.noise_sigma if self.levels.mag_noise else 0.0
         delay = self.delays.draw(self.delays.imu, len(at), self.streams)

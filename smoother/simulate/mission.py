@@ -47,6 +47,7 @@ from smoother.simulate.sensor_errors import (
     REALISTIC,
     REALISTIC_DELAYS,
     ErrorStreams,
+    HeadingDrift,
 )
 from smoother.simulate.timing import make_timing
 from smoother.simulate.truth import InitialState, Truth, integrate_truth
@@ -210,6 +211,7 @@ class MissionRun:
             hard_iron=self.scenario.hard_iron,
             soft_iron=self.scenario.soft_iron,
             R_dvl_rotation=R_dvl_rotation,
+            heading_drift=self.scenario.mag_heading_drift if levels.mag_iron else None,
         )
         self._delays = delays
         command_rate_hz = 1e9 / (self.timing.command_every * self.timing.step_ns)
@@ -276,6 +278,7 @@ class MissionRun:
             "magnetometer": {
                 "hard_iron_T": np.asarray(s.mag_hard_iron).tolist(),
                 "soft_iron": np.asarray(s.mag_soft_iron).tolist(),
+                **_heading_drift_info(sc.mag_heading_drift if s.levels.mag_iron else None),
             },
             "quirks": self.quirks.to_json(),
             "dvl": {
@@ -351,6 +354,13 @@ def sensor_data_from_chunks(
         accel_bias=cat([c.accel_bias for c in imu]),
     )
     return data, bias
+
+
+def _heading_drift_info(drift: HeadingDrift | None) -> dict[str, object]:
+    """The magnetometer's heading drift for scenario.json (nothing when there is none)."""
+    if drift is None or drift.amplitude_deg == 0.0:
+        return {}
+    return {"heading_drift": {"amplitude_deg": drift.amplitude_deg, "period_s": drift.period_s}}
 
 
 def run_scenario(

@@ -14,6 +14,7 @@ outage segments repeat with the scenario's base duration.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from smoother.config.model import Vehicle
 from smoother.errors import ScenarioError
 from smoother.simulate.seabed import RandomMounds, SandWaves, Seabed
+from smoother.simulate.sensor_errors import HeadingDrift
 from smoother.vehicle import Mismatch
 
 FloatArray = NDArray[np.float64]
@@ -193,7 +195,8 @@ class Scenario:
     ``base_duration_s`` is the default duration and the period of the
     scenario's DVL outage segments ``dvl_outages_s`` (start, end) in seconds.
     ``hard_iron`` (T, magnetometer frame) and ``soft_iron`` are the truth
-    magnetometer's uncalibrated iron effects.
+    magnetometer's uncalibrated iron effects, ``mag_heading_drift`` its slowly varying
+    heading error (none unless given).
     """
 
     name: str
@@ -208,6 +211,7 @@ class Scenario:
     dvl_outages_s: tuple[tuple[float, float], ...] = ()
     hard_iron: FloatArray = field(default_factory=lambda: np.zeros(3))
     soft_iron: FloatArray = field(default_factory=lambda: np.eye(3))
+    mag_heading_drift: HeadingDrift | None = None
 
     def plan(self, duration_s: float) -> tuple[Leg, ...]:
         """Legs covering at least ``duration_s`` (repeating the scenario's cycle)."""
@@ -332,6 +336,49 @@ SURVEY_TERRAIN = Seabed(
 )
 
 
+_LOOP_BLOCK = 150.0
+_LOOP_SPACING = 20.0
+
+
+def _loop_survey_legs(cycle: int) -> Sequence[Leg]:
+    """A 150 m block twice, each time from its corner: north-south lines 20 m apart, then
+    east-west cross lines between them (every cross line crosses every line), about
+    76 min per block."""
+    depth = 12.0
+    legs: list[Leg] = [Hold(duration_s=10.0, depth=depth)] if cycle == 0 else []
+    return [*legs, *_loop_block(depth), *_loop_block(depth)]
+
+
+def _loop_block(depth: float) -> list[Leg]:
+    """One block of :func:`_loop_survey_legs` at ``depth`` (m) and 0.6 m/s."""
+    speed = 0.6
+    legs: list[Leg] = [Goto(north=0.0, east=0.0, speed=speed, depth=depth)]
+    ends = (0.0, _LOOP_BLOCK)
+    lines = np.arange(0.0, _LOOP_BLOCK + 1.0, _LOOP_SPACING)
+    for j, east in enumerate(lines):
+        start, end = ends if j % 2 == 0 else ends[::-1]
+        legs.append(Goto(north=start, east=float(east), speed=speed, depth=depth))
+        legs.append(Goto(north=end, east=float(east), speed=speed, depth=depth))
+    for j, north in enumerate(lines[:-1] + 0.5 * _LOOP_SPACING):
+        start, end = ends[::-1] if j % 2 == 0 else ends
+        legs.append(Goto(north=float(north), east=start, speed=speed, depth=depth))
+        legs.append(Goto(north=float(north), east=end, speed=speed, depth=depth))
+    return legs
+
+
+#: The seabed of ``loop-survey``: that of ``seabed-survey`` with its mounds and boulders
+#: spread over the larger block.
+LOOP_TERRAIN = dataclasses.replace(
+    SURVEY_TERRAIN,
+    random_mounds=tuple(
+        dataclasses.replace(
+            mounds, count=mounds.count * 6, north=(-10.0, 170.0), east=(-10.0, 170.0)
+        )
+        for mounds in SURVEY_TERRAIN.random_mounds
+    ),
+)
+
+
 def _mag_calibration_legs(cycle: int) -> Sequence[Leg]:
     """Two slow turns through eight headings (20 s each) at 0.3 m/s: data to fit the iron."""
     depth = 5.0
@@ -416,6 +463,23 @@ SCENARIOS: dict[str, Scenario] = {
         current=Current(speed=0.1, towards_deg=60.0),
         seabed=SURVEY_TERRAIN,
         mismatch=FIELD_MISMATCH,
+    ),
+    "loop-survey": Scenario(
+        name="loop-survey",
+        description=(
+            "a 150 m block of north-south lines 20 m apart and east-west cross lines at 0.6 m/s "
+            "and 12 m depth over the seabed-survey's terrain, about 76 min per block, 2 h; the "
+            "magnetometer's heading error varies slowly (0.5 deg amplitude, 4 h period): "
+            "drift for terrain loop closures to remove"
+        ),
+        base_duration_s=7200.0,
+        start_depth=12.0,
+        start_heading_deg=0.0,
+        legs=_loop_survey_legs,
+        current=Current(speed=0.1, towards_deg=60.0, variation=0.03, period_s=1800.0),
+        seabed=LOOP_TERRAIN,
+        mismatch=FIELD_MISMATCH,
+        mag_heading_drift=HeadingDrift(amplitude_deg=0.5, period_s=14400.0),
     ),
     "mag-calibration": Scenario(
         name="mag-calibration",

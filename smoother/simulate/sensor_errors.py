@@ -9,7 +9,8 @@ Magnitudes (:class:`ErrorLevels`, ``REALISTIC``):
   biases ``N(0, sigma_b^2)`` per axis; bias random walk
   ``b_{j+1} = b_j + sigma_rw sqrt(dt) N(0, 1)`` (densities from the config).
 - Magnetometer: white noise (config sigma); the scenario's uncalibrated
-  hard/soft iron on top of the configured calibration.
+  hard/soft iron on top of the configured calibration; the scenario's slowly varying
+  heading error (:class:`HeadingDrift`, none in most scenarios).
 - DVL: scale error of 0.2-0.4 % (random sign), mounting misalignment
   ``N(0, (0.1 deg)^2)`` per axis, white noise (config sigma); reports every
   nominal period with +-10 % jitter; outliers (3 per mille, ``N(0, 0.3^2)``
@@ -98,6 +99,34 @@ PERFECT = ErrorLevels(
     dvl_jitter=0.1,
     delays=False,
 )
+
+
+@dataclass(frozen=True)
+class HeadingDrift:
+    """A slowly varying magnetometer heading error (an uncompensated, slowly changing
+    disturbance such as a battery's field or a temperature drift of the soft iron): the
+    sensor measures the field of a vehicle turned by ``psi(t) = amplitude sin(2 pi t /
+    period)`` about the down axis (``t`` from the mission start), so the heading from it
+    is off by ``psi``. ``amplitude_deg`` degrees, ``period_s`` seconds; zero: none."""
+
+    amplitude_deg: float = 0.0
+    period_s: float = 14400.0
+
+    def angle_rad(self, t_s: FloatArray) -> FloatArray:
+        """``psi(t)`` (rad) at ``t_s`` seconds from the start."""
+        result: FloatArray = np.radians(self.amplitude_deg) * np.sin(
+            2.0 * np.pi * t_s / self.period_s
+        )
+        return result
+
+    def apply(self, t_s: FloatArray, R_nb: FloatArray) -> FloatArray:
+        """The rotations ``Rz(psi(t)) R_nb`` (N, 3, 3) the magnetometer sees."""
+        psi = self.angle_rad(t_s)
+        c, s = np.cos(psi), np.sin(psi)
+        Rz = np.zeros((psi.size, 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+        result: FloatArray = Rz @ R_nb
+        return result
 
 
 class ErrorStreams:

@@ -1,0 +1,120 @@
+"""Terrain loop closures (smoother.pipeline.terrain_loops) on short simulated surveys: the
+closures remove drift, no closure along a direction the terrain does not fix, and wrong
+registrations are rejected by the robust kernel."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from smoother.estimate import Estimate, EstimatorOptions
+from smoother.mapping.registration import DETERMINED
+from smoother.pipeline import terrain_loops
+from smoother.pipeline.terrain_loops import Closure, TerrainLoopRun, smooth_with_terrain_loops
+from smoother.simulate.mission import Simulation
+from tests.pipeline.conftest import SAND_WAVE_DIRECTION_DEG
+
+
+def _errors(estimate: Estimate, sim: Simulation) -> tuple[float, float]:
+    """RMS and final horizontal error (m) against the truth."""
+    truth = sim.truth.at(estimate.t_ns).p_n
+    error = np.linalg.norm(estimate.p_n[:, :2] - truth[:, :2], axis=1)
+    return float(np.sqrt(np.mean(error**2))), float(error[-1])
+
+
+def test_closures_remove_the_drift(
+    drifting_survey: Simulation, drifting_run: TerrainLoopRun
+) -> None:
+    rms_without, final_without = _errors(drifting_run.first_estimate, drifting_survey)
+    rms_with, final_with = _errors(drifting_run.estimate, drifting_survey)
+    assert rms_without > 0.5  # the heading drift left metres to remove
+    assert rms_with < 0.5 * rms_without
+    assert final_with < 0.5 * final_without
+    summary = drifting_run.to_json()
+    assert 2 <= summary["rounds"] <= terrain_loops.TerrainLoopOptions().max_rounds
+    assert summary["accepted"] >= 4 and summary["rejected"] == 0
+    assert (
+        summary["crossovers_after"]["height_rms_m"] < summary["crossovers_before"]["height_rms_m"]
+    )
+    # the final estimate's covariances are those of the graph with its closures
+    assert np.all(np.isfinite(drifting_run.estimate.cov_p_n))
+    assert np.median(drifting_run.estimate.cov_p_n[:, 0, 0]) <= np.median(
+        drifting_run.first_estimate.cov_p_n[:, 0, 0]
+    )
+
+
+def test_flat_seabed_gives_no_closure(flat_survey: Simulation) -> None:
+    run = smooth_with_terrain_loops(flat_survey.sensor_data, flat_survey.config, EstimatorOptions())
+    assert run.rounds == ()
+    np.testing.assert_array_equal(run.estimate.p_n, run.first_estimate.p_n)
+
+
+def test_one_direction_sand_waves_close_across_the_crests_only(
+    sand_wave_survey: Simulation,
+) -> None:
+    run = smooth_with_terrain_loops(
+        sand_wave_survey.sensor_data, sand_wave_survey.config, EstimatorOptions()
+    )
+    across = np.array(
+        [
+            math.cos(math.radians(SAND_WAVE_DIRECTION_DEG)),
+            math.sin(math.radians(SAND_WAVE_DIRECTION_DEG)),
+            0.0,
+        ]
+    )
+    closures = [c for r in run.rounds for c in r.closures]
+    assert all(c.status != DETERMINED for c in closures)
+    for closure in closures:
+        (row,) = closure.closure.directions
+        assert abs(row @ across) > 0.97  # along the waves' variation, never along the crests
+    rms_without, _ = _errors(run.first_estimate, sand_wave_survey)
+    rms_with, _ = _errors(run.estimate, sand_wave_survey)
+    assert rms_with <= 1.05 * rms_without
+
+
+def test_wrong_registrations_are_rejected(
+    drifting_survey: Simulation, drifting_run: TerrainLoopRun, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every tenth closure (by its later pass's time, the same crossings in every round)
+    offset by 5 m: the robust kernel rejects them and the result stays within 10 % of
+    the clean run."""
+    honest = terrain_loops.closures_from_crossings
+    wrong_pairs: set[int] = set()
+
+    def injected(*args: object, **kwargs: object) -> list[Closure]:
+        closures = honest(*args, **kwargs)  # type: ignore[arg-type]
+        ranked = sorted(range(len(closures)), key=lambda k: closures[k].pair[1])
+        out = list(closures)
+        for k in ranked[::10]:
+            c = closures[k]
+            wrong_pairs.add(c.pair[1] // 50)
+            push = 5.0 * c.closure.directions[0] / np.linalg.norm(c.closure.directions[0])
+            out[k] = Closure(
+                c.crossing,
+                c.status,
+                c.offset_n,
+                type(c.closure)(
+                    c.closure.keyframe_a,
+                    c.closure.keyframe_b,
+                    c.closure.measured_n + push,
+                    c.closure.directions,
+                    c.closure.covariance,
+                ),
+            )
+        return out
+
+    monkeypatch.setattr(terrain_loops, "closures_from_crossings", injected)
+    run = smooth_with_terrain_loops(
+        drifting_survey.sensor_data, drifting_survey.config, EstimatorOptions()
+    )
+    last = run.rounds[-1]
+    wrong = np.array([c.pair[1] // 50 in wrong_pairs for c in last.closures])
+    assert wrong.any()
+    assert not np.any(last.accepted[wrong])
+    assert np.all(last.accepted[~wrong])
+    rms_clean, final_clean = _errors(drifting_run.estimate, drifting_survey)
+    rms, final = _errors(run.estimate, drifting_survey)
+    assert abs(rms - rms_clean) <= 0.1 * rms_clean
+    assert abs(final - final_clean) <= 0.1 * max(final_clean, 0.1)
