@@ -22,6 +22,14 @@ levelling)::
     D_w_dtheta = -R_nb [m_b]x
     D_e_dtheta = [-w_y, w_x, 0] / (w_x^2 + w_y^2) R_nb [m_b]x,   D_e_dp = 0
 
+With a slowly varying heading error of the magnetometer (a disturbance the calibration
+does not remove), the residual subtracts the error ``psi(t)``, interpolated linearly
+between two knots ``H(j)``, ``H(j+1)`` (1-vectors, rad) with weight ``s`` on the
+later::
+
+    e = wrap(declination - psi - atan2(w_y, w_x)),  psi = (1 - s) H(j) + s H(j+1)
+    D_e_dH(j) = -(1 - s),  D_e_dH(j+1) = -s
+
 A CustomFactor: GTSAM has no yaw-only magnetometer factor (``MagFactor*`` and
 ``MagPoseFactor`` predict the whole field vector, which also constrains roll
 and pitch through the dip angle and the field magnitude).
@@ -37,6 +45,7 @@ and soft iron disturb most.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import gtsam
 import numpy as np
@@ -82,6 +91,16 @@ def direction_sigma(field_sigma: float, field_n: FloatArray) -> float:
     return positive(field_sigma, "field_sigma") / norm
 
 
+@dataclass(frozen=True)
+class HeadingErrorKnots:
+    """The two knots (keys of 1-vectors, rad) of the magnetometer's heading error around
+    a sample and the weight of the later one (0-1): ``psi = (1 - s) H(j) + s H(j+1)``."""
+
+    earlier: int
+    later: int
+    weight_later: float
+
+
 def heading_factor(
     pose_key: int,
     field_mag: FloatArray,
@@ -90,8 +109,10 @@ def heading_factor(
     declination: float,
     sigma: float,
     robust: RobustSpec | None = None,
+    heading_error: HeadingErrorKnots | None = None,
 ) -> gtsam.CustomFactor:
-    """Tilt-compensated magnetometer yaw factor on ``pose_key``.
+    """Tilt-compensated magnetometer yaw factor on ``pose_key`` (and the knots of
+    ``heading_error``, when the magnetometer's heading error is estimated).
 
     ``field_mag``: measured field in the magnetometer frame (calibrated for hard
     and soft iron, any unit); ``declination`` (rad); ``sigma``: yaw sigma (rad).
@@ -104,18 +125,31 @@ def heading_factor(
     if not math.isfinite(beta):
         raise ValueError(f"declination must be finite, got {declination}")
     noise = diagonal_noise(np.array([positive(sigma, "heading sigma")]), robust)
+    knots = heading_error
+    s = 0.0 if knots is None else float(knots.weight_later)
+    if not 0.0 <= s <= 1.0:
+        raise ValueError(f"heading error knot weight must be within [0, 1], got {s}")
 
     def error(
         _: gtsam.CustomFactor, values: gtsam.Values, H: gtsam.JacobianVector | None
     ) -> FloatArray:
         R_nb = values.atPose3(pose_key).rotation().matrix()
         w = R_nb @ field_b
+        psi = 0.0
+        if knots is not None:
+            psi = (1.0 - s) * values.atVector(knots.earlier)[0] + s * values.atVector(knots.later)[
+                0
+            ]
         if H is not None:
             D_az_dw = np.array([-w[1], w[0], 0.0]) / (w[0] * w[0] + w[1] * w[1])
             H[0] = np.hstack([D_az_dw @ R_nb @ skew_field_b, np.zeros(3)]).reshape(1, 6)
-        return np.array([wrap_angle(beta - math.atan2(w[1], w[0]))])
+            if knots is not None:
+                H[1] = np.array([[s - 1.0]])
+                H[2] = np.array([[-s]])
+        return np.array([wrap_angle(beta - psi - math.atan2(w[1], w[0]))])
 
-    return gtsam.CustomFactor(noise, [pose_key], error)
+    keys = [pose_key] if knots is None else [pose_key, knots.earlier, knots.later]
+    return gtsam.CustomFactor(noise, keys, error)
 
 
 def field_direction_factor(

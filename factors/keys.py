@@ -22,6 +22,9 @@ Mission-wide (optional) variables:
   DVL reports ``(1 + s)`` times the true velocity.
 - ``R(0)``: DVL boresight ``Rot3`` ``B`` (nominal identity): the DVL's real frame
   ``d'`` is the configured one ``d`` rotated by ``B``, ``R_b_d' = R_b_d B``.
+- ``H(j)``: the magnetometer's heading error at knot ``j`` as a 1-vector (rad; knots
+  evenly spaced in time, :func:`factors.heading.heading_factor` interpolates between
+  two), estimated only in the terrain loop closure rounds.
 - ``M(axis)``: hydrodynamic model scales of one axis (``M(0)`` surge, ``M(1)``
   sway, ``M(2)`` heave) as a 2-vector ``[drag_scale, thrust_scale]``
   (dimensionless, nominal 1).
@@ -42,13 +45,14 @@ from dataclasses import dataclass
 from enum import Enum
 
 import gtsam
-from gtsam.symbol_shorthand import B, C, M, R, S, V, X
+from gtsam.symbol_shorthand import B, C, H, M, R, S, V, X
 
 __all__ = [
     "DVL_BORESIGHT_KEY",
     "DVL_SCALE_KEY",
     "B",
     "C",
+    "H",
     "KeyframeKeys",
     "M",
     "R",
@@ -81,6 +85,7 @@ _VARIABLES: dict[str, tuple[VariableKind, int, bool]] = {
     "b": (VariableKind.BIAS, 6, True),
     "c": (VariableKind.POINT, 3, True),
     "s": (VariableKind.VECTOR, 1, False),
+    "h": (VariableKind.VECTOR, 1, False),
     "m": (VariableKind.VECTOR, 2, False),
     "r": (VariableKind.ROTATION, 3, False),
 }
@@ -103,8 +108,8 @@ def variable_kind(key: int) -> VariableKind:
 
 
 def variable_dimension(key: int) -> int:
-    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3 for
-    X V B C S M R)."""
+    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 1, 2, 3 for
+    X V B C S H M R)."""
     return _variable(key)[1]
 
 

@@ -1,13 +1,17 @@
 """Terrain loop closures on the simulated loop-survey (docs/results.md, "Terrain loop closures").
 
     PYTHONPATH=. python scripts/terrain_loop_results.py --seeds 1 2 3 [--duration 3600]
+        [--inject-wrong]
 
 Simulates the survey (A50 message with beam ranges) per seed, runs the smoother once and
 with terrain loop closures (the first smoothing of
 :func:`smoother.pipeline.terrain_loops.smooth_with_terrain_loops` is the plain smoother's
 run) and prints a Markdown table: the horizontal error against the truth (RMS over the
 keyframes, final), the map's crossover height RMS, the rounds, the closures accepted and
-rejected in the last round, and the run times (s).
+rejected in the last round, and the run times (s). ``--inject-wrong`` runs the closures a
+third time with every tenth registration (by its later pass's time) offset by 5 m along
+its closure's first direction (``tests/pipeline/wrong_registrations.py``, shared with
+the tests) and adds a row.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from smoother.estimate import Estimate, EstimatorOptions
 from smoother.pipeline.terrain_loops import TerrainLoopRun, smooth_with_terrain_loops
 from smoother.simulate import DvlMessage, run_scenario
 from smoother.simulate.mission import Simulation
+from tests.pipeline.wrong_registrations import inject_wrong_registrations
 
 
 def horizontal_errors(estimate: Estimate, sim: Simulation) -> tuple[float, float]:
@@ -30,25 +35,34 @@ def horizontal_errors(estimate: Estimate, sim: Simulation) -> tuple[float, float
     return float(np.sqrt(np.mean(error**2))), float(error[-1])
 
 
-def rows(seed: int, sim: Simulation, run: TerrainLoopRun) -> list[str]:
-    """The table's two rows of one seed (without, with closures)."""
+def _row(seed: int, label: str, estimate: Estimate, sim: Simulation, run: TerrainLoopRun) -> str:
     summary = run.to_json()
-    out = []
-    for label, estimate, height, seconds in (
-        ("without", run.first_estimate, summary["crossovers_before"], run.smooth_s),
-        ("with", run.estimate, summary["crossovers_after"], run.total_s),
-    ):
-        rms, final = horizontal_errors(estimate, sim)
-        loops = (
-            f"{summary['rounds']} | {summary['accepted']} / {summary['rejected']} | "
-            f"{'yes' if summary['converged'] else 'no'}"
-            if label == "with"
-            else "- | - | -"
-        )
-        out.append(
-            f"| {seed} | {label} | {rms:.2f} | {final:.2f} | {height['height_rms_m']:.3f} | "
-            f"{height['count']} / {height['determined']} | {loops} | {seconds:.0f} |"
-        )
+    without = label == "without"
+    height = summary["crossovers_before" if without else "crossovers_after"]
+    rms, final = horizontal_errors(estimate, sim)
+    loops = (
+        "- | - | -"
+        if without
+        else f"{summary['rounds']} | {summary['accepted']} / {summary['rejected']} | "
+        f"{'yes' if summary['converged'] else 'no'}"
+    )
+    seconds = run.smooth_s if without else run.total_s
+    return (
+        f"| {seed} | {label} | {rms:.2f} | {final:.2f} | {height['height_rms_m']:.3f} | "
+        f"{height['count']} / {height['determined']} | {loops} | {seconds:.0f} |"
+    )
+
+
+def rows(
+    seed: int, sim: Simulation, run: TerrainLoopRun, injected: TerrainLoopRun | None
+) -> list[str]:
+    """The table's rows of one seed: without, with closures, with 10 % wrong ones."""
+    out = [
+        _row(seed, "without", run.first_estimate, sim, run),
+        _row(seed, "with", run.estimate, sim, run),
+    ]
+    if injected is not None:
+        out.append(_row(seed, "with, 10 % wrong by 5 m", injected.estimate, sim, injected))
     return out
 
 
@@ -57,6 +71,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--duration", type=float, default=None, help="s (default: the scenario's)")
     parser.add_argument("--scenario", default="loop-survey")
+    parser.add_argument("--inject-wrong", action="store_true")
     args = parser.parse_args()
     table = []
     for seed in args.seeds:
@@ -76,7 +91,24 @@ def main() -> None:
             f"with closures {run.total_s:.1f} s ({run.total_s / run.smooth_s:.2f} x); {seconds}",
             flush=True,
         )
-        table.extend(rows(seed, sim, run))
+        injected = None
+        if args.inject_wrong:
+            with inject_wrong_registrations() as wrong:
+                injected = smooth_with_terrain_loops(
+                    sim.sensor_data, sim.config, EstimatorOptions()
+                )
+            last = injected.rounds[-1] if injected.rounds else None
+            caught = (
+                "-"
+                if last is None
+                else ", ".join(
+                    f"{c.pair[1]}:{'rejected' if not ok else 'ACCEPTED'}"
+                    for c, ok in zip(last.closures, last.accepted, strict=True)
+                    if any(abs(c.pair[1] - w) <= 20 for w in wrong)
+                )
+            )
+            print(f"# seed {seed}: wrong closures in the last round: {caught}", flush=True)
+        table.extend(rows(seed, sim, run, injected))
     print(
         "\n| seed | closures | horizontal RMS (m) | final horizontal (m) | crossover height "
         "RMS (m) | crossings / determined | rounds | accepted / rejected | converged | "

@@ -9,6 +9,14 @@ factors of the previous full pass. The factors join keyframes far apart: elimina
 time order, every closure open across keyframe ``k`` would add its earlier pose to the
 frontier at ``k``, so the pass orders the variables by COLAMD (gtsam) instead.
 
+The closures fix where two passes are relative to each other; the drift they reveal is
+mostly the magnetometer's slowly varying heading error, which the causal graph cannot
+express (each keyframe's magnetometer factor trusts its heading to a fraction of a
+degree). With a :class:`HeadingErrorModel` the pass replaces those factors by yaw
+factors that subtract an estimated heading error (knots in time, a random walk between
+them; :func:`factors.heading.heading_factor`), so the closures can turn the heading
+rather than bend the velocities.
+
 :func:`closure_errors` gives each closure's whitened error norm at a solution (the
 Gaussian part, sigmas), from which the caller judges which closures the robust kernel
 accepted.
@@ -16,6 +24,8 @@ accepted.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -23,9 +33,12 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
-from factors.keys import KeyframeKeys
+from factors.heading import HeadingErrorKnots, heading_factor
+from factors.keys import H, KeyframeKeys
 from factors.noise import RobustKernel, RobustSpec
 from factors.relative_position import relative_position_factor
+from smoother.graph.builder import FactorKind
+from smoother.graph.options import MagFactor
 from smoother.graph.run import SmootherState, full_pass
 from smoother.progress import Progress
 
@@ -73,33 +86,110 @@ def keyframe_positions(state: SmootherState) -> FloatArray:
     )
 
 
+@dataclass(frozen=True)
+class HeadingErrorModel:
+    """The magnetometer's slowly varying heading error, estimated with the closures: knots
+    every ``knot_s`` seconds from the first keyframe, linear in between, a random walk of
+    ``walk_rad_per_sqrt_s`` (rad/sqrt(s)) from knot to knot and ``first_sigma_rad`` about
+    zero at the first."""
+
+    knot_s: float
+    walk_rad_per_sqrt_s: float
+    first_sigma_rad: float
+
+
+def _heading_error_factors(
+    state: SmootherState, model: HeadingErrorModel
+) -> tuple[gtsam.NonlinearFactorGraph, frozenset[int], list[int]]:
+    """The magnetometer factors again with the heading error, its random walk and prior;
+    the indices of the causal graph's magnetometer factors they replace; the knot keys."""
+    index = state.forward.index.get(FactorKind.MAG)
+    graph = gtsam.NonlinearFactorGraph()
+    if index is None or index.keyframe.size == 0:
+        return graph, frozenset(), []
+    builder, t_ns = state.prepared.builder, keyframe_times(state)
+    t_s = (t_ns - t_ns[0]).astype(np.float64) * 1e-9
+    knots = max(2, math.ceil(t_s[-1] / model.knot_s) + 1)
+    keys = [H(j) for j in range(knots)]
+    field = np.asarray(builder.field_n, dtype=float)
+    to_yaw = (
+        1.0
+        if state.options.mag_factor is MagFactor.YAW
+        else float(np.linalg.norm(field) / math.hypot(field[0], field[1]))
+    )
+    for k in index.keyframe:
+        u = t_s[k] / model.knot_s
+        j = min(int(u), knots - 2)
+        graph.add(
+            heading_factor(
+                KeyframeKeys.at(int(k)).pose,
+                builder.mag_field_b[k],
+                R_b_mag=np.eye(3),
+                declination=builder.declination,
+                sigma=float(builder.mag_sigma[k]) * to_yaw,
+                robust=state.options.heading_robust,
+                heading_error=HeadingErrorKnots(keys[j], keys[j + 1], min(u - j, 1.0)),
+            )
+        )
+    graph.add(
+        gtsam.PriorFactorVector(
+            keys[0], np.zeros(1), gtsam.noiseModel.Isotropic.Sigma(1, model.first_sigma_rad)
+        )
+    )
+    step = gtsam.noiseModel.Isotropic.Sigma(1, model.walk_rad_per_sqrt_s * math.sqrt(model.knot_s))
+    for earlier, later in itertools.pairwise(keys):
+        graph.add(gtsam.BetweenFactorVector(earlier, later, np.zeros(1), step))
+    return graph, frozenset(int(i) for i in index.graph_index), keys
+
+
 def resmooth(
     state: SmootherState,
     closures: Sequence[PositionClosure],
     kernel: str,
     parameter: float,
     *,
-    marginals: bool = True,
+    heading_error: HeadingErrorModel | None = None,
     progress: Progress | None = None,
 ) -> SmootherState:
     """The full pass with ``closures`` (module docstring), from ``state``'s solution; their
     robust ``kernel`` (``none``, ``huber``, ``cauchy``, ``tukey``: :mod:`factors.noise`)
-    with ``parameter`` (sigmas)."""
+    with ``parameter`` (sigmas). With ``heading_error`` the magnetometer factors estimate
+    the magnetometer's heading error too (:class:`HeadingErrorModel`). No marginals: the
+    state's are None (with closures joining keyframes far apart, the two-filter marginals'
+    frontier grows with every open closure)."""
     robust = RobustSpec(RobustKernel(kernel), parameter)
     extra = gtsam.NonlinearFactorGraph()
+    without: frozenset[int] = frozenset()
+    start = state.batch.values
+    if heading_error is not None:
+        extra, without, keys = _heading_error_factors(state, heading_error)
+        missing = [key for key in keys if not start.exists(key)]
+        if missing:
+            start = gtsam.Values(start)
+            for key in missing:
+                start.insert(key, np.zeros(1))
     for closure in closures:
         extra.add(closure.factor(robust))
-    graph = gtsam.NonlinearFactorGraph()
-    graph.push_back(state.forward.graph)
-    graph.push_back(extra)
     return full_pass(
         state,
         extra,
-        start=state.batch.values,
-        ordering=gtsam.Ordering.ColamdNonlinearFactorGraph(graph),
-        marginals=marginals,
+        start=start,
+        without=without,
+        colamd=True,
+        marginals=False,
         progress=progress,
     )
+
+
+def heading_errors(state: SmootherState) -> FloatArray:
+    """The estimated heading error at the knots (rad), empty without the model."""
+    values = state.batch.values
+    out = []
+    j = 0
+    while values.exists(H(j)):
+        out.append(float(values.atVector(H(j))[0]))
+        j += 1
+    return np.asarray(out, dtype=np.float64)
 
 
 def closure_errors(state: SmootherState, closures: Sequence[PositionClosure]) -> FloatArray:

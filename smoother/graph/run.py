@@ -151,7 +151,6 @@ def smooth(
         forward,
         extra,
         start=forward.values,
-        ordering=None,
         marginals=True,
         progress=progress,
         stage_seconds=stage_seconds,
@@ -164,13 +163,15 @@ def full_pass(
     extra: gtsam.NonlinearFactorGraph,
     *,
     start: gtsam.Values,
-    ordering: gtsam.Ordering | None = None,
+    without: frozenset[int] = frozenset(),
+    colamd: bool = False,
     marginals: bool = True,
     progress: Progress | None = None,
 ) -> SmootherState:
-    """Stages 3 and 4 again on the causal pass's graph plus ``extra`` (instead of the
-    state's extra factors) from ``start``, in the keyframes' time order unless
-    ``ordering``; marginals when the options and ``marginals`` ask for them."""
+    """Stages 3 and 4 again on the causal pass's graph, less its factors at the indices
+    ``without``, plus ``extra`` (instead of the state's extra factors) from ``start``, in
+    the keyframes' time order or by COLAMD (``colamd``); marginals when the options and
+    ``marginals`` ask for them."""
     batch, covariances, stage_seconds = _full_pass(
         state.data,
         state.options,
@@ -178,7 +179,8 @@ def full_pass(
         state.forward,
         extra,
         start=start,
-        ordering=ordering,
+        without=without,
+        colamd=colamd,
         marginals=marginals,
         progress=progress,
         stage_seconds=state.stage_seconds,
@@ -196,15 +198,22 @@ def _full_pass(
     extra: gtsam.NonlinearFactorGraph,
     *,
     start: gtsam.Values,
-    ordering: gtsam.Ordering | None,
+    without: frozenset[int] = frozenset(),
+    colamd: bool = False,
     marginals: bool,
     progress: Progress | None,
     stage_seconds: dict[str, float],
 ) -> tuple[BatchResult, KeyframeMarginals | None, dict[str, float]]:
-    """Gauss-Newton over the causal pass's graph and ``extra``, then the marginals."""
+    """Gauss-Newton over the causal pass's graph (less ``without``) and ``extra``, then
+    the marginals."""
     schedule = prepared.schedule
     graph = gtsam.NonlinearFactorGraph()
-    graph.push_back(forward.graph)
+    if without:
+        for i in range(forward.graph.size()):
+            if i not in without:
+                graph.add(forward.graph.at(i))
+    else:
+        graph.push_back(forward.graph)
     graph.push_back(extra)
     global_keys = prepared.builder.global_keys()
     seconds = dict(stage_seconds)
@@ -214,7 +223,11 @@ def _full_pass(
         batch = gauss_newton(
             graph,
             start,
-            ordering or keyframe_ordering(len(schedule), global_keys),
+            (
+                gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
+                if colamd
+                else keyframe_ordering(len(schedule), global_keys)
+            ),
             max_iterations=options.batch_max_iterations,
             relative_tolerance=options.batch_relative_tolerance,
         )

@@ -18,19 +18,29 @@
    terrain's slopes only, and the registered offsets' errors on the simulated survey
    were 2-5 times larger (docs/results.md, "Seabed map").
 3. The full pass again with the closures (:func:`smoother.graph.closures.resmooth`), then
-   a new map. Round 1 uses a Huber kernel (convex: from the drifted first estimate every
+   a new map. In that pass the magnetometer's heading error is a variable too (knots every
+   ``heading_knot_s``, a random walk of ``heading_walk_deg_per_sqrt_h``): the drift the
+   closures measure is mostly that error, and with every keyframe's heading held by the
+   magnetometer to a fraction of a degree the closures could only bend the velocities.
+   Round 1 uses a Huber kernel (convex: from the drifted first estimate every
    closure has a large error, and the agreeing majority moves the trajectory); later
    rounds a Cauchy kernel, whose weight ``1 / (1 + r^2 / k^2)`` vanishes for errors
    far beyond the others (a wrong registration on ambiguous terrain). A closure whose
    whitened error after the round exceeds ``reject_sigmas`` (Cauchy weight below 0.1
-   by default) is rejected; it stays in the graph at that negligible weight and is
-   counted as rejected.
+   by default) is rejected: in the Cauchy rounds the round is solved again without it
+   (even at a small weight a wrong closure 50 sigmas off pulls, and the next map is made
+   from this solution); the summary gives every closure's error in the final solve.
 4. Stop when the closures measured on the new map agree with those just used: on the
    crossings in both, each new registered offset equal, within ``converged_m``, to the used
    closure's error in the solution (what the map should show if the registrations did
    not change with the trajectory they were made from), at the latest after
-   ``max_rounds``; at least two rounds (the Huber one and a Cauchy one). The final
-   estimate has the marginals of the graph with its closures.
+   ``max_rounds``; at least two rounds (the Huber one and a Cauchy one).
+5. The covariances of every round's estimate, the final one too, are the first
+   smoothing's: those of the graph without closures, an upper bound (closures only add
+   information), and what the map's per-point sigmas and search radii use. The
+   smoother's marginals (:mod:`smoother.graph.marginals`) cut the graph after each
+   keyframe; every closure open across a cut widens the frontier by a pose, so with the
+   tens of closures of an hour's survey they cost many times the whole smoothing.
 """
 
 from __future__ import annotations
@@ -48,8 +58,10 @@ from smoother.config.model import Config
 from smoother.errors import ConfigError
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.closures import (
+    HeadingErrorModel,
     PositionClosure,
     closure_errors,
+    heading_errors,
     keyframe_positions,
     keyframe_times,
     resmooth,
@@ -72,12 +84,17 @@ _SAME_CROSSING_S = 10.0
 @dataclass(frozen=True)
 class TerrainLoopOptions:
     """The rounds (module docstring): most rounds, the sigma added to each registration
-    (m), the Huber threshold of round 1 and the Cauchy scale of later ones (sigmas), the
-    whitened error beyond which a closure is rejected (sigmas), the largest change of a
-    measurement between rounds that counts as converged (m), and the map's options."""
+    (m), the magnetometer heading error's knot spacing (s), random walk (deg/sqrt(h)) and
+    first sigma (deg), the Huber threshold of round 1 and the Cauchy scale of later ones
+    (sigmas), the whitened error beyond which a closure is rejected (sigmas), the largest
+    change of a measurement between rounds that counts as converged (m), and the map's
+    options."""
 
     max_rounds: int = 4
     sigma_floor_m: float = 0.1
+    heading_knot_s: float = 120.0
+    heading_walk_deg_per_sqrt_h: float = 2.0
+    heading_first_sigma_deg: float = 0.5
     huber_k: float = 1.345
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
@@ -186,8 +203,8 @@ class LoopRound:
 @dataclass(frozen=True)
 class TerrainLoopRun:
     """The result: the final estimate and its map, the first estimate and map (before any
-    closure), the rounds, whether they converged, and the time of the first smoothing and
-    in all (s)."""
+    closure), the rounds, whether they converged, the magnetometer's heading error
+    estimated at the knots (rad), and the time of the first smoothing and in all (s)."""
 
     estimate: Estimate
     seabed: SeabedMap
@@ -195,6 +212,7 @@ class TerrainLoopRun:
     first_seabed: SeabedMap
     rounds: tuple[LoopRound, ...]
     converged: bool
+    heading_error_rad: FloatArray
     smooth_s: float
     total_s: float
 
@@ -211,6 +229,7 @@ class TerrainLoopRun:
             "rejected": 0 if final is None else int(np.count_nonzero(~final.accepted)),
             "crossovers_before": {k: v for k, v in before.items() if k != "crossings"},
             "crossovers_after": {k: v for k, v in after.items() if k != "crossings"},
+            "heading_error_knot_deg": np.degrees(self.heading_error_rad).tolist(),
             "smooth_s": self.smooth_s,
             "total_s": self.total_s,
             "round_list": [r.to_json() for r in self.rounds],
@@ -247,19 +266,22 @@ def _change(
 
 
 def _estimate(state: SmootherState, options: EstimatorOptions, first: Estimate) -> Estimate:
-    """The state's estimate; without marginals of its own, the first estimate's
-    covariances (those of the graph without closures: larger, so the map's search
-    radii only widen)."""
+    """The state's estimate with the first estimate's covariances: those of the graph
+    without closures (module docstring, step 5)."""
     estimate = smoothed_estimate(smoother_result(state), options)
-    if state.marginals is not None:
-        return estimate
-    return replace(
+    covariances = replace(
         estimate,
         cov_p_n=first.cov_p_n,
         cov_v_n=first.cov_v_n,
         cov_theta_b=first.cov_theta_b,
         cov_c_n=first.cov_c_n,
     )
+    summary = {
+        **estimate.summary,
+        "final_horizontal_sigma_m": covariances.final_horizontal_sigma_m(),
+        "covariances": "the smoother's without the terrain loop closures (an upper bound)",
+    }
+    return replace(covariances, summary=summary)
 
 
 def check_terrain_loops(estimator: str, *, adapt_noise: bool) -> None:
@@ -297,8 +319,9 @@ def smooth_with_terrain_loops(
     while closures and len(rounds) < loops.max_rounds:
         kernel, parameter = _kernel(loops, first_round=not rounds)
         clock = time.perf_counter()
-        state = resmooth(state, [c.closure for c in closures], kernel, parameter, marginals=False)
-        errors = closure_errors(state, [c.closure for c in closures])
+        state, errors, accepted = _solve(
+            state, closures, loops, kernel, parameter, drop=True
+        )
         solve_s = time.perf_counter() - clock
         clock = time.perf_counter()
         estimate = _estimate(state, options, first)
@@ -311,7 +334,7 @@ def smooth_with_terrain_loops(
                 kernel=kernel,
                 closures=tuple(closures),
                 errors=errors,
-                accepted=errors <= loops.reject_sigmas,
+                accepted=accepted,
                 change_m=change,
                 solve_s=solve_s,
                 map_s=map_s,
@@ -321,14 +344,6 @@ def smooth_with_terrain_loops(
         if converged:
             break
         closures = following
-    if rounds:
-        last = rounds[-1]
-        kernel, parameter = _kernel(loops, first_round=len(rounds) == 1)
-        state = resmooth(
-            state, [c.closure for c in last.closures], kernel, parameter, progress=progress
-        )
-        estimate = smoothed_estimate(smoother_result(state), options)
-        seabed = build_map(estimate, data, config, loops.map)
     return TerrainLoopRun(
         estimate=estimate,
         seabed=seabed,
@@ -336,8 +351,41 @@ def smooth_with_terrain_loops(
         first_seabed=first_seabed,
         rounds=tuple(rounds),
         converged=converged,
+        heading_error_rad=heading_errors(state),
         smooth_s=smooth_s,
         total_s=time.perf_counter() - started,
+    )
+
+
+def _solve(
+    state: SmootherState,
+    closures: Sequence[Closure],
+    loops: TerrainLoopOptions,
+    kernel: str,
+    parameter: float,
+    *,
+    drop: bool,
+) -> tuple[SmootherState, FloatArray, NDArray[np.bool_]]:
+    """One round's solve, each closure's whitened error after it and which were accepted;
+    with ``drop``, the solve again without the rejected ones (module docstring, step 3)."""
+    used = [c.closure for c in closures]
+    model = _heading_model(loops)
+    state = resmooth(state, used, kernel, parameter, heading_error=model)
+    errors = closure_errors(state, used)
+    accepted = errors <= loops.reject_sigmas
+    if drop and not accepted.all():
+        kept = [c for c, ok in zip(used, accepted, strict=True) if ok]
+        state = resmooth(state, kept, kernel, parameter, heading_error=model)
+        errors = closure_errors(state, used)
+    return state, errors, accepted
+
+
+def _heading_model(loops: TerrainLoopOptions) -> HeadingErrorModel:
+    """The heading error model of the options (SI units)."""
+    return HeadingErrorModel(
+        knot_s=loops.heading_knot_s,
+        walk_rad_per_sqrt_s=math.radians(loops.heading_walk_deg_per_sqrt_h) / 60.0,
+        first_sigma_rad=math.radians(loops.heading_first_sigma_deg),
     )
 
 

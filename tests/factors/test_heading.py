@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from factors.heading import (
+    HeadingErrorKnots,
     direction_sigma,
     field_declination,
     field_direction_factor,
@@ -109,6 +110,31 @@ def test_heading_jacobians(robust: RobustSpec | None, offset: float) -> None:
         robust=robust,
     )
     check_factor_jacobians(factor, _values(truth.retract(offset * rng.normal(size=6))))
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.3, 1.0])
+def test_heading_error_knots_jacobians_and_residual(weight: float) -> None:
+    """With the heading error ``psi`` between two knots the residual drops by ``psi``; the
+    Jacobians of the pose and both knots match central differences."""
+    rng = np.random.default_rng(6)
+    truth = _pose(0.1, -0.2, 1.0)
+    knots = HeadingErrorKnots(gtsam.symbol_shorthand.H(0), gtsam.symbol_shorthand.H(1), weight)
+    kwargs = {"R_b_mag": R_B_MAG, "declination": field_declination(FIELD_N), "sigma": 0.05}
+    plain = heading_factor(POSE_KEY, _measured_field(truth), **kwargs)  # type: ignore[arg-type]
+    factor = heading_factor(
+        POSE_KEY,
+        _measured_field(truth),
+        heading_error=knots,
+        **kwargs,  # type: ignore[arg-type]
+    )
+    values = _values(truth.retract(0.1 * rng.normal(size=6)))
+    values.insert(knots.earlier, np.array([0.02]))
+    values.insert(knots.later, np.array([-0.03]))
+    psi = (1.0 - weight) * 0.02 + weight * -0.03
+    assert factor.unwhitenedError(values)[0] == pytest.approx(
+        plain.unwhitenedError(values)[0] - psi, abs=1e-12
+    )
+    check_factor_jacobians(factor, values)
 
 
 @pytest.mark.parametrize("offset", [1e-5, 0.4])

@@ -11,7 +11,7 @@ import pytest
 
 from smoother.rotations import R_to_rpy
 from smoother.simulate import DvlMessage, run_scenario
-from smoother.simulate.scenarios import get_scenario
+from smoother.simulate.scenarios import Goto, get_scenario
 from smoother.simulate.sensor_errors import HeadingDrift
 
 
@@ -19,7 +19,7 @@ def test_the_plan_covers_two_hours_of_lines_and_cross_lines() -> None:
     scenario = get_scenario("loop-survey")
     assert scenario.base_duration_s == 7200.0
     legs = scenario.plan(scenario.base_duration_s)
-    targets = np.array([(leg.north, leg.east) for leg in legs if hasattr(leg, "north")])
+    targets = np.array([(leg.north, leg.east) for leg in legs if isinstance(leg, Goto)])
     length = float(np.sum(np.linalg.norm(np.diff(targets, axis=0), axis=1)))
     assert length / 0.6 > 7200.0  # the legs outlast the mission at 0.6 m/s
     assert np.ptp(targets[:, 0]) == 150.0 and np.ptp(targets[:, 1]) == 150.0
