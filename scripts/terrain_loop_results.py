@@ -9,8 +9,8 @@ with terrain loop closures (the first smoothing of
 run) and prints a Markdown table: the horizontal error against the truth (RMS over the
 keyframes, final), the map's crossover height RMS, the rounds, the closures accepted and
 rejected in the last round, and the run times (s). ``--inject-wrong`` runs the closures a
-third time with every tenth registration (by its later pass's time) offset by 5 m along
-its closure's first direction (``tests/pipeline/wrong_registrations.py``, shared with
+third time with about one registration in ten offset by 5 m along its closure's first
+direction (``tests/pipeline/wrong_registrations.py``, shared with
 the tests) and adds a row.
 """
 
@@ -25,7 +25,7 @@ from smoother.estimate import Estimate, EstimatorOptions
 from smoother.pipeline.terrain_loops import TerrainLoopRun, smooth_with_terrain_loops
 from smoother.simulate import DvlMessage, run_scenario
 from smoother.simulate.mission import Simulation
-from tests.pipeline.wrong_registrations import inject_wrong_registrations
+from tests.pipeline.wrong_registrations import inject_wrong_registrations, is_wrong
 
 
 def horizontal_errors(estimate: Estimate, sim: Simulation) -> tuple[float, float]:
@@ -93,21 +93,19 @@ def main() -> None:
         )
         injected = None
         if args.inject_wrong:
-            with inject_wrong_registrations() as wrong:
+            with inject_wrong_registrations():
                 injected = smooth_with_terrain_loops(
                     sim.sensor_data, sim.config, EstimatorOptions()
                 )
             last = injected.rounds[-1] if injected.rounds else None
-            caught = (
-                "-"
-                if last is None
-                else ", ".join(
-                    f"{c.pair[1]}:{'rejected' if not ok else 'ACCEPTED'}"
-                    for c, ok in zip(last.closures, last.accepted, strict=True)
-                    if any(abs(c.pair[1] - w) <= 20 for w in wrong)
-                )
+            verdicts = [] if last is None else list(zip(last.closures, last.accepted, strict=True))
+            wrong = [ok for c, ok in verdicts if is_wrong(c.pair)]
+            honest = [ok for c, ok in verdicts if not is_wrong(c.pair)]
+            print(
+                f"# seed {seed}: last round {len(wrong)} wrong closures of {len(verdicts)}, "
+                f"{wrong.count(False)} rejected; honest ones rejected: {honest.count(False)}",
+                flush=True,
             )
-            print(f"# seed {seed}: wrong closures in the last round: {caught}", flush=True)
         table.extend(rows(seed, sim, run, injected))
     print(
         "\n| seed | closures | horizontal RMS (m) | final horizontal (m) | crossover height "

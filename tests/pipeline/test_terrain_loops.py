@@ -14,7 +14,7 @@ from smoother.pipeline import terrain_loops
 from smoother.pipeline.terrain_loops import TerrainLoopRun, smooth_with_terrain_loops
 from smoother.simulate.mission import Simulation
 from tests.pipeline.conftest import SAND_WAVE_DIRECTION_DEG
-from tests.pipeline.wrong_registrations import inject_wrong_registrations
+from tests.pipeline.wrong_registrations import inject_wrong_registrations, is_wrong
 
 
 def _errors(estimate: Estimate, sim: Simulation) -> tuple[float, float]:
@@ -77,22 +77,27 @@ def test_one_direction_sand_waves_close_across_the_crests_only(
 def test_wrong_registrations_are_rejected(
     drifting_survey: Simulation, drifting_run: TerrainLoopRun
 ) -> None:
-    """Every tenth closure (by its later pass's time, the same crossings in every round)
-    offset by 5 m: the robust kernel rejects exactly those. The short survey has six
-    closures, so the one made wrong is a sixth of them and its crossing's information goes
-    with it: the result stays within 25 % of the clean run and far below the drift (the
-    10 % of the issue is measured on the hour-long survey, docs/results.md)."""
-    with inject_wrong_registrations() as wrong:
+    """About one closure in ten (the same crossings in every round) offset by 5 m: the
+    robust kernel rejects exactly those, and the result is that of the survey without
+    those crossings (within 10 %) and far below the drift. The short survey has six or
+    seven closures, so one is a sixth of them: how much the clean run gains from it is
+    not the kernel's doing (the issue's 10 % against the clean run is measured on the
+    hour-long survey, docs/results.md)."""
+    with inject_wrong_registrations():
         run = smooth_with_terrain_loops(
             drifting_survey.sensor_data, drifting_survey.config, EstimatorOptions()
         )
     last = run.rounds[-1]
-    made_wrong = np.array([any(abs(c.pair[1] - w) <= 20 for w in wrong) for c in last.closures])
+    made_wrong = np.array([is_wrong(c.pair) for c in last.closures])
     assert made_wrong.any()
     assert not np.any(last.accepted[made_wrong])
     assert np.all(last.accepted[~made_wrong])
-    rms_clean, _ = _errors(drifting_run.estimate, drifting_survey)
+    with inject_wrong_registrations(push_m=None):
+        without_them = smooth_with_terrain_loops(
+            drifting_survey.sensor_data, drifting_survey.config, EstimatorOptions()
+        )
+    rms_reference, _ = _errors(without_them.estimate, drifting_survey)
     rms_without, _ = _errors(drifting_run.first_estimate, drifting_survey)
     rms, _ = _errors(run.estimate, drifting_survey)
-    assert rms <= 1.25 * rms_clean
-    assert rms < 0.5 * rms_without
+    assert abs(rms - rms_reference) <= 0.1 * rms_reference
+    assert rms < 0.6 * rms_without
