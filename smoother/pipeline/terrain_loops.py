@@ -319,9 +319,7 @@ def smooth_with_terrain_loops(
     while closures and len(rounds) < loops.max_rounds:
         kernel, parameter = _kernel(loops, first_round=not rounds)
         clock = time.perf_counter()
-        state, errors, accepted = _solve(
-            state, closures, loops, kernel, parameter, drop=True
-        )
+        state, errors, accepted = _solve(state, closures, loops, kernel, parameter, drop=True)
         solve_s = time.perf_counter() - clock
         clock = time.perf_counter()
         estimate = _estimate(state, options, first)

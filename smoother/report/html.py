@@ -136,7 +136,8 @@ def render_report(content: ReportContent) -> str:
         "</section>",
     ]
     parts.append(_seabed(content))
-    parts.append(loops_section(content.terrain_loops))
+    if content.terrain_loops:
+        parts.append(loops_section(content.terrain_loops))
     parts.extend(_figure_html(i, figure) for i, figure in enumerate(content.figures, start=1))
     if content.notes:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')
