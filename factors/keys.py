@@ -24,6 +24,9 @@ Mission-wide (optional) variables:
   ``d'`` is the configured one ``d`` rotated by ``B``, ``R_b_d' = R_b_d B``.
 - ``H(0)``: heading bias of an AHRS as a 1-vector (rad, nominal 0): the source's
   heading is the true one plus it (:mod:`factors.attitude`).
+- ``E(j)``: the magnetometer's heading error at knot ``j`` as a 1-vector (rad; knots
+  evenly spaced in time, :func:`factors.heading.heading_factor` interpolates between
+  two), estimated only in the terrain loop closure rounds.
 - ``M(axis)``: hydrodynamic model scales of one axis (``M(0)`` surge, ``M(1)``
   sway, ``M(2)`` heave) as a 2-vector ``[drag_scale, thrust_scale]``
   (dimensionless, nominal 1).
@@ -44,7 +47,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import gtsam
-from gtsam.symbol_shorthand import B, C, H, M, R, S, V, X
+from gtsam.symbol_shorthand import B, C, E, H, M, R, S, V, X
 
 __all__ = [
     "AHRS_HEADING_BIAS_KEY",
@@ -52,6 +55,7 @@ __all__ = [
     "DVL_SCALE_KEY",
     "B",
     "C",
+    "E",
     "H",
     "KeyframeKeys",
     "M",
@@ -88,6 +92,7 @@ _VARIABLES: dict[str, tuple[VariableKind, int, bool]] = {
     "m": (VariableKind.VECTOR, 2, False),
     "r": (VariableKind.ROTATION, 3, False),
     "h": (VariableKind.VECTOR, 1, False),
+    "e": (VariableKind.VECTOR, 1, False),
 }
 
 
@@ -108,8 +113,8 @@ def variable_kind(key: int) -> VariableKind:
 
 
 def variable_dimension(key: int) -> int:
-    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3, 1 for
-    X V B C S M R H)."""
+    """Tangent-space dimension of the variable at ``key`` (6, 3, 6, 3, 1, 2, 3, 1, 1 for
+    X V B C S M R H E)."""
     return _variable(key)[1]
 
 

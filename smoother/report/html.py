@@ -28,6 +28,7 @@ from smoother.report import seabed as seabed_figures
 from smoother.report.content import ReportContent, ReportInputs, build_content
 from smoother.report.figures import Figure
 from smoother.report.tables import metric_rows
+from smoother.report.terrain_loops import loops_section
 from smoother.streams import SensorData
 
 REPORT_HTML = "report.html"
@@ -82,6 +83,7 @@ def write_report(
     run_times_s: Mapping[str, float] | None = None,
     verdicts: Mapping[str, Verdict] | None = None,
     seabed: Mapping[str, SeabedMap] | None = None,
+    terrain_loops: Mapping[str, Mapping[str, Any]] | None = None,
     name: str = REPORT_HTML,
 ) -> Path:
     """Evaluate, draw and write ``out_dir/<name>`` (atomically); returns its path."""
@@ -96,6 +98,7 @@ def write_report(
         run_times_s=run_times_s,
         verdicts=verdicts,
         seabed=seabed,
+        terrain_loops=terrain_loops,
     )
     return write_report_html(out_dir, content, name=name)
 
@@ -135,6 +138,8 @@ def render_report(content: ReportContent) -> str:
     numbered = list(enumerate(_ordered_figures(content), start=1))
     parts.extend(_figure_html(i, f) for i, f in numbered if not seabed_figures.is_seabed(f))
     parts.append(_seabed(content, [(i, f) for i, f in numbered if seabed_figures.is_seabed(f)]))
+    if content.terrain_loops:
+        parts.append(loops_section(content.terrain_loops))
     if content.notes:
         parts.append('<section id="notes"><h2>Notes</h2><ul>')
         parts.extend(f"<li>{escape(note)}</li>" for note in content.notes)
