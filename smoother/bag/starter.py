@@ -153,6 +153,7 @@ def starter_config(
         for f in inspection.report.findings
         if f.decision is Decision.FAIL
         and f.role != Role.THRUSTERS.value
+        and f.role not in left_out.get("topics", {})  # the model's inputs, commented out
         and not (doubtful is not None and f.check is Check.DVL_MOUNTING)
     )
     return Starter(text=text, config=config, inspection=inspection, notes=tuple(advice))

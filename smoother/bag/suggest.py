@@ -57,6 +57,7 @@ ROLE_WORDS: dict[Role, tuple[str, ...]] = {
     Role.DVL: ("dvl", "doppler", "bottom"),
     Role.DEPTH: ("pressure", "depth", "bar30", "bar02", "baro", "paro", "keller"),
     Role.THRUSTERS: ("thrust", "motor"),
+    Role.FINS: ("fin", "rudder", "plane", "elevator"),
 }
 #: Words that name another quantity or a housing sensor (-2 each).
 OTHER_WORDS = ("leak", "temperature", "temp", "battery", "internal", "housing", "humidity")
@@ -173,6 +174,7 @@ def suggest_topics(
         if depth is not None:
             detector.add(Role.DEPTH, depth, unit="m")
     detector.thrusters(thruster_count)
+    detector.fins()
     missing = tuple(r.value for r in _CORE_ROLES if r.value not in detector.specs)
     return Suggestion(
         source=source,
@@ -283,6 +285,15 @@ class _Detector:
                 "check channels (one PWM output per thruster, 0 = first) and the PWM map: "
                 "u = (pwm - pwm_neutral_us) / pwm_per_unit_input",
             )
+
+
+    def fins(self) -> None:
+        """A ``Float64MultiArray`` whose topic names fins (one angle per configured fin)."""
+        role = Role.FINS
+        array = self.pick(role, self.of_types(("std_msgs/msg/Float64MultiArray",), "fin"))
+        if array is not None and array.topic not in {s.topic for s in self.specs.values()}:
+            self.add(role, array)
+            self.note(role, "one angle per [[vehicle.fins]] entry, in order, in its input_unit")
 
 
 def _natural(name: str) -> list[object]:

@@ -101,7 +101,12 @@ def test_init_without_a_vehicle_on_a_fin_steered_vehicles_recording(tmp_path: Pa
     starter = starter_config([folder / "mission"])
     document = tomllib.loads(starter.text)
     assert "thrusters" not in document["topics"] and "fins" not in document["topics"]
-    assert "\n# [topics.thrusters]\n" in starter.text
+    assert "\n# [topics.thrusters]\n" in starter.text and "\n# [topics.fins]\n" in starter.text
+    assert not any("fin" in note for note in starter.notes)  # left out, nothing to check
     path = tmp_path / "generic.toml"
     path.write_text(starter.text)
     load_config(path)
+    shipped = starter_config([folder / "mission"], vehicle="remus100")  # the fins proposed
+    assert tomllib.loads(shipped.text)["topics"]["fins"]["topic"] == "/fins/input"
+    path.write_text(shipped.text)
+    assert len(load_config(path).vehicle.fins) == 4
