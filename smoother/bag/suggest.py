@@ -286,7 +286,6 @@ class _Detector:
                 "u = (pwm - pwm_neutral_us) / pwm_per_unit_input",
             )
 
-
     def fins(self) -> None:
         """A ``Float64MultiArray`` whose topic names fins (one angle per configured fin)."""
         role = Role.FINS
