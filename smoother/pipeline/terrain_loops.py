@@ -31,10 +31,15 @@
    (even at a small weight a wrong closure 50 sigmas off pulls, and the next map is made
    from this solution); the summary gives every closure's error in the final solve.
 4. Stop when the closures measured on the new map agree with those just used: on the
-   crossings in both, each new registered offset equal, within ``converged_m``, to the used
-   closure's error in the solution (what the map should show if the registrations did
-   not change with the trajectory they were made from), at the latest after
-   ``max_rounds``; at least two rounds (the Huber one and a Cauchy one).
+   crossings in both, each new registered offset against the used closure's error in the
+   solution (what the map should show if the registrations did not change with the
+   trajectory they were made from), whitened by the new closure's covariance, over the
+   crossings of the round's accepted closures; converged
+   when the RMS of those changes is at most ``converged_sigmas`` (the offsets move by
+   less than their own uncertainty: re-registering a new map of the same seabed moves
+   each by a few centimetres whatever the trajectory, so the largest change over a
+   hundred crossings never settles), at the latest after ``max_rounds``; at least two
+   rounds (the Huber one and a Cauchy one).
 5. The covariances of every round's estimate, the final one too, are the first
    smoothing's: those of the graph without closures, an upper bound (closures only add
    information), and what the map's per-point sigmas and search radii use. The
@@ -86,19 +91,21 @@ class TerrainLoopOptions:
     """The rounds (module docstring): most rounds, the sigma added to each registration
     (m), the magnetometer heading error's knot spacing (s), random walk (deg/sqrt(h)) and
     first sigma (deg), the Huber threshold of round 1 and the Cauchy scale of later ones
-    (sigmas), the whitened error beyond which a closure is rejected (sigmas), the largest
-    change of a measurement between rounds that counts as converged (m), and the map's
-    options."""
+    (sigmas), the whitened error beyond which a closure is rejected (sigmas), the RMS
+    change of the measurements between rounds that counts as converged (their sigmas),
+    and the map's options. The first knot's sigma is small: the closures see only how the
+    heading error changes (a constant one rotates the whole survey about its start and
+    moves no crossing), so the level stays the magnetometer's at the start."""
 
     max_rounds: int = 4
     sigma_floor_m: float = 0.1
     heading_knot_s: float = 120.0
     heading_walk_deg_per_sqrt_h: float = 2.0
-    heading_first_sigma_deg: float = 0.5
+    heading_first_sigma_deg: float = 0.1
     huber_k: float = 1.345
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
-    converged_m: float = 0.05
+    converged_sigmas: float = 0.5
     map: MapOptions = field(default_factory=MapOptions)
 
 
@@ -160,17 +167,32 @@ def _nearest(t_ns: Int64Array, t: int) -> int:
 
 
 @dataclass(frozen=True)
+class Change:
+    """How far the closures measured on a round's new map moved from those used in the
+    round (:func:`_change`): the largest change (m) and the RMS of the changes whitened by
+    each new closure's covariance (sigmas, over every direction of every closure), over
+    the crossings in both rounds; inf when there is none."""
+
+    largest_m: float
+    rms_sigmas: float
+
+
+def _finite(value: float) -> float | None:
+    """``value``, or None (JSON null) when it is not finite."""
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
 class LoopRound:
     """One round: its kernel, the closures used, their whitened errors after the solve
     (sigmas), which were accepted, how far the closures measured on the new map moved from
-    them (m, :func:`_change`; inf when the crossings differ) and the time it took (s:
-    solve, map)."""
+    them (:class:`Change`) and the time it took (s: solve, map)."""
 
     kernel: str
     closures: tuple[Closure, ...]
     errors: FloatArray
     accepted: NDArray[np.bool_]
-    change_m: float
+    change: Change
     solve_s: float
     map_s: float
 
@@ -181,7 +203,8 @@ class LoopRound:
             "closures": len(self.closures),
             "accepted": int(np.count_nonzero(self.accepted)),
             "rejected": int(np.count_nonzero(~self.accepted)),
-            "largest_change_m": self.change_m if math.isfinite(self.change_m) else None,
+            "largest_change_m": _finite(self.change.largest_m),
+            "change_rms_sigmas": _finite(self.change.rms_sigmas),
             "solve_s": self.solve_s,
             "map_s": self.map_s,
             "closure_list": [
@@ -238,15 +261,17 @@ class TerrainLoopRun:
 
 def _change(
     previous: Sequence[Closure], current: Sequence[Closure], t_ns: Int64Array, p_n: FloatArray
-) -> float:
-    """The largest change of a closure between rounds (m): each closure measured on the new
-    map (``current``; positions ``p_n`` at ``t_ns``) against the one of the same crossing
-    used in the round (``previous``: both passes' keyframes within ``_SAME_CROSSING_S``),
-    as the new registered offset minus the used closure's error in the solution, along the
-    new closure's directions, over the crossings in both (a crossing whose registration
-    passes its tests in one round only sits at their thresholds); inf when none is."""
+) -> Change:
+    """How far each closure measured on the new map (``current``; positions ``p_n`` at
+    ``t_ns``) moved from the one of the same crossing used in the round (``previous``, the
+    accepted closures: a rejected one is known to disagree; both passes' keyframes within
+    ``_SAME_CROSSING_S``): the new registered offset minus
+    the used closure's error in the solution, along the new closure's directions, over the
+    crossings in both (a crossing whose registration passes its tests in one round only
+    sits at their thresholds)."""
     window = round(_SAME_CROSSING_S * 1e9)
-    largest = -math.inf
+    moved_m: list[float] = []
+    whitened: list[FloatArray] = []
     for closure in current:
         a, b = closure.pair
         near = [
@@ -261,8 +286,12 @@ def _change(
         used_error = p_n[old.pair[1]] - p_n[old.pair[0]] - old.closure.measured_n
         offset = np.array([closure.offset_n[0], closure.offset_n[1], 0.0])
         moved = closure.closure.directions @ (offset - used_error)
-        largest = max(largest, float(np.linalg.norm(moved)))
-    return largest if largest >= 0.0 else math.inf
+        moved_m.append(float(np.linalg.norm(moved)))
+        whitened.append(np.linalg.solve(np.linalg.cholesky(closure.closure.covariance), moved))
+    if not moved_m:
+        return Change(math.inf, math.inf)
+    squares = np.concatenate(whitened) ** 2
+    return Change(max(moved_m), float(np.sqrt(np.mean(squares))))
 
 
 def _estimate(state: SmootherState, options: EstimatorOptions, first: Estimate) -> Estimate:
@@ -326,19 +355,20 @@ def smooth_with_terrain_loops(
         seabed = build_map(estimate, data, config, loops.map)
         map_s = time.perf_counter() - clock
         following = _closures(seabed, state, loops)
-        change = _change(closures, following, keyframe_times(state), keyframe_positions(state))
+        kept = [c for c, ok in zip(closures, accepted, strict=True) if ok]
+        change = _change(kept, following, keyframe_times(state), keyframe_positions(state))
         rounds.append(
             LoopRound(
                 kernel=kernel,
                 closures=tuple(closures),
                 errors=errors,
                 accepted=accepted,
-                change_m=change,
+                change=change,
                 solve_s=solve_s,
                 map_s=map_s,
             )
         )
-        converged = len(rounds) >= 2 and change <= loops.converged_m
+        converged = len(rounds) >= 2 and change.rms_sigmas <= loops.converged_sigmas
         if converged:
             break
         closures = following

@@ -32,13 +32,15 @@ def loops_section(entries: Mapping[str, Mapping[str, Any]]) -> str:
         )
         rows = [
             "<tr><th>round</th><th>kernel</th><th>closures</th><th>accepted</th>"
-            "<th>rejected</th><th>largest change [m]</th><th>solve [s]</th><th>map [s]</th></tr>"
+            "<th>rejected</th><th>change RMS [sigma]</th><th>largest change [m]</th>"
+            "<th>solve [s]</th><th>map [s]</th></tr>"
         ]
         for k, loop_round in enumerate(entry["round_list"], start=1):
             rows.append(
                 f"<tr><td>{k}</td><td>{escape(loop_round['kernel'])}</td>"
                 f"<td>{loop_round['closures']}</td><td>{loop_round['accepted']}</td>"
                 f"<td>{loop_round['rejected']}</td>"
+                f"<td>{_number(loop_round['change_rms_sigmas'], 2)}</td>"
                 f"<td>{_number(loop_round['largest_change_m'], 3)}</td>"
                 f"<td>{_number(loop_round['solve_s'], 1)}</td>"
                 f"<td>{_number(loop_round['map_s'], 1)}</td></tr>"

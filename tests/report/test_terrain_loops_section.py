@@ -14,6 +14,7 @@ def _entry() -> dict[str, object]:
             "accepted": a,
             "rejected": 10 - a,
             "largest_change_m": c,
+            "change_rms_sigmas": 2.0 * c,
             "solve_s": 2.0,
             "map_s": 1.0,
         }
@@ -35,7 +36,7 @@ def test_one_row_per_round_and_the_crossovers_before_and_after() -> None:
     assert html.startswith('<section id="terrain-loops">')
     assert "isam2: 2 rounds, converged, 9 closures accepted, 1 rejected" in html
     assert html.count("<tr>") == 3  # the header and two rounds
-    assert "<td>cauchy</td><td>10</td><td>9</td><td>1</td><td>0.010</td>" in html
+    assert "<td>cauchy</td><td>10</td><td>9</td><td>1</td><td>0.02</td><td>0.010</td>" in html
     assert "0.050 m before, 0.020 m after" in html and "0.400 m before, - m after" in html
 
 
