@@ -253,10 +253,17 @@ class ImpulseBalance:
         result: FloatArray = inertia - self._integral(force)
         return result
 
+    @staticmethod
+    def endpoint_sensitivity(model: HydrodynamicModel) -> FloatArray:
+        """``d r / d e(t_e) = -d r / d e(t_s) = M[:, :3]`` (6, 3) for errors ``e`` of the
+        data's ``v_b`` at a window's end and start: the change of ``nu_r`` they make."""
+        result: FloatArray = model.M[:, :3]
+        return result
+
     def data_sensitivity(self, model: HydrodynamicModel, nuisance: FloatArray) -> FloatArray:
         """``d r / d e`` (W, 6, 5) for errors ``e`` of the data's ``v_b`` (3) and roll and
-        pitch (2), each constant over a window: ``-int (d n / d e) dt`` (the window's change
-        of ``nu_r`` is unaffected)."""
+        pitch (2) inside a window, each taken as constant there: ``-int (d n / d e) dt``
+        (what they change at the window's ends: :meth:`endpoint_sensitivity`)."""
         d_force_d_v = self._force_velocity_jacobian(model, self.relative_velocity(nuisance))
         G = model.restoring_matrix
         d_force_d_tilt = np.stack([rate @ G.T for rate in self._tilt], axis=2)

@@ -23,12 +23,26 @@ covariance is the sandwich ``H^-1 (Omega + P^-1 + E) H^-1`` with ``H = J^T J + P
 ``HAC_LAG_S`` within each mission (with independent residuals it is ``H^-1``). ``E`` is
 what the data's own errors carry into the parameters (errors in the variables, which the
 residuals do not show): the smoothed velocity's and roll and pitch errors ``e`` (their
-1-sigma from the smoother, per axis, correlated between windows as ``exp(-|dt| /
-DATA_ERROR_TIME_S)``) enter each window as ``r_w + G_w e_w`` with ``G_w = d r_w / d e``,
-so that ``E = sum_{w,w'} J_w^T G_w C_ww' G_w'^T J_w'`` (whitened rows). Measured on the
-simulator: without it the yaw damping pair came out 4-6 of its sigmas from the truth,
-moved there by the smoothed sway velocity's millimetres per second, and the pitch damping
-5 by the attitude's hundredths of a degree.
+1-sigma ``sigma_a(t)`` from the smoother, per axis ``a``) enter each window ``w`` as
+
+    r_w + G_w e(t_w) + M_v (e_v(t_e,w) - e_v(t_s,w))
+
+with ``G_w = d r_w / d e`` the damping, Coriolis and restoring terms over the window (the
+error at its mid time ``t_w``) and ``M_v = M[:, :3]`` the change of the relative velocity
+between its ends (velocity errors only). With the points ``i`` (each window's mid, end and
+start) and ``A_ia`` the whitened score's sensitivity to ``e_a`` there (``J_w^T G_w``,
+``+-J_w^T M_v``), ``E = sum_a A_a^T K_a A_a``, ``K_a,ij = sigma_a(t_i) sigma_a(t_j)
+k(|t_i - t_j| / T_a)`` with the Matern-3/2 correlation ``k(x) = (1 + x) e^-x`` and the
+times ``DATA_ERROR_TIME_S`` per axis. Measured on the simulator (the smoother's errors
+against the truth on three identification missions): the velocity's horizontal errors
+correlate 0.84, 0.61, 0.40 after 1, 2, 3 s (``T = 1.5 s``; ``k``: 0.86, 0.62, 0.41), the
+vertical one and the roll and pitch 0.4 after 1 s and none after 2 (``T = 0.5 s``); their
+1-sigma is honest to 10-20 %. Without ``E`` the yaw damping pair came out 4-6 of its
+sigmas from the truth, moved there by the smoothed sway velocity's millimetres per second,
+and the pitch damping 5 by the attitude's hundredths of a degree. (The gyro's errors are
+left out: less than 5e-6 rad/s of bias left by the smoother and its white noise, 8e-4
+rad/s after the average, which the residuals show: at a window's ends it is 3 % of the
+pitch residuals' variance.)
 
 **What is determined.** A parameter is *identified* when its sigma is below
 ``DETERMINED_FRACTION`` of its prior sigma. Otherwise, when the data alone would
@@ -56,6 +70,7 @@ from smoother.errors import EstimationError
 from smoother.identify.balance import ImpulseBalance
 from smoother.identify.least_squares import levenberg_marquardt
 from smoother.identify.parameters import Parameter, configured_values, with_parameters
+from smoother.identify.series import MissionSeries
 from smoother.vehicle import HydrodynamicModel
 
 FloatArray = NDArray[np.float64]
@@ -63,7 +78,8 @@ BoolArray = NDArray[np.bool_]
 
 DETERMINED_FRACTION = 0.1
 HAC_LAG_S = 10.0
-DATA_ERROR_TIME_S = 3.0
+#: Correlation times of the data's errors (module docstring): velocity x, y, z; roll, pitch.
+DATA_ERROR_TIME_S = (1.5, 1.5, 0.5, 0.5, 0.5)
 PASSES = 2
 SPEED_CLASSES = 4
 _SIGMA_FLOOR = 1e-9
@@ -334,15 +350,13 @@ class _Problem:
             series = balance.series
             windows = series.windows
             count = windows.shape[0]
-            G = balance.data_sensitivity(model, z) * weights[row : row + count, :, None]
+            w = weights[row : row + count]
             J_w = J_data[6 * row : 6 * (row + count)].reshape(count, 6, -1)
-            errors = np.hstack([series.sigma_v_b, series.sigma_tilt])
-            sigma = 0.5 * (errors[windows[:, 0]] + errors[windows[:, 1]])
-            mid = np.mean(series.t_s[windows], axis=1)
-            kernel = np.exp(-np.abs(mid[:, None] - mid[None, :]) / DATA_ERROR_TIME_S)
-            S = np.einsum("wip,wia->wpa", J_w, G) * sigma[:, None, :]  # (W, P, 5)
-            for axis in range(S.shape[2]):
-                E += S[:, :, axis].T @ kernel @ S[:, :, axis]
+            inside = np.einsum(
+                "wip,wia->wpa", J_w, balance.data_sensitivity(model, z) * w[:, :, None]
+            )
+            ends = np.einsum("wip,wi,ia->wpa", J_w, w, balance.endpoint_sensitivity(model))
+            E += _errors_in_variables(series, inside, ends)
             if held:
                 columns = balance.jacobian(model, held, z)[:, :, : len(held)]
                 held_columns.append(columns.reshape(-1, len(held)))
@@ -441,6 +455,28 @@ class _Problem:
                 )
             )
         return tuple(out)
+
+
+def _errors_in_variables(series: MissionSeries, inside: FloatArray, ends: FloatArray) -> FloatArray:
+    """``E = sum_a A_a^T K_a A_a`` of one mission (module docstring) from the whitened
+    score's sensitivities to the data's errors inside each window (W, P, 5: velocity, roll,
+    pitch) and to the velocity's at its end (W, P, 3; the start's is the negative)."""
+    windows = series.windows
+    errors = np.hstack([series.sigma_v_b, series.sigma_tilt])
+    t = series.t_s
+    points = np.concatenate([np.mean(t[windows], axis=1), t[windows[:, 1]], t[windows[:, 0]]])
+    lag = np.abs(points[:, None] - points[None, :])
+    E = np.zeros((inside.shape[1], inside.shape[1]))
+    for axis, time_s in enumerate(DATA_ERROR_TIME_S):
+        mid_sigma = 0.5 * (errors[windows[:, 0], axis] + errors[windows[:, 1], axis])
+        rows = [inside[:, :, axis] * mid_sigma[:, None]]
+        if axis < ends.shape[2]:
+            rows.append(ends[:, :, axis] * errors[windows[:, 1], axis, None])
+            rows.append(-ends[:, :, axis] * errors[windows[:, 0], axis, None])
+        A = np.vstack(rows)
+        x = lag[: A.shape[0], : A.shape[0]] / time_s
+        E += A.T @ ((1.0 + x) * np.exp(-x)) @ A
+    return E
 
 
 def _warning(name: str, partner: str, rho: float) -> str:
