@@ -12,17 +12,21 @@ simulator's field mismatch on top: coupling, drag growing with speed, thrust los
 - the lake transect without the DVL (smoother, current held): the configured model, the
   ``--calibration`` workflow with the scales of the identification mission and of another
   lake transect with the DVL, the identified model (alone and with the other lake
-  transect's scales) and the truth's coefficients (the floor);
+  transect's scales) and the truth's coefficients (the floor); on the held-out transect of
+  the replays, and over ``--held-out`` transects of the same truth vehicle (seeds 100 + s
+  + 10 k, the first that one): per model the mean and spread of the % of path, on which the
+  claim is judged (one run's IMU and heading noise decides at the floor);
 - the magnetometer: the full dance and the yaw-only one with hard iron of half the field
   and soft iron of 20 % (the errors of what each model claims to determine).
 
-    python scripts/calibration_results.py --seeds 1 2 3 [--mismatch]
+    python scripts/calibration_results.py --seeds 1 2 3 [--mismatch] [--held-out 5]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -50,12 +54,24 @@ def horizontal_errors(estimate: Estimate, sim: Simulation) -> tuple[float, float
     return float(np.sqrt(np.mean(error**2))), float(error[-1]), path
 
 
-def no_dvl(sim: Simulation, config: Config, calibration: ModelCalibration | None) -> str:
+def no_dvl(
+    sim: Simulation, config: Config, calibration: ModelCalibration | None
+) -> tuple[float, float, float]:
+    """RMS horizontal error (m), it in % of the path, final error (m) without the DVL."""
     options = EstimatorOptions(use_dvl=False, model_calibration=calibration)
     rms, final, path = horizontal_errors(
         run_estimator(sim.sensor_data, config, "isam2", options), sim
     )
-    return f"{rms:.2f} | {100 * rms / path:.2f} | {final:.2f}"
+    return rms, 100.0 * rms / path, final
+
+
+def spread_row(seed: int, label: str, percent: list[float]) -> str:
+    """The mean, standard deviation, least and largest % of path over held-out missions."""
+    p = np.array(percent)
+    return (
+        f"| {seed} | {label} | {p.mean():.2f} | {p.std(ddof=1) if p.size > 1 else 0.0:.2f} | "
+        f"{p.min():.2f} | {p.max():.2f} |"
+    )
 
 
 def scales_of(sim: Simulation, config: Config, label: str) -> ModelCalibration:
@@ -66,10 +82,29 @@ def scales_of(sim: Simulation, config: Config, label: str) -> ModelCalibration:
     )
 
 
+def z_scores(result: Identification, truth_config: Config) -> dict[str, float]:
+    """(estimate - truth) / sigma of every identified coefficient."""
+    truth = {p.name: p.configured for p in model_parameters(truth_config.vehicle)}
+    return {
+        e.parameter.name: (e.value - truth[e.parameter.name]) / e.sigma
+        for e in result.fit.estimates
+        if e.status is Status.IDENTIFIED
+    }
+
+
+def z_summary(z: list[float]) -> str:
+    """RMS of the z-scores and how many lie beyond 2 and 3."""
+    a = np.abs(np.array(z))
+    return (
+        f"{a.size} identified: RMS {np.sqrt(np.mean(a**2)):.2f}, "
+        f"{np.count_nonzero(a > 2.0)} beyond 2 sigma, {np.count_nonzero(a > 3.0)} beyond 3"
+    )
+
+
 def coefficient_row(seed: int, result: Identification, truth_config: Config) -> str:
     truth = {p.name: p.configured for p in model_parameters(truth_config.vehicle)}
     identified = [e for e in result.fit.estimates if e.status is Status.IDENTIFIED]
-    z = {e.parameter.name: (e.value - truth[e.parameter.name]) / e.sigma for e in identified}
+    z = z_scores(result, truth_config)
     worst = max(z, key=lambda k: abs(z[k]))
     beyond = [k for k, v in z.items() if abs(v) > 3.0]
     separable = sum(e.status is Status.NOT_SEPARABLE for e in result.fit.estimates)
@@ -86,9 +121,10 @@ def coefficient_row(seed: int, result: Identification, truth_config: Config) -> 
     )
 
 
-def model_rows(seeds: list[int], mismatch: bool) -> None:
+def model_rows(seeds: list[int], mismatch: bool, held_out: int) -> None:
     config = default_config()
-    coefficients, replays, navigation = [], [], []
+    coefficients, replays, navigation, spreads, scores = [], [], [], [], []
+    every_z: list[float] = []
     for seed in seeds:
         offsets = CoefficientOffsets.drawn(seed, 0.2, 0.4)
 
@@ -101,6 +137,9 @@ def model_rows(seeds: list[int], mismatch: bool) -> None:
         result = identify_model([train.sensor_data], config, held_out=[lake.sensor_data])
         truth = replace(config, vehicle=truth_vehicle(config.vehicle, offsets))
         coefficients.append(coefficient_row(seed, result, truth))
+        z = z_scores(result, truth)
+        every_z += list(z.values())
+        scores.append(f"seed {seed}: " + ", ".join(f"{k} {v:+.2f}" for k, v in z.items()))
         for r in result.replays:
             label = "lake transect (held out)" if r.held_out else "identification"
             replays.append(
@@ -119,8 +158,13 @@ def model_rows(seeds: list[int], mismatch: bool) -> None:
             ),
             ("truth coefficients", truth, None),
         )
+        lakes = [lake] + [fly("lake-transect", 100 + seed + 10 * k) for k in range(1, held_out)]
         for label, cfg, calibration in cases:
-            navigation.append(f"| {seed} | {label} | {no_dvl(lake, cfg, calibration)} |")
+            runs = [no_dvl(mission, cfg, calibration) for mission in lakes]
+            rms, percent, final = runs[0]
+            navigation.append(f"| {seed} | {label} | {rms:.2f} | {percent:.2f} | {final:.2f} |")
+            spreads.append(spread_row(seed, label, [r[1] for r in runs]))
+        print(f"seed {seed} done", file=sys.stderr, flush=True)
     print("\nCoefficients (identification mission):\n", flush=True)
     print(
         "| seed | identified | not separable | not excited | largest error/sigma | beyond 3 sigma"
@@ -128,6 +172,9 @@ def model_rows(seeds: list[int], mismatch: bool) -> None:
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     print("\n".join(coefficients))
+    print("\n(estimate - truth) / sigma of every identified coefficient:\n")
+    print("\n".join(scores))
+    print(f"\nall seeds: {z_summary(every_z)}")
     print("\nOpen-loop replay against the DVL:\n")
     print(
         "| seed | mission | surge RMS identified (m/s) | configured | sway RMS identified | "
@@ -139,6 +186,13 @@ def model_rows(seeds: list[int], mismatch: bool) -> None:
     print("| seed | model | RMS (m) | % of path | final (m) |")
     print("| --- | --- | --- | --- | --- |")
     print("\n".join(navigation))
+    print(
+        f"\nWithout the DVL on {held_out} held-out lake transects of the same truth vehicle"
+        " (% of path):\n"
+    )
+    print("| seed | model | mean | spread (std) | least | largest |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    print("\n".join(spreads))
 
 
 def magnetometer_rows(seeds: list[int]) -> None:
@@ -179,9 +233,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--mismatch", action="store_true", help="add the field mismatch")
     parser.add_argument("--skip-model", action="store_true")
+    parser.add_argument(
+        "--held-out", type=int, default=5, help="held-out lake transects per seed (mean, spread)"
+    )
     args = parser.parse_args()
     if not args.skip_model:
-        model_rows(args.seeds, args.mismatch)
+        model_rows(args.seeds, args.mismatch, max(1, args.held_out))
     magnetometer_rows(args.seeds)
 
 
