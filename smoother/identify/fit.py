@@ -40,9 +40,8 @@ vertical one and the roll and pitch 0.4 after 1 s and none after 2 (``T = 0.5 s`
 1-sigma is honest to 10-20 %. Without ``E`` the yaw damping pair came out 4-6 of its
 sigmas from the truth, moved there by the smoothed sway velocity's millimetres per second,
 and the pitch damping 5 by the attitude's hundredths of a degree. (The gyro's errors are
-left out: less than 5e-6 rad/s of bias left by the smoother and its white noise, 8e-4
-rad/s after the average, which the residuals show: at a window's ends it is 3 % of the
-pitch residuals' variance.)
+left out: the smoother leaves less than 1e-5 rad/s of bias, and its white noise, 8e-4
+rad/s after the average, is in the residuals, hence in ``Omega``.)
 
 **What is determined.** A parameter is *identified* when its sigma is below
 ``DETERMINED_FRACTION`` of its prior sigma. Otherwise, when the data alone would

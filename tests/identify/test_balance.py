@@ -9,6 +9,7 @@ import numpy as np
 
 from smoother.identify.balance import ImpulseBalance
 from smoother.identify.parameters import configured_values, model_parameters, with_parameters
+from smoother.identify.series import MissionSeries
 from smoother.simulate import Simulation
 from smoother.simulate.truth_vehicle import truth_vehicle
 from smoother.vehicle import HydrodynamicModel
@@ -96,3 +97,40 @@ def test_the_jacobian_matches_central_differences(perfect_series) -> None:
     assert error[time_constant] < 1e-3 * scale[time_constant]
     others = np.delete(np.arange(error.shape[0]), time_constant)
     assert np.all(error[others] < 1e-6 * np.maximum(scale[others], 1.0)), error[others]
+
+
+def _velocity_error_residuals(
+    sim: Simulation, series: MissionSeries, error: np.ndarray
+) -> np.ndarray:
+    """The residuals of the configured model with ``error`` (N, 3) added to ``v_b``."""
+    balance = ImpulseBalance(
+        replace(series, v_b=series.v_b + error), sim.config.vehicle, current_knot_s=20.0
+    )
+    return balance.residuals(HydrodynamicModel(sim.config.vehicle), balance.nuisance_prior_mean)
+
+
+def test_the_data_sensitivities_match_central_differences(perfect_series) -> None:
+    sim, series = perfect_series
+    series = replace(series, windows=series.windows[::7])  # apart: no shared ends
+    balance = ImpulseBalance(series, sim.config.vehicle, current_knot_s=20.0)
+    model = HydrodynamicModel(sim.config.vehicle)
+    inside = balance.data_sensitivity(model, balance.nuisance_prior_mean)
+    ends = balance.endpoint_sensitivity(model)
+    step = 1e-6  # below the velocities where |v| v bends
+    for axis in range(3):
+        constant = np.zeros((len(series), 3))
+        constant[:, axis] = step  # the same error throughout: the windows' ends cancel
+        numeric = (
+            _velocity_error_residuals(sim, series, constant)
+            - _velocity_error_residuals(sim, series, -constant)
+        ) / (2.0 * step)
+        np.testing.assert_allclose(numeric, inside[:, :, axis], rtol=1e-5, atol=1e-6)
+        at_end = np.zeros((len(series), 3))
+        at_end[series.windows[:, 1], axis] = step  # at each window's end sample only
+        numeric = (
+            _velocity_error_residuals(sim, series, at_end)
+            - _velocity_error_residuals(sim, series, -at_end)
+        ) / (2.0 * step)
+        # plus the end sample's half step of the integral: dt/2 d n / d v, a few per cent
+        scale = np.max(np.abs(ends[:, axis]))
+        assert np.max(np.abs(numeric - ends[:, axis][None, :])) < 0.05 * scale
