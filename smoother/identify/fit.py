@@ -37,7 +37,7 @@ times ``DATA_ERROR_TIME_S`` per axis. Measured on the simulator (the smoother's 
 against the truth on three identification missions): the velocity's horizontal errors
 correlate 0.84, 0.61, 0.40 after 1, 2, 3 s (``T = 1.5 s``; ``k``: 0.86, 0.62, 0.41), the
 vertical one and the roll and pitch 0.4 after 1 s and none after 2 (``T = 0.5 s``); their
-1-sigma is honest to 10-20 %. Without ``E`` the yaw damping pair came out 4-6 of its
+1-sigma is honest to 10-30 %. Without ``E`` the yaw damping pair came out 4-6 of its
 sigmas from the truth, moved there by the smoothed sway velocity's millimetres per second,
 and the pitch damping 5 by the attitude's hundredths of a degree. (The gyro's errors are
 left out: the smoother leaves less than 1e-5 rad/s of bias, and its white noise, 8e-4
