@@ -82,16 +82,29 @@ def preintegrate(
     t_start_ns: int,
     t_end_ns: int,
     bias: gtsam.imuBias.ConstantBias,
+    sample_t_ns: NDArray[np.int64] | None = None,
 ) -> gtsam.PreintegratedCombinedMeasurements:
     """Preintegrate the IMU samples over the keyframe interval ``[t_start_ns, t_end_ns)``.
 
     ``t_ns`` (int64 ns, sorted), ``f_imu`` (N, 3) specific force in the IMU frame
     (m/s^2) and ``omega_imu`` (N, 3) angular rate in the IMU frame (rad/s) may be
-    a whole mission. Each sample is held constant until the next one
-    (zero-order hold, :mod:`factors.zoh`); the samples straddling the two
+    a whole mission. Each sample is held constant from its ``t_ns`` until the next
+    one (zero-order hold, :mod:`factors.zoh`); the samples straddling the two
     keyframe times are split there, so consecutive intervals integrate every
     instant exactly once. ``bias`` is the linearisation point of the bias
     (IMU frame).
+
+    ``sample_t_ns`` (N,) are the instants the samples were measured when a sample
+    starts to hold before it (a centred hold). GTSAM rotates each held specific
+    force by the attitude at the start of its piece ``t_a``, while the sample is
+    the specific force in the IMU frame at ``t_m``; the navigation-frame integrand
+    ``R_n_imu(t) f(t) = a_n - g_n`` is the smooth one, so the sample enters as
+    ``R_n_imu(t_a) Exp((omega - b_g) (t_m - t_a)) f``: rotated by the gyro's turn
+    from the piece start to its instant. Without it, a vehicle pitching at ``q``
+    tilts gravity's reaction by ``q (t_m - t_a)`` (at 1 rad/s and 5 ms, 0.05 m/s^2
+    of false horizontal acceleration), which a mission whose pitch follows its
+    speed changes turns into a DVL scale error (measured: 0.15-0.5 % on the
+    simulator's identification missions).
     """
     count = np.shape(t_ns)[0] if np.ndim(t_ns) == 1 else -1
     for name, samples in (("f_imu", f_imu), ("omega_imu", omega_imu)):
@@ -102,10 +115,29 @@ def preintegrate(
     window = hold_window(t_ns, t_start_ns, t_end_ns)
     forces = np.asarray(f_imu[window.first : window.stop], dtype=np.float64)
     rates = np.asarray(omega_imu[window.first : window.stop], dtype=np.float64)
+    if sample_t_ns is not None:
+        piece_start_ns = np.asarray(t_ns[window.first : window.stop], dtype=np.int64).copy()
+        piece_start_ns[0] = max(int(piece_start_ns[0]), int(t_start_ns))
+        lead_ns = sample_t_ns[window.first : window.stop] - piece_start_ns
+        lead_s = lead_ns.astype(np.float64) * 1e-9
+        forces = rotate_by_rates(forces, (rates - bias.gyroscope()) * lead_s[:, None])
     pim = gtsam.PreintegratedCombinedMeasurements(params, bias)
     for force, rate, dt in zip(forces, rates, window.durations_s, strict=True):
         pim.integrateMeasurement(force, rate, float(dt))
     return pim
+
+
+def rotate_by_rates(vectors: FloatArray, angles: FloatArray) -> FloatArray:
+    """``Exp(phi_k) x_k`` (N, 3) for rotation vectors ``phi_k`` (N, 3, rad), Rodrigues:
+    ``x + sin(a)/a phi x x + (1 - cos(a))/a^2 phi x (phi x x)``, ``a = |phi|``."""
+    a = np.linalg.norm(angles, axis=1)
+    small = a < 1e-8
+    safe = np.where(small, 1.0, a)
+    first = np.where(small, 1.0, np.sin(safe) / safe)[:, None]
+    second = np.where(small, 0.5, (1.0 - np.cos(safe)) / safe**2)[:, None]
+    cross = np.cross(angles, vectors)
+    result: FloatArray = vectors + first * cross + second * np.cross(angles, cross)
+    return result
 
 
 def combined_imu_factor(

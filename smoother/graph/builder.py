@@ -419,6 +419,7 @@ class GraphBuilder:
             t_start_ns=t_i,
             t_end_ns=t_j,
             bias=bias,
+            sample_t_ns=imu.t_ns,
         )
         dt_s = (t_j - t_i) * _S_PER_NS
         out = [

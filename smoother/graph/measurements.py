@@ -4,7 +4,11 @@ IMU samples (:func:`prepare_imu`) are taken as instantaneous values at their
 stamps, so each one holds over the period *centred* on its stamp (from the
 midpoint with the previous stamp to the midpoint with the next), which makes
 the zero-order-hold preintegration of :mod:`factors.imu` a midpoint rule
-(second order) instead of a rectangle rule delayed by half a period. The
+(second order) instead of a rectangle rule delayed by half a period; the
+preintegration rotates each sample's specific force to its stamp
+(``sample_t_ns``), since GTSAM applies the attitude at the start of the hold
+(half a period early: while pitching, gravity's reaction tilted by half a
+period's turn read as a horizontal acceleration and biased the DVL scale). The
 accelerometer measures the acceleration of the IMU point, which includes the
 Euler term ``omega_dot_b x t_b_imu`` (paper eq. 32 leaves it in the noise;
 GTSAM's ``body_P_sensor`` removes only the centripetal term). It is removed

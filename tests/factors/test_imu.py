@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from factors.imu import combined_imu_factor, make_preintegration_params, preintegrate
+from factors.imu import (
+    combined_imu_factor,
+    make_preintegration_params,
+    preintegrate,
+    rotate_by_rates,
+)
 from factors.keys import KeyframeKeys
 from factors.testing import check_factor_jacobians
 from tests.factors.helpers import (
@@ -320,3 +325,59 @@ def test_imu_factor_nees_is_consistent_with_continuous_densities() -> None:
 def test_imu_nees_detects_densities_given_as_half_their_value() -> None:
     _, high = mean_nees_band(len(SEEDS), 15)
     assert np.mean([_imu_nees(seed, 0.5) for seed in SEEDS]) > high
+
+
+def test_rotate_by_rates_is_the_exponential_map() -> None:
+    rng = np.random.default_rng(3)
+    vectors = rng.normal(size=(20, 3))
+    angles = np.vstack([rng.normal(scale=0.3, size=(19, 3)), np.zeros((1, 3))])
+    expected = [gtsam.Rot3.Expmap(a).matrix() @ x for a, x in zip(angles, vectors, strict=True)]
+    np.testing.assert_allclose(rotate_by_rates(vectors, angles), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("split_ns", [None, 3_000_000])
+def test_a_centred_hold_rotates_each_sample_to_its_instant(split_ns: int | None) -> None:
+    """At rest, pitching at 0.5 rad/s: the samples (100 Hz, each measured in the middle of
+    its hold) carry gravity's reaction turning with the body. Rotated by the attitude at the
+    start of its hold, each would tilt it by 2.5 mrad (0.025 m/s of false velocity in a
+    second); rotated to its instant, none is left (also across a split at a keyframe)."""
+    params = make_preintegration_params(
+        gyro_noise_density=GYRO_DENSITY,
+        accel_noise_density=ACCEL_DENSITY,
+        gyro_bias_random_walk=GYRO_WALK,
+        accel_bias_random_walk=ACCEL_WALK,
+        R_b_imu=np.eye(3),
+        t_b_imu=np.zeros(3),
+        gravity=GRAVITY,
+    )
+    rate = 0.5
+    period_ns = 10_000_000
+    hold_ns = np.arange(101, dtype=np.int64) * period_ns
+    sample_ns = hold_ns + period_ns // 2
+    R0 = gtsam.Rot3.RzRyRx(0.1, -0.2, 0.7)
+    omega = np.array([0.0, rate, 0.0])
+    f_imu = np.array(
+        [-(R0.compose(gtsam.Rot3.Expmap(omega * t * 1e-9))).matrix().T @ G_N for t in sample_ns]
+    )
+    omega_imu = np.tile(omega, (hold_ns.shape[0], 1))
+    state = gtsam.NavState(R0, np.zeros(3), np.zeros(3))
+    edges = [0, 1_000_000_000] if split_ns is None else [0, 500_000_000 + split_ns, 1_000_000_000]
+
+    def velocity(samples: np.ndarray | None) -> np.ndarray:
+        current = state
+        for start, end in itertools.pairwise(edges):
+            pim = preintegrate(
+                params,
+                hold_ns,
+                f_imu,
+                omega_imu,
+                t_start_ns=start,
+                t_end_ns=end,
+                bias=ZERO_BIAS,
+                sample_t_ns=samples,
+            )
+            current = pim.predict(current, ZERO_BIAS)
+        return np.asarray(current.velocity())
+
+    assert np.linalg.norm(velocity(None)) > 0.02
+    assert np.linalg.norm(velocity(sample_ns)) < 2e-4
