@@ -35,10 +35,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import linalg
 
 from smoother.bag.findings import Check, ConfigFix, Decision, Findings
-from smoother.bag.window_preintegration import preintegrate_windows, rebiased
-from smoother.config.model import Mounting
+from smoother.bag.window_preintegration import preintegrate_windows, rebiased, step_means
+from smoother.config.model import ImuSpec, Mounting
 from smoother.roles import Role
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
 from smoother.streams import DvlSamples, ImuSamples
@@ -48,9 +49,12 @@ Int64Array = NDArray[np.int64]
 
 #: Default window length, s.
 WINDOW_S = 10.0
-#: Span of the moving mean over the DVL velocities, s: their noise, multiplied by the
-#: unknown rotation, would otherwise shrink the fit (errors in the regressors).
-SMOOTHING_S = 1.0
+#: The DVL samples of each span of this many seconds of a window, and the IMU's
+#: predictions at their instants, are averaged into one equation: the average of exact
+#: equations is exact, and the DVL noise in the regressors (multiplied by the unknown
+#: rotation) falls ten-fold at 10 Hz. (A moving mean of the DVL velocities alone, compared
+#: with the IMU at the sample's instant, misses their change within the span: 1 mm/s.)
+ROW_SPAN_S = 1.0
 #: Gauss-Newton iterations at most (each re-integrates the IMU with the new biases); they
 #: stop earlier when an update moves the rotation by less than CONVERGED_RAD and the
 #: integrated velocity of a window by less than CONVERGED_M_S.
@@ -60,6 +64,10 @@ ITERATIONS = 10
 DIAGNOSIS_ITERATIONS = 4
 CONVERGED_RAD = 1e-4
 CONVERGED_M_S = 1e-3
+#: The robust sigma the outlier threshold is taken from is at least this, m/s: a DVL is
+#: never better, and on noise-free (simulated) data the robust sigma of the model's own
+#: discretisation error, a few tenths of a mm/s, would make ordinary samples outliers.
+ROBUST_SIGMA_FLOOR = 1e-3
 #: Residuals beyond this many robust sigmas are outliers. A sample once left out stays
 #: out: re-admitted, samples near the threshold flipped in and out, and the solution with
 #: them (by 0.4 deg of pitch on the lake transect), without end.
@@ -68,12 +76,45 @@ OUTLIER_SIGMAS = 4.0
 JACKKNIFE_GROUPS = 10
 #: Velocity residual the priors are weighed against, m/s.
 RESIDUAL_SIGMA = 0.01
-#: Prior sigmas of the biases (a level, straight track cannot tell a body-z accelerometer
-#: bias from gravity): gyro rad/s, accelerometer m/s^2.
-GYRO_BIAS_PRIOR = 0.005
-ACCEL_BIAS_PRIOR = 0.1
+#: A bias change between windows is allowed at least this fraction of the turn-on sigma
+#: (a configured random walk of zero would make the priors infinitely stiff).
+BIAS_STEADY = 1e-4
 #: A rotation sigma above this (deg) means the manoeuvres do not determine that axis.
 UNDETERMINED_DEG = 45.0
+
+
+@dataclass(frozen=True)
+class BiasModel:
+    """How the IMU's biases may vary over a recording, the fit's priors on them.
+
+    Each window has its own gyro and accelerometer bias (body axes); the first window's
+    is ``N(0, sigma^2)`` (``gyro_sigma`` rad/s, ``accel_sigma`` m/s^2: the turn-on
+    spread; a level, straight track cannot tell a body-z accelerometer bias from
+    gravity), and from one window to the next they walk by ``N(0, q^2 dt)`` per axis
+    (``gyro_walk`` rad/s^2/sqrt(Hz), ``accel_walk`` m/s^3/sqrt(Hz); ``dt`` s between
+    the windows' starts). A consumer-grade IMU's biases walk by several mrad/s and tenths
+    of m/s^2 over half an hour: a bias constant over the recording leaves errors growing
+    with the square of the time in every window, which no rotation explains.
+    """
+
+    gyro_sigma: float
+    accel_sigma: float
+    gyro_walk: float
+    accel_walk: float
+
+    @classmethod
+    def of(cls, spec: ImuSpec) -> BiasModel:
+        """The configured IMU's turn-on sigmas and random-walk densities."""
+        return cls(
+            gyro_sigma=spec.gyro_bias_sigma,
+            accel_sigma=spec.accel_bias_sigma,
+            gyro_walk=spec.gyro_bias_random_walk,
+            accel_walk=spec.accel_bias_random_walk,
+        )
+
+
+#: The biases of an IMU not configured: those of a consumer-grade MEMS unit.
+UNKNOWN_IMU = BiasModel(gyro_sigma=0.005, accel_sigma=0.1, gyro_walk=4e-5, accel_walk=6e-3)
 
 
 @dataclass(frozen=True)
@@ -83,7 +124,7 @@ class MountingFit:
     ``R_b_dvl``: DVL frame to body; ``sigma_deg``: 1-sigma of the rotation
     about body x, y, z (deg, inf where not determined); ``residual_m_s``: RMS
     of the velocity residuals; ``windows`` and ``samples`` used; ``gyro_bias`` (rad/s) and
-    ``accel_bias`` (m/s^2): body axes.
+    ``accel_bias`` (m/s^2): body axes, the mean over the windows.
     """
 
     R_b_dvl: FloatArray
@@ -182,9 +223,16 @@ def _windows(t_ns: Int64Array, dvl_t_ns: Int64Array, window_s: float) -> tuple[I
 
 
 def _preintegrate(
-    t_ns: Int64Array, omega_b: FloatArray, f_b: FloatArray, *, starts: Int64Array, pairs: _Pairs
+    t_ns: Int64Array,
+    omega_b: FloatArray,
+    f_b: FloatArray,
+    *,
+    starts: Int64Array,
+    pairs: _Pairs,
+    bias: FloatArray | None = None,
 ) -> _Preintegrated:
-    """Preintegration over the windows, read out at every pair (Forster et al.)."""
+    """Preintegration over the windows, read out at every pair (Forster et al.), with each
+    window's gyro and accelerometer ``bias`` (len(starts), 6; default zero) removed."""
     R, F, A, B, C = preintegrate_windows(
         t_ns,
         omega_b,
@@ -193,13 +241,16 @@ def _preintegrate(
         pair_window=pairs.window,
         pair_local=pairs.local,
         pair_partial_s=pairs.partial_s,
+        gyro_bias=None if bias is None else bias[:, :3],
+        accel_bias=None if bias is None else bias[:, 3:],
     )
-    return _Preintegrated(
-        R=R, F=F, A=A, B=B, C=C, omega=omega_b[starts[pairs.window] + pairs.local]
-    )
+    omega = omega_b[starts[pairs.window] + pairs.local]
+    if bias is not None:
+        omega = omega - bias[pairs.window, :3]
+    return _Preintegrated(R=R, F=F, A=A, B=B, C=C, omega=omega)
 
 
-def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
+def _project(equations: _Rows, columns: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
     """Remove each window's ``v0 + g0 tau`` from (n, 3, p) rows (kept rows only; rows not
     kept, and windows with fewer than 4 kept rows, are zero).
 
@@ -209,7 +260,7 @@ def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> Flo
     rows = np.flatnonzero(keep)
     if rows.size == 0:
         return out
-    window = pairs.window[rows]
+    window = equations.window[rows]
     count = np.bincount(window)
     used = count[window] >= 4
     rows, window = rows[used], window[used]
@@ -217,7 +268,7 @@ def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> Flo
         return out
     n_windows = int(window.max()) + 1
     count = np.bincount(window, minlength=n_windows).astype(float)
-    tau = pairs.tau_s[rows]
+    tau = equations.tau_s[rows]
     y = columns[rows].reshape(rows.size, -1)
     safe = np.maximum(count, 1.0)
     tau_mean = np.bincount(window, weights=tau, minlength=n_windows) / safe
@@ -233,15 +284,38 @@ def _project(pairs: _Pairs, columns: FloatArray, keep: NDArray[np.bool_]) -> Flo
     return out
 
 
-def _smoothed(t_ns: Int64Array, v: FloatArray, span_s: float) -> FloatArray:
-    """Centred moving mean of ``v`` over ``span_s`` seconds (the samples inside it)."""
-    if span_s <= 0.0:
-        return v
-    half = round(span_s * 0.5e9)
-    lo = np.searchsorted(t_ns, t_ns - half, side="left")
-    hi = np.searchsorted(t_ns, t_ns + half, side="right")
-    cum = np.vstack([np.zeros((1, 3)), np.cumsum(v, axis=0)])
-    return np.asarray((cum[hi] - cum[lo]) / (hi - lo)[:, None], dtype=np.float64)
+@dataclass(frozen=True)
+class _Rows:
+    """The equations the fit solves: per window, the DVL samples of each
+    :data:`ROW_SPAN_S` averaged into one row. ``window`` and ``tau_s`` (the mean time since
+    the window's start, s) per row; ``first`` (its first pair) and ``count`` (its pairs)."""
+
+    window: Int64Array
+    tau_s: FloatArray
+    first: Int64Array
+    count: Int64Array
+
+    @classmethod
+    def of(cls, pairs: _Pairs, span_s: float) -> _Rows:
+        """Consecutive pairs of one window within ``span_s`` seconds of its start's multiples."""
+        part = np.floor(pairs.tau_s / span_s).astype(np.int64) if span_s > 0.0 else pairs.sample
+        new = np.ones(pairs.window.shape[0], dtype=bool)
+        new[1:] = (np.diff(pairs.window) != 0) | (np.diff(part) != 0)
+        first = np.flatnonzero(new).astype(np.int64)
+        count = np.diff(np.append(first, pairs.window.shape[0])).astype(np.int64)
+        return cls(
+            window=pairs.window[first], tau_s=np.empty(0), first=first, count=count
+        ).with_tau(pairs.tau_s)
+
+    def with_tau(self, tau_s: FloatArray) -> _Rows:
+        """These rows with their mean times from the pairs' ``tau_s``."""
+        return replace(self, tau_s=self.mean(tau_s))
+
+    def mean(self, per_pair: FloatArray) -> FloatArray:
+        """The mean over each row's pairs of a per-pair array (n_pairs, ...)."""
+        total = np.add.reduceat(per_pair, self.first, axis=0)
+        result: FloatArray = total / self.count.reshape((-1,) + (1,) * (per_pair.ndim - 1))
+        return result
 
 
 def fit_dvl_mounting(
@@ -251,11 +325,13 @@ def fit_dvl_mounting(
     R_b_imu: FloatArray,
     t_b_imu: FloatArray,
     t_b_dvl: FloatArray,
+    biases: BiasModel = UNKNOWN_IMU,
     window_s: float = WINDOW_S,
     quick: bool = False,
 ) -> MountingFit | None:
     """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows).
 
+    ``biases``: how the IMU's biases may vary (:meth:`BiasModel.of` the configured IMU).
     ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
     and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
     a rotation within a few tenths of a degree of the full fit, its sigmas the same, enough
@@ -265,156 +341,295 @@ def fit_dvl_mounting(
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
     if len(imu) < 10 or np.count_nonzero(use) < 20:
         return None
-    d_t, v = dvl.t_ns[use], _smoothed(dvl.t_ns[use], dvl.v_dvl[use], SMOOTHING_S)
-    omega_raw = imu.omega_imu @ R_b_imu.T
-    f_raw = imu.f_imu @ R_b_imu.T
+    d_t, v = dvl.t_ns[use], dvl.v_dvl[use]
+    omega_raw, f_raw = step_means(imu.t_ns, imu.omega_imu @ R_b_imu.T, imu.f_imu @ R_b_imu.T)
     starts, pairs = _windows(imu.t_ns, d_t, window_s)
     if pairs.window.shape[0] < 20:
         return None
     arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
     v_j = v[pairs.sample]
-    b_g, b_a = np.zeros(3), np.zeros(3)
-    keep = np.ones(pairs.window.shape[0], dtype=bool)
+    rows = _Rows.of(pairs, ROW_SPAN_S)
+    chain = _BiasChain.of(rows, imu.t_ns[starts], biases)
+    bias = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
+    keep = np.ones(rows.window.shape[0], dtype=bool)
     M: FloatArray | None = None
-    result: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    result: tuple[FloatArray, _Normal] | None = None
     unbiased = _preintegrate(imu.t_ns, omega_raw, f_raw, starts=starts, pairs=pairs)
     for iteration in range(iterations + 1):
+        at_pair = bias[pairs.window]
         if iteration == 0:
             pre = unbiased
         elif quick:
             R, F = rebiased(
-                unbiased.R, unbiased.F, unbiased.A, unbiased.B, unbiased.C, delta_g=b_g, delta_a=b_a
+                unbiased.R,
+                unbiased.F,
+                unbiased.A,
+                unbiased.B,
+                unbiased.C,
+                delta_g=at_pair[:, :3],
+                delta_a=at_pair[:, 3:],
             )
-            pre = replace(unbiased, R=R, F=F, omega=unbiased.omega - b_g)
+            pre = replace(unbiased, R=R, F=F, omega=unbiased.omega - at_pair[:, :3])
         else:
-            pre = _preintegrate(imu.t_ns, omega_raw - b_g, f_raw - b_a, starts=starts, pairs=pairs)
+            pre = _preintegrate(imu.t_ns, omega_raw, f_raw, starts=starts, pairs=pairs, bias=bias)
         lever = np.cross(pre.omega, arm)
+        J_arm = pre.R @ _skew(np.broadcast_to(arm, lever.shape))
         if M is None:
-            # free 3x3 M (and an accelerometer bias) by linear least squares
+            # a free 3x3 M and the biases by linear least squares (the gyro bias through
+            # the integrated specific force alone), then the rotation nearest the free fit
+            # along the velocities flown (Kabsch on X v, v): a column of X along which the
+            # DVL never moved is not trusted
             J_M = np.einsum("nia,nb->niab", pre.R, v_j).reshape(-1, 3, 9)
-            cols = np.concatenate([J_M, -pre.C], axis=2)
             e0 = np.einsum("nij,nj->ni", pre.R, lever) - pre.F
-            prior = _Prior(np.full(3, ACCEL_BIAS_PRIOR), np.zeros(3), first=9)
-            x = _solve(pairs, cols, -e0, keep, prior)[0]
-            # the rotation nearest the free fit along the velocities flown (Kabsch on X v, v):
-            # a column of X along which the DVL never moved is not trusted
-            U, _, Vt = np.linalg.svd(x[:9].reshape(3, 3) @ (v_j.T @ v_j))
+            local = np.concatenate([J_arm - pre.B, -pre.C], axis=2)
+            x = _solve(
+                rows, chain, rows.mean(J_M), rows.mean(local), -rows.mean(e0), keep=keep, bias=bias
+            ).shared
+            U, _, Vt = np.linalg.svd(x.reshape(3, 3) @ (v_j.T @ v_j))
             M = U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt
             continue
         u = np.einsum("ij,nj->ni", M, v_j) + lever
         e0 = np.einsum("nij,nj->ni", pre.R, u) - pre.F
         J_theta = -pre.R @ M @ _skew(v_j)
-        J_g = -pre.R @ _skew(u) @ pre.A + pre.R @ _skew(np.broadcast_to(arm, u.shape)) - pre.B
-        J_a = -pre.C
-        cols = np.concatenate([J_theta, J_g, J_a], axis=2)
-        prior = _Prior(
-            np.concatenate([np.full(3, GYRO_BIAS_PRIOR), np.full(3, ACCEL_BIAS_PRIOR)]),
-            np.concatenate([b_g, b_a]),
-            first=3,
+        J_g = -pre.R @ _skew(u) @ pre.A + J_arm - pre.B
+        local = np.concatenate([J_g, -pre.C], axis=2)
+        normal = _solve(
+            rows, chain, rows.mean(J_theta), rows.mean(local), -rows.mean(e0), keep=keep, bias=bias
         )
-        x, residual, normal = _solve(pairs, cols, -e0, keep, prior)
+        residual = normal.residual
         robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
-        inliers = keep & (np.linalg.norm(residual, axis=1) <= OUTLIER_SIGMAS * max(robust, 1e-6))
+        threshold = OUTLIER_SIGMAS * max(robust, ROBUST_SIGMA_FLOOR)
+        inliers = keep & (np.linalg.norm(residual, axis=1) <= threshold)
         settled = bool(np.array_equal(inliers, keep))
         keep = inliers  # a sample once out stays out: the set can only shrink, so it settles
-        if (settled and _negligible(x, window_s)) or iteration == iterations:
-            result = (residual, normal, cols)
+        if (settled and _negligible(normal, window_s)) or iteration == iterations:
+            result = (residual, normal)
             break
-        M = M @ so3_exp(x[:3])
-        b_g = b_g + x[3:6]
-        b_a = b_a + x[6:9]
+        M = M @ so3_exp(normal.shared)
+        bias = bias + normal.local_per_window
     if result is None or M is None:
         return None
-    residual, normal, cols = result
+    residual, normal = result
     sigma = np.max(
         [
             np.rad2deg(np.sqrt(np.maximum(np.diag(M @ cov @ M.T), 0.0)))
-            for cov in _covariances(pairs, cols, residual, normal, keep)
+            for cov in _covariances(chain, normal, keep)
         ],
         axis=0,
     )
     sigma[~(sigma <= UNDETERMINED_DEG)] = np.inf
+    used = chain.windows
     return MountingFit(
         R_b_dvl=M,
         sigma_deg=sigma,
         residual_m_s=float(np.sqrt(np.mean(np.sum(residual[keep] ** 2, axis=1)))),
-        windows=int(np.unique(pairs.window[keep]).shape[0]),
-        samples=int(np.count_nonzero(keep)),
-        gyro_bias=b_g,
-        accel_bias=b_a,
+        windows=int(np.unique(rows.window[keep]).shape[0]),
+        samples=int(np.sum(rows.count[keep])),
+        gyro_bias=bias[used, :3].mean(axis=0),
+        accel_bias=bias[used, 3:].mean(axis=0),
     )
 
 
-def _negligible(x: FloatArray, window_s: float) -> bool:
-    """Whether a Gauss-Newton update ``(dtheta, db_g, db_a)`` moves the rotation, and over a
-    window the integrated rotation and velocity, by less than the convergence bounds."""
-    rotation = max(float(np.max(np.abs(x[:3]))), float(np.max(np.abs(x[3:6]))) * window_s)
-    velocity = float(np.max(np.abs(x[6:9]))) * window_s
-    return rotation < CONVERGED_RAD and velocity < CONVERGED_M_S
+def _negligible(normal: _Normal, window_s: float) -> bool:
+    """Whether a Gauss-Newton update moves the rotation, and over a window the integrated
+    rotation and velocity (the bias updates of every window), by less than the convergence
+    bounds."""
+    step = normal.local
+    gyro = float(np.max(np.abs(step[:, :3]))) if step.size else 0.0
+    accel = float(np.max(np.abs(step[:, 3:]))) if step.size else 0.0
+    rotation = max(float(np.max(np.abs(normal.shared))), gyro * window_s)
+    return rotation < CONVERGED_RAD and accel * window_s < CONVERGED_M_S
 
 
 @dataclass(frozen=True)
-class _Prior:
-    """Priors ``value + x ~ N(0, sigma^2)`` on the unknowns ``first, first + 1, ...``."""
+class _BiasChain:
+    """The per-window biases as unknowns: the windows holding DVL samples (``windows``,
+    indices into the window starts; ``slot`` of each pair among them) and their priors as
+    weights against :data:`RESIDUAL_SIGMA`: ``first`` (6,) on the first window's biases (the
+    turn-on sigmas), ``step`` (K - 1, 6) on the change between consecutive windows (the
+    random walk over the time between their starts)."""
 
-    sigma: FloatArray
-    value: FloatArray
-    first: int
+    windows: Int64Array
+    slot: Int64Array
+    first: FloatArray
+    step: FloatArray
+
+    @classmethod
+    def of(cls, rows: _Rows, start_t_ns: Int64Array, biases: BiasModel) -> _BiasChain:
+        windows = np.unique(rows.window)
+        turn_on = np.array([biases.gyro_sigma] * 3 + [biases.accel_sigma] * 3)
+        walk = np.array([biases.gyro_walk] * 3 + [biases.accel_walk] * 3)
+        dt = np.diff(start_t_ns[windows]) * 1e-9
+        step_sigma = np.maximum(walk * np.sqrt(dt)[:, None], BIAS_STEADY * turn_on)
+        return cls(
+            windows=windows,
+            slot=np.searchsorted(windows, rows.window).astype(np.int64),
+            first=RESIDUAL_SIGMA / turn_on,
+            step=RESIDUAL_SIGMA / step_sigma,
+        )
+
+
+@dataclass(frozen=True)
+class _Normal:
+    """A solved Gauss-Newton step: ``shared`` (the unknowns of all windows), ``local`` (K, 6)
+    (each window's bias update), the (n, 3) residuals of the linearised problem, and the
+    blocks of its normal equations: ``blocks`` (K, s + 6, s + 6) and ``gradient`` (K, s + 6)
+    of each window's data rows (at the residuals: the jackknife's), ``prior_diag`` (K, 6)
+    and ``prior_off`` (K - 1, 6) of the bias priors (diagonal per axis)."""
+
+    shared: FloatArray
+    local: FloatArray
+    residual: FloatArray
+    blocks: FloatArray
+    gradient: FloatArray
+    prior_diag: FloatArray
+    prior_off: FloatArray
+    schur: FloatArray
+    windows: Int64Array
+    n_windows: int
+
+    @property
+    def local_per_window(self) -> FloatArray:
+        """The bias updates (len(starts), 6), zero for windows without DVL samples."""
+        out = np.zeros((self.n_windows, 6))
+        out[self.windows] = self.local
+        return out
 
 
 def _solve(
-    pairs: _Pairs,
-    cols: FloatArray,
+    rows: _Rows,
+    chain: _BiasChain,
+    shared: FloatArray,
+    local: FloatArray,
     rhs: FloatArray,
+    *,
     keep: NDArray[np.bool_],
-    prior: _Prior,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Least squares of ``cols x = rhs`` after the per-window projection, with ``prior``.
+    bias: FloatArray,
+) -> _Normal:
+    """Least squares of ``shared x + local b_w = rhs`` after the per-window projection, with
+    the bias priors of ``chain`` at the current per-window ``bias`` (len(starts), 6).
 
-    Returns x, the (n, 3) residuals and the normal matrix of the data and prior rows.
+    ``shared`` (n, 3, s): columns of the unknowns common to all windows; ``local`` (n, 3, 6):
+    of the pair's window's gyro and accelerometer bias. The normal equations are an arrow:
+    block-tridiagonal in the biases (the random walk ties neighbours), dense in the shared
+    unknowns; the biases are eliminated by a banded Cholesky factorisation (the Schur
+    complement), the shared unknowns solved in the least-squares sense (minimum norm along
+    a direction the data do not determine).
     """
-    both = _project(pairs, np.concatenate([cols, rhs[..., None]], axis=2), keep)
-    p = cols.shape[2]
-    weight = RESIDUAL_SIGMA / prior.sigma
-    prior_rows = np.zeros((prior.sigma.shape[0], p))
-    columns = prior.first + np.arange(prior.sigma.shape[0])
-    prior_rows[np.arange(prior.sigma.shape[0]), columns] = weight
-    J = np.vstack([both[keep, :, :-1].reshape(-1, p), prior_rows])
-    y = np.concatenate([both[keep, :, -1].reshape(-1), -weight * prior.value])
-    normal = J.T @ J
-    x = np.linalg.lstsq(normal, J.T @ y, rcond=None)[0]  # p x p: the minimum-norm solution
-    residual = both[..., -1] - np.einsum("nip,p->ni", both[..., :-1], x)
-    residual[~keep] = both[~keep, :, -1] - np.einsum("nip,p->ni", both[~keep, :, :-1], x)
-    return x, residual, normal
+    s = shared.shape[2]
+    both = _project(rows, np.concatenate([shared, local, rhs[..., None]], axis=2), keep)
+    J, r = both[..., :-1], both[..., -1]
+    blocks, gradient = _window_sums(chain, J, r)
+    value = bias[chain.windows]
+    first2, step2 = chain.first**2, chain.step**2
+    prior_diag = np.zeros_like(value)
+    prior_diag[0] += first2
+    prior_diag[1:] += step2
+    prior_diag[:-1] += step2
+    # the priors' gradient at the current biases: -W0 b_0 and the walk's -W (b_c - b_c+1)
+    change = np.diff(value, axis=0) * step2
+    prior_gradient = np.zeros_like(value)
+    prior_gradient[0] -= first2 * value[0]
+    prior_gradient[:-1] += change
+    prior_gradient[1:] -= change
+    x, b, schur = _arrow_solve(
+        blocks,
+        gradient,
+        prior_diag=prior_diag,
+        prior_off=-step2,
+        prior_gradient=prior_gradient,
+        s=s,
+    )
+    residual = r - np.einsum("nip,p->ni", J[..., :s], x)
+    residual -= np.einsum("nip,np->ni", J[..., s:], b[chain.slot])
+    residual[~keep] = 0.0
+    _, data_gradient = _window_sums(chain, J, residual)
+    return _Normal(
+        shared=x,
+        local=b,
+        residual=residual,
+        blocks=blocks,
+        gradient=data_gradient,
+        prior_diag=prior_diag,
+        prior_off=-step2,
+        schur=schur,
+        windows=chain.windows,
+        n_windows=bias.shape[0],
+    )
+
+
+def _window_sums(chain: _BiasChain, J: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per window: ``J^T J`` (K, p, p) and ``J^T r`` (K, p) of its (n, 3, p) rows (pairs
+    sorted by window)."""
+    first = np.flatnonzero(np.diff(chain.slot, prepend=-1))
+    outer = np.einsum("nia,nib->nab", J, J)
+    inner = np.einsum("nia,ni->na", J, r)
+    return np.add.reduceat(outer, first, axis=0), np.add.reduceat(inner, first, axis=0)
+
+
+def _arrow_solve(
+    blocks: FloatArray,
+    gradient: FloatArray,
+    *,
+    prior_diag: FloatArray,
+    prior_off: FloatArray,
+    prior_gradient: FloatArray,
+    s: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(x, b)`` of the arrow-shaped normal equations: per window ``blocks`` (K, s+6, s+6)
+    and ``gradient`` (K, s+6) of the data, the priors' diagonal ``prior_diag`` (K, 6), their
+    coupling of window c and c+1 ``prior_off`` (K-1, 6) and gradient ``prior_gradient``
+    (K, 6). ``x``: the ``s`` shared unknowns; ``b`` (K, 6) the per-window ones; the Schur
+    complement (s, s): the shared unknowns' normal matrix with the biases eliminated."""
+    K = blocks.shape[0]
+    N_bb = blocks[:, s:, s:].copy()
+    N_bb[:, np.arange(6), np.arange(6)] += prior_diag
+    # lower banded storage, bandwidth 11: diagonal blocks and the walk's coupling
+    band = np.zeros((12, 6 * K))
+    for i in range(6):
+        for j in range(i + 1):
+            band[i - j, 6 * np.arange(K) + j] = N_bb[:, i, j]
+    band[6, 6 * np.arange(K - 1) + np.arange(6)[:, None]] = prior_off.T
+    factor = linalg.cholesky_banded(band, lower=True)
+    N_bs = blocks[:, s:, :s].reshape(6 * K, s)
+    g_b = (gradient[:, s:] + prior_gradient).reshape(6 * K)
+    X = linalg.cho_solve_banded((factor, True), np.column_stack([N_bs, g_b]))
+    N_ss = blocks[:, :s, :s].sum(axis=0)
+    g_s = gradient[:, :s].sum(axis=0)
+    schur = N_ss - N_bs.T @ X[:, :s]
+    x = np.linalg.lstsq(schur, g_s - N_bs.T @ X[:, s], rcond=None)[0]
+    b = X[:, s] - X[:, :s] @ x
+    return x, b.reshape(K, 6), schur
 
 
 def _covariances(
-    pairs: _Pairs,
-    cols: FloatArray,
-    residual: FloatArray,
-    normal: FloatArray,
-    keep: NDArray[np.bool_],
+    chain: _BiasChain, normal: _Normal, keep: NDArray[np.bool_]
 ) -> tuple[FloatArray, FloatArray]:
     """3x3 covariances of ``dtheta`` (DVL axes): formal and block jackknife."""
-    p = normal.shape[0]
-    dof = max(1, 3 * int(np.count_nonzero(keep)) - p)
-    sigma2 = float(np.sum(residual[keep] ** 2)) / dof
-    formal = sigma2 * np.linalg.pinv(normal, rcond=1e-15)[:3, :3]
-    projected = _project(pairs, cols, keep)
-    windows = np.unique(pairs.window[keep])
-    groups = np.array_split(windows, min(JACKKNIFE_GROUPS, windows.shape[0]))
+    residual = normal.residual
+    n_kept = int(np.count_nonzero(keep))
+    dof = max(1, 3 * n_kept - 12 * chain.windows.shape[0] - 3)
+    formal = float(np.sum(residual[keep] ** 2)) / dof * np.linalg.pinv(normal.schur, rcond=1e-15)
+    used = np.unique(chain.slot[keep])
+    groups = np.array_split(used, min(JACKKNIFE_GROUPS, used.shape[0]))
     if len(groups) < 3:
         return formal, formal
-    # each group left out in turn: the normal equations of the data rows minus the group's
-    J_all, r_all = projected[keep].reshape(-1, p), residual[keep].reshape(-1)
-    data_normal, data_rhs = J_all.T @ J_all, J_all.T @ r_all
+    # each group left out in turn: at the solution the gradient of all the rows is zero, so
+    # without the group's data rows it is minus theirs; the priors stay
     estimates = []
     for group in groups:
-        rows = keep & np.isin(pairs.window, group)
-        J = projected[rows].reshape(-1, p)
-        r = residual[rows].reshape(-1)
-        solved = np.linalg.lstsq(data_normal - J.T @ J, data_rhs - J.T @ r, rcond=None)[0]
-        estimates.append(solved[:3])
+        blocks, gradient = normal.blocks.copy(), np.zeros_like(normal.gradient)
+        blocks[group], gradient[group] = 0.0, -normal.gradient[group]
+        zero = np.zeros_like(normal.prior_diag)
+        x = _arrow_solve(
+            blocks,
+            gradient,
+            prior_diag=normal.prior_diag,
+            prior_off=normal.prior_off,
+            prior_gradient=zero,
+            s=3,
+        )[0]
+        estimates.append(x)
     deltas = np.array(estimates)
     g = len(groups)
     centred = deltas - deltas.mean(axis=0)

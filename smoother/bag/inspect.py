@@ -20,7 +20,13 @@ import numpy as np
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.adapters.orientation import with_implicit_ahrs
-from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
+from smoother.bag.dvl_mounting import (
+    UNKNOWN_IMU,
+    BiasModel,
+    MountingFit,
+    fit_dvl_mounting,
+    report_mounting,
+)
 from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
@@ -205,6 +211,7 @@ def _mounting(
         R_b_imu=imu_mounting.R_b_s,
         t_b_imu=imu_mounting.t_b_s,
         t_b_dvl=dvl_mounting.t_b_s,
+        biases=BiasModel.of(sensors.imu) if sensors is not None else UNKNOWN_IMU,
     )
     findings = Findings()
     noise = sensors.dvl.noise_sigma if sensors is not None and sensors.dvl else None

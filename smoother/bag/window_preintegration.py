@@ -3,7 +3,10 @@
 For each window starting at IMU sample ``s`` and each DVL instant ``j`` inside it
 (IMU sample ``s + k`` before it, ``d`` seconds after that sample), the body-frame
 rotation and integrated specific force since the window's start (Forster et al.,
-"On-Manifold Preintegration", 2017, at zero bias, biases removed by the caller):
+"On-Manifold Preintegration", 2017), with the window's own gyro and accelerometer
+biases ``b_g,w``, ``b_a,w`` removed from its samples (``omega_i = omega_raw,i - b_g,w``,
+``f_i = f_raw,i - b_a,w``; a sample in two overlapping windows is corrected by each
+window's bias):
 
     R_0j = prod_i Exp(omega_i dt_i) Exp(omega_{s+k} d)
     F_0j = sum_i R_0i f_i dt_i + R_0k f_{s+k} d
@@ -27,6 +30,29 @@ from smoother.compiled import compiled
 
 FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
+
+
+def step_means(
+    t_ns: Int64Array, omega_b: FloatArray, f_b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The rate and specific force over each step ``[t_i, t_i+1]`` from instantaneous
+    samples (the trapezoid rule), for the integration above (which holds sample ``i``
+    over its step):
+
+        omega_i' = (omega_i + omega_i+1) / 2
+        f_i' = (f_i + Exp(omega_i' dt_i) f_i+1) / 2 ~ (f_i + f_i+1 + omega_i' x f_i+1 dt_i) / 2
+
+    (the last sample is kept). Holding the sample itself lags the rotation by
+    ``dt / 2`` times the change of rate: at 100 Hz a pitch rate growing to 0.13 rad/s
+    tilts gravity by 0.6 mrad, 5 mm/s over a 10 s window; with the means the error is of
+    the second order in ``dt``. Units: rad/s, m/s^2 (body axes), ns.
+    """
+    dt = np.append(np.diff(t_ns) * 1e-9, 0.0)[:, None]
+    omega_next = np.vstack([omega_b[1:], omega_b[-1:]])
+    f_next = np.vstack([f_b[1:], f_b[-1:]])
+    omega = 0.5 * (omega_b + omega_next)
+    f = 0.5 * (f_b + f_next + np.cross(omega, f_next) * dt)
+    return omega, f
 
 
 @compiled
@@ -107,6 +133,8 @@ def _preintegrate_windows(
     pair_window: Int64Array,
     pair_local: Int64Array,
     pair_partial_s: FloatArray,
+    gyro_bias: FloatArray,
+    accel_bias: FloatArray,
     R_out: FloatArray,
     F_out: FloatArray,
     A_out: FloatArray,
@@ -116,6 +144,7 @@ def _preintegrate_windows(
     """Fill the outputs at every pair; pairs sorted by window, then by ``local``."""
     n = pair_window.shape[0]
     work = np.zeros((5, 3, 3))
+    omega, f = np.zeros(3), np.zeros(3)
     p = 0
     while p < n:
         w = pair_window[p]
@@ -125,23 +154,21 @@ def _preintegrate_windows(
         k = 0
         while p < n and pair_window[p] == w:
             while k < pair_local[p]:
-                _advance(R, F, A, B, C, omega_b[s + k], f_b[s + k], dt_s[s + k], work)
+                for i in range(3):
+                    omega[i] = omega_b[s + k, i] - gyro_bias[w, i]
+                    f[i] = f_b[s + k, i] - accel_bias[w, i]
+                _advance(R, F, A, B, C, omega, f, dt_s[s + k], work)
                 k += 1
             R_out[p] = R
             F_out[p] = F
             A_out[p] = A
             B_out[p] = B
             C_out[p] = C
+            for i in range(3):
+                omega[i] = omega_b[s + k, i] - gyro_bias[w, i]
+                f[i] = f_b[s + k, i] - accel_bias[w, i]
             _advance(
-                R_out[p],
-                F_out[p],
-                A_out[p],
-                B_out[p],
-                C_out[p],
-                omega_b[s + k],
-                f_b[s + k],
-                pair_partial_s[p],
-                work,
+                R_out[p], F_out[p], A_out[p], B_out[p], C_out[p], omega, f, pair_partial_s[p], work
             )
             p += 1
 
@@ -155,14 +182,17 @@ def preintegrate_windows(
     pair_window: Int64Array,
     pair_local: Int64Array,
     pair_partial_s: FloatArray,
+    gyro_bias: FloatArray | None = None,
+    accel_bias: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """``(R_0j, F_0j, A, B, C)`` at every pair (see the module docstring).
 
     ``t_ns``: the IMU stamps; ``omega_b`` (rad/s) and ``f_b`` (m/s^2): (N, 3) rate and
-    specific force, body axes, biases removed; ``starts``: each window's first IMU
-    sample; per pair its window, the IMU sample before it counted from the window's
-    start, and the seconds after that sample. Pairs must be sorted by window, then by
-    ``pair_local``.
+    specific force, body axes; ``starts``: each window's first IMU sample; per pair its
+    window, the IMU sample before it counted from the window's start, and the seconds
+    after that sample. Pairs must be sorted by window, then by ``pair_local``.
+    ``gyro_bias`` (rad/s) and ``accel_bias`` (m/s^2): (len(starts), 3), each window's
+    biases, removed from its samples (default zero).
     """
     n = pair_window.shape[0]
     order_ok = n < 2 or bool(
@@ -175,6 +205,7 @@ def preintegrate_windows(
     R_out, F_out = np.zeros((n, 3, 3)), np.zeros((n, 3))
     A_out, B_out, C_out = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
     dt_s = np.append(np.diff(t_ns) * 1e-9, 0.0)
+    zero = np.zeros((starts.shape[0], 3))
     _preintegrate_windows(
         dt_s,
         np.ascontiguousarray(omega_b, dtype=np.float64),
@@ -183,6 +214,8 @@ def preintegrate_windows(
         pair_window.astype(np.int64),
         pair_local.astype(np.int64),
         pair_partial_s.astype(np.float64),
+        np.ascontiguousarray(zero if gyro_bias is None else gyro_bias, dtype=np.float64),
+        np.ascontiguousarray(zero if accel_bias is None else accel_bias, dtype=np.float64),
         R_out,
         F_out,
         A_out,
@@ -204,13 +237,15 @@ def _rebias(
     R_out: FloatArray,
     F_out: FloatArray,
 ) -> None:
-    """``R = R0 Exp(A delta_g)``, ``F = F0 + B delta_g + C delta_a`` at every pair."""
+    """``R = R0 Exp(A delta_g)``, ``F = F0 + B delta_g + C delta_a`` at every pair (the
+    deltas per pair)."""
     dR = np.zeros((3, 3))
     jr = np.zeros((3, 3))
     for p in range(R0.shape[0]):
         phi = np.zeros(3)
+        g, a = delta_g[p], delta_a[p]
         for i in range(3):
-            phi[i] = A[p, i, 0] * delta_g[0] + A[p, i, 1] * delta_g[1] + A[p, i, 2] * delta_g[2]
+            phi[i] = A[p, i, 0] * g[0] + A[p, i, 1] * g[1] + A[p, i, 2] * g[2]
         _exp_into(phi[0], phi[1], phi[2], dR, jr)
         for i in range(3):
             for j in range(3):
@@ -219,7 +254,7 @@ def _rebias(
                 )
             F_out[p, i] = F0[p, i]
             for k in range(3):
-                F_out[p, i] += B[p, i, k] * delta_g[k] + C[p, i, k] * delta_a[k]
+                F_out[p, i] += B[p, i, k] * g[k] + C[p, i, k] * a[k]
 
 
 def rebiased(
@@ -233,18 +268,20 @@ def rebiased(
     delta_a: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """``(R_0j, F_0j)`` for biases changed by ``delta_g`` (rad/s) and ``delta_a`` (m/s^2)
-    to first order, from a preintegration and its Jacobians (Forster et al. eq. 44): no
-    re-integration. Its error is second order in the rotation ``A delta_g``: for 3.5 mrad
-    over a 2 s window about 1e-5 rad and 1e-4 m/s."""
+    (each (3,), or (n, 3): per pair) to first order, from a preintegration and its
+    Jacobians (Forster et al. eq. 44): no re-integration. Its error is second order in
+    the rotation ``A delta_g``: for 3.5 mrad over a 2 s window about 1e-5 rad and 1e-4
+    m/s."""
     R_out, F_out = np.empty_like(R0), np.empty_like(F0)
+    shape = (R0.shape[0], 3)
     _rebias(
         R0,
         F0,
         A,
         B,
         C,
-        np.asarray(delta_g, dtype=np.float64),
-        np.asarray(delta_a, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(delta_g, shape), dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(delta_a, shape), dtype=np.float64),
         R_out,
         F_out,
     )

@@ -69,6 +69,7 @@ from numpy.typing import NDArray
 
 from smoother.bag.dvl_mounting import (
     FAIL_DEG,
+    BiasModel,
     explains_data,
     fit_dvl_mounting,
     mounting_fix,
@@ -323,6 +324,7 @@ def _mounting(data: SensorData, config: Config, checks: dict[str, float | None])
         R_b_imu=imu.R_b_s,
         t_b_imu=imu.t_b_s,
         t_b_dvl=spec.mounting.t_b_s,
+        biases=BiasModel.of(config.sensors.imu),
         quick=True,
     )
     if fit is None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smoother.bag.window_preintegration import preintegrate_windows, rebiased
+from smoother.bag.window_preintegration import preintegrate_windows, rebiased, step_means
 from smoother.rotations import so3_exp, so3_log
 
 RATE_HZ = 100.0
@@ -105,3 +105,61 @@ def test_rebiased_is_the_reintegration_to_first_order() -> None:
     np.testing.assert_allclose(F, F_ref, atol=2e-4)
     moved = max(np.linalg.norm(so3_log(R0[p].T @ R_ref[p])) for p in range(R.shape[0]))
     assert moved > 1e-3  # the change itself is not negligible
+
+
+def test_each_window_has_its_own_bias() -> None:
+    """A window's bias removed inside the integration equals integrating its samples minus
+    that bias (the same sample corrected differently by two windows)."""
+    t_ns, omega, f = _recording(5)
+    pairs = _pairs()
+    gyro_bias = np.array([[0.01, -0.02, 0.005], [0.0, 0.03, -0.01], [-0.02, 0.0, 0.02]])
+    accel_bias = np.array([[0.1, 0.0, -0.2], [0.05, -0.1, 0.0], [0.0, 0.2, 0.1]])
+    R, F, A, B, C = preintegrate_windows(
+        t_ns, omega, f, **pairs, gyro_bias=gyro_bias, accel_bias=accel_bias
+    )
+    for w in range(3):
+        ref = preintegrate_windows(t_ns, omega - gyro_bias[w], f - accel_bias[w], **pairs)
+        at = pairs["pair_window"] == w
+        for got, expected in zip((R, F, A, B, C), ref, strict=True):
+            np.testing.assert_allclose(got[at], expected[at], atol=1e-12)
+
+
+def test_rebiased_takes_a_change_per_pair() -> None:
+    t_ns, omega, f = _recording(6)
+    pairs = _pairs()
+    R0, F0, A, B, C = preintegrate_windows(t_ns, omega, f, **pairs)
+    delta_g = np.deg2rad([[0.1, 0.0, 0.0]] * 3 + [[0.0, -0.1, 0.05]] * 3)
+    delta_a = np.array([[0.01, 0.0, 0.0]] * 3 + [[0.0, 0.0, -0.01]] * 3)
+    R, F = rebiased(R0, F0, A, B, C, delta_g=delta_g, delta_a=delta_a)
+    for p in (0, 5):
+        R_p, F_p = rebiased(R0, F0, A, B, C, delta_g=delta_g[p], delta_a=delta_a[p])
+        np.testing.assert_allclose(R[p], R_p[p], atol=1e-15)
+        np.testing.assert_allclose(F[p], F_p[p], atol=1e-15)
+
+
+def test_step_means_integrate_a_changing_rate_to_second_order() -> None:
+    """A pitch rate growing linearly (0.13 rad/s in 10 s) at 100 Hz, and gravity seen by a
+    vehicle at rest otherwise: the samples held over their steps lag the pitch by half a
+    step times the rate (0.65 mrad) and tilt gravity accordingly; the step means follow it
+    within 1e-6 rad and 0.1 mm/s."""
+    n = 1001
+    t_ns = np.arange(n, dtype=np.int64) * 10_000_000
+    t = t_ns * 1e-9
+    rate = 0.013 * t
+    omega = np.column_stack([np.zeros(n), rate, np.zeros(n)])
+    pitch = 0.0065 * t**2
+    f = np.column_stack([9.81 * np.sin(pitch), np.zeros(n), -9.81 * np.cos(pitch)])
+    pairs = {
+        "starts": np.array([0], dtype=np.int64),
+        "pair_window": np.array([0], dtype=np.int64),
+        "pair_local": np.array([n - 1], dtype=np.int64),
+        "pair_partial_s": np.array([0.0]),
+    }
+    expected = so3_exp(np.array([0.0, pitch[-1], 0.0]))
+    R_held, F_held, *_ = preintegrate_windows(t_ns, omega, f, **pairs)
+    R_mean, F_mean, *_ = preintegrate_windows(t_ns, *step_means(t_ns, omega, f), **pairs)
+    assert np.linalg.norm(so3_log(expected.T @ R_held[0])) > 5e-4
+    assert np.linalg.norm(so3_log(expected.T @ R_mean[0])) < 1e-6
+    # at rest in the start frame, the integrated specific force is minus gravity's integral
+    np.testing.assert_allclose(F_mean[0], [0.0, 0.0, -9.81 * t[-1]], atol=1e-4)
+    assert abs(F_held[0][0]) > 1e-3

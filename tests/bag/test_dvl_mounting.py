@@ -1,0 +1,93 @@
+"""The DVL mounting fit: its solver against a dense one, and the fit on a vehicle that
+pitches (the BlueROV2 Heavy's survey)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smoother.bag.dvl_mounting import (
+    BiasModel,
+    _arrow_solve,
+    fit_dvl_mounting,
+    rotation_error_deg,
+)
+from smoother.config.loader import load_config
+from smoother.config.packaged import packaged_vehicle_path
+from smoother.rotations import rpy_to_R
+from smoother.simulate.mission import Simulation, run_scenario
+
+
+def test_the_arrow_solve_is_the_dense_least_squares_solution() -> None:
+    """Per-window data blocks, a bias prior on the first window and a random walk between
+    neighbours, assembled into one dense normal matrix: the same solution."""
+    rng = np.random.default_rng(5)
+    K, s = 6, 3
+    rows = [rng.normal(size=(12, s + 6)) for _ in range(K)]
+    y = [rng.normal(size=12) for _ in range(K)]
+    blocks = np.array([J.T @ J for J in rows])
+    gradient = np.array([J.T @ v for J, v in zip(rows, y, strict=True)])
+    prior_diag = np.zeros((K, 6))
+    first = rng.uniform(0.5, 2.0, 6)
+    step = rng.uniform(0.5, 2.0, (K - 1, 6))
+    prior_diag[0] += first
+    prior_diag[1:] += step
+    prior_diag[:-1] += step
+    prior_gradient = rng.normal(size=(K, 6))
+    x, b, schur = _arrow_solve(
+        blocks,
+        gradient,
+        prior_diag=prior_diag,
+        prior_off=-step,
+        prior_gradient=prior_gradient,
+        s=s,
+    )
+    n = s + 6 * K
+    dense = np.zeros((n, n))
+    rhs = np.zeros(n)
+    for c in range(K):
+        index = np.concatenate([np.arange(s), s + 6 * c + np.arange(6)])
+        dense[np.ix_(index, index)] += blocks[c]
+        rhs[index] += gradient[c]
+        local = s + 6 * c + np.arange(6)
+        dense[local, local] += prior_diag[c]
+        rhs[local] += prior_gradient[c]
+        if c + 1 < K:
+            dense[local, local + 6] -= step[c]
+            dense[local + 6, local] -= step[c]
+    expected = np.linalg.solve(dense, rhs)
+    np.testing.assert_allclose(x, expected[:s], atol=1e-10)
+    np.testing.assert_allclose(b.reshape(-1), expected[s:], atol=1e-10)
+    np.testing.assert_allclose(np.linalg.inv(schur), np.linalg.inv(dense)[:s, :s], atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def bluerov2_survey() -> Simulation:
+    """Two minutes of the BlueROV2 Heavy's survey with perfect sensors: the vehicle pitches
+    at up to 0.13 rad/s in its depth changes, sampled by a 100 Hz IMU."""
+    config = load_config(packaged_vehicle_path("bluerov2-heavy"))
+    return run_scenario("survey", seed=3, duration_s=120.0, perfect_sensors=True, config=config)
+
+
+def test_the_bluerov2_mounting_is_found_exactly_from_perfect_sensors(
+    bluerov2_survey: Simulation,
+) -> None:
+    """From noise-free IMU and DVL the fit is the true rotation within 0.05 deg (the IMU
+    samples held over their steps lagged the rotation by half a step times the change of
+    rate, 5 mm/s over a window in the pitching: 0.87 deg; and the outlier test then left
+    out 40 % of the samples)."""
+    sim = bluerov2_survey
+    config = sim.config
+    imu, dvl = config.sensors.imu, config.sensors.dvl
+    fit = fit_dvl_mounting(
+        sim.sensor_data.imu,
+        sim.sensor_data.dvl,
+        R_b_imu=imu.mounting.R_b_s,
+        t_b_imu=imu.mounting.t_b_s,
+        t_b_dvl=dvl.mounting.t_b_s,
+        biases=BiasModel.of(imu),
+    )
+    assert fit is not None
+    true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
+    assert rotation_error_deg(true, fit.R_b_dvl) < 0.05
+    assert fit.samples > 0.95 * np.count_nonzero(sim.sensor_data.dvl.valid)
