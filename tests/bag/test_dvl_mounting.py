@@ -8,6 +8,7 @@ import pytest
 
 from smoother.bag.dvl_mounting import (
     BiasModel,
+    MountingFit,
     _arrow_solve,
     fit_dvl_mounting,
     rotation_error_deg,
@@ -69,6 +70,24 @@ def bluerov2_survey() -> Simulation:
     return run_scenario("survey", seed=3, duration_s=120.0, perfect_sensors=True, config=config)
 
 
+def _fit_error_deg(sim: Simulation) -> tuple[float, MountingFit]:
+    """The fit on a simulation's IMU and DVL with its configuration, and its error (deg)."""
+    config = sim.config
+    imu, dvl_spec, dvl = config.sensors.imu, config.sensors.dvl, sim.sensor_data.dvl
+    assert dvl_spec is not None and dvl is not None
+    fit = fit_dvl_mounting(
+        sim.sensor_data.imu,
+        dvl,
+        R_b_imu=imu.mounting.R_b_s,
+        t_b_imu=imu.mounting.t_b_s,
+        t_b_dvl=dvl_spec.mounting.t_b_s,
+        biases=BiasModel.of(imu),
+    )
+    assert fit is not None
+    true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
+    return rotation_error_deg(true, fit.R_b_dvl), fit
+
+
 def test_the_bluerov2_mounting_is_found_exactly_from_perfect_sensors(
     bluerov2_survey: Simulation,
 ) -> None:
@@ -76,18 +95,7 @@ def test_the_bluerov2_mounting_is_found_exactly_from_perfect_sensors(
     samples held over their steps lagged the rotation by half a step times the change of
     rate, 5 mm/s over a window in the pitching: 0.87 deg; and the outlier test then left
     out 40 % of the samples)."""
-    sim = bluerov2_survey
-    config = sim.config
-    imu, dvl = config.sensors.imu, config.sensors.dvl
-    fit = fit_dvl_mounting(
-        sim.sensor_data.imu,
-        sim.sensor_data.dvl,
-        R_b_imu=imu.mounting.R_b_s,
-        t_b_imu=imu.mounting.t_b_s,
-        t_b_dvl=dvl.mounting.t_b_s,
-        biases=BiasModel.of(imu),
-    )
-    assert fit is not None
-    true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
-    assert rotation_error_deg(true, fit.R_b_dvl) < 0.05
-    assert fit.samples > 0.95 * np.count_nonzero(sim.sensor_data.dvl.valid)
+    error, fit = _fit_error_deg(bluerov2_survey)
+    assert error < 0.05
+    dvl = bluerov2_survey.sensor_data.dvl
+    assert dvl is not None and fit.samples > 0.95 * np.count_nonzero(dvl.valid)
