@@ -10,15 +10,22 @@ specific force (body axes, IMU point) and ``tau_j`` the time since the start:
 
 ``v0`` (the velocity at the start) and ``g0`` (gravity in ``b0``: the
 integral of gravity over the window is exactly ``g0 tau`` in the start frame)
-are free per window and eliminated (projection on ``[1, tau]``), so neither
-an attitude nor gravity's direction is needed; a constant acceleration over a
-window is indistinguishable from a tilt and carries no information, speed
-changes and turns do. Unknowns shared by all windows: ``R_b_dvl`` (a free
-3x3 least-squares solution projected onto SO(3) to start, then Gauss-Newton
-on ``R_b_dvl Exp(dtheta)``) and the gyro and accelerometer biases
-(first-order, preintegration Jacobians, re-integrated each iteration), with
-weak priors on the biases. Samples whose residual exceeds :data:`OUTLIER_SIGMAS` robust
-sigmas are left out (DVL outliers).
+are free per window and eliminated, so neither an attitude nor gravity's
+direction is needed; a constant acceleration over a window is indistinguishable
+from a tilt and carries no information, speed changes and turns do. The IMU's
+samples are integrated with their mean over each step (:func:`step_means`), the
+DVL samples of each second averaged with their equations into one (:data:`ROW_SPAN_S`).
+The equations of a window are weighed by the covariance of the DVL's and the IMU's
+errors along it (:mod:`smoother.bag.window_noise`: the IMU's are integrated, smooth
+and, on a consumer-grade IMU, larger than the DVL's), ``v0`` and ``g0`` removed in
+the whitened space (generalised least squares).
+Unknowns: ``R_b_dvl`` (a free 3x3 least-squares solution projected onto SO(3)
+to start, then Gauss-Newton on ``R_b_dvl Exp(dtheta)``) and each window's gyro
+and accelerometer biases (first-order, preintegration Jacobians, re-integrated
+each iteration), with the configured turn-on spread as the prior of the first
+and the configured random walk between neighbours (:class:`NoiseModel`).
+Equations whose residual exceeds :data:`OUTLIER_SIGMAS` robust sigmas are left out
+(DVL outliers).
 
 How well it is determined: the formal covariance ``sigma^2 (J^T J)^-1`` of
 ``dtheta`` from the residuals, and a block jackknife over
@@ -38,6 +45,7 @@ from numpy.typing import NDArray
 from scipy import linalg
 
 from smoother.bag.findings import Check, ConfigFix, Decision, Findings
+from smoother.bag.window_noise import ErrorDensities, Whitening
 from smoother.bag.window_preintegration import preintegrate_windows, rebiased, step_means
 from smoother.config.model import ImuSpec, Mounting
 from smoother.roles import Role
@@ -74,8 +82,6 @@ ROBUST_SIGMA_FLOOR = 1e-3
 OUTLIER_SIGMAS = 4.0
 #: Groups of consecutive windows of the block jackknife.
 JACKKNIFE_GROUPS = 10
-#: Velocity residual the priors are weighed against, m/s.
-RESIDUAL_SIGMA = 0.01
 #: A bias change between windows is allowed at least this fraction of the turn-on sigma
 #: (a configured random walk of zero would make the priors infinitely stiff).
 BIAS_STEADY = 1e-4
@@ -84,8 +90,9 @@ UNDETERMINED_DEG = 45.0
 
 
 @dataclass(frozen=True)
-class BiasModel:
-    """How the IMU's biases may vary over a recording, the fit's priors on them.
+class NoiseModel:
+    """The errors the fit allows for: the IMU's biases (its unknowns) and the IMU's and
+    the DVL's noise (the weights of its equations, :mod:`smoother.bag.window_noise`).
 
     Each window has its own gyro and accelerometer bias (body axes); the first window's
     is ``N(0, sigma^2)`` (``gyro_sigma`` rad/s, ``accel_sigma`` m/s^2: the turn-on
@@ -95,26 +102,53 @@ class BiasModel:
     the windows' starts). A consumer-grade IMU's biases walk by several mrad/s and tenths
     of m/s^2 over half an hour: a bias constant over the recording leaves errors growing
     with the square of the time in every window, which no rotation explains.
+    ``gyro_noise`` (rad/s/sqrt(Hz)), ``accel_noise`` (m/s^2/sqrt(Hz)): white-noise
+    densities; ``dvl_sigma``: the DVL's noise, m/s.
     """
 
     gyro_sigma: float
     accel_sigma: float
     gyro_walk: float
     accel_walk: float
+    gyro_noise: float
+    accel_noise: float
+    dvl_sigma: float
 
     @classmethod
-    def of(cls, spec: ImuSpec) -> BiasModel:
-        """The configured IMU's turn-on sigmas and random-walk densities."""
+    def of(cls, imu: ImuSpec, dvl_sigma: float | None) -> NoiseModel:
+        """The configured IMU's and DVL's (``None``: :data:`UNKNOWN_SENSORS`' DVL)."""
         return cls(
-            gyro_sigma=spec.gyro_bias_sigma,
-            accel_sigma=spec.accel_bias_sigma,
-            gyro_walk=spec.gyro_bias_random_walk,
-            accel_walk=spec.accel_bias_random_walk,
+            gyro_sigma=imu.gyro_bias_sigma,
+            accel_sigma=imu.accel_bias_sigma,
+            gyro_walk=imu.gyro_bias_random_walk,
+            accel_walk=imu.accel_bias_random_walk,
+            gyro_noise=imu.gyro_noise_density,
+            accel_noise=imu.accel_noise_density,
+            dvl_sigma=UNKNOWN_SENSORS.dvl_sigma if dvl_sigma is None else dvl_sigma,
+        )
+
+    @property
+    def densities(self) -> ErrorDensities:
+        """The densities that weigh the equations."""
+        return ErrorDensities(
+            gyro_noise=self.gyro_noise,
+            gyro_walk=self.gyro_walk,
+            accel_noise=self.accel_noise,
+            accel_walk=self.accel_walk,
+            dvl_sigma=self.dvl_sigma,
         )
 
 
-#: The biases of an IMU not configured: those of a consumer-grade MEMS unit.
-UNKNOWN_IMU = BiasModel(gyro_sigma=0.005, accel_sigma=0.1, gyro_walk=4e-5, accel_walk=6e-3)
+#: Sensors not configured: a consumer-grade MEMS IMU and a DVL of 1 cm/s.
+UNKNOWN_SENSORS = NoiseModel(
+    gyro_sigma=0.005,
+    accel_sigma=0.1,
+    gyro_walk=4e-5,
+    accel_walk=6e-3,
+    gyro_noise=3.4e-4,
+    accel_noise=4e-3,
+    dvl_sigma=0.01,
+)
 
 
 @dataclass(frozen=True)
@@ -123,17 +157,25 @@ class MountingFit:
 
     ``R_b_dvl``: DVL frame to body; ``sigma_deg``: 1-sigma of the rotation
     about body x, y, z (deg, inf where not determined); ``residual_m_s``: RMS
-    of the velocity residuals; ``windows`` and ``samples`` used; ``gyro_bias`` (rad/s) and
-    ``accel_bias`` (m/s^2): body axes, the mean over the windows.
+    of the velocity residuals (the 3 axes summed, after an unweighted removal of each
+    window's ``v0 + g0 tau``); ``expected_m_s``: what the errors modelled would leave
+    there (:class:`~smoother.bag.window_noise.Whitening`); ``windows`` and ``samples``
+    used; ``gyro_bias`` (rad/s) and ``accel_bias`` (m/s^2): body axes, the mean over the
+    windows; ``configured_excess``: by how much more the configured rotation leaves (the
+    biases fitted again with it held; the increase of the weighted squared residual in
+    units of the fit's residual variance; None: not evaluated, the fit being within
+    :data:`HELD_CHECK_DEG` of it or no rotation configured).
     """
 
     R_b_dvl: FloatArray
     sigma_deg: FloatArray
     residual_m_s: float
+    expected_m_s: float
     windows: int
     samples: int
     gyro_bias: FloatArray
     accel_bias: FloatArray
+    configured_excess: float | None = None
 
     @property
     def rpy_deg(self) -> FloatArray:
@@ -147,10 +189,12 @@ class MountingFit:
             "R_b_dvl": self.R_b_dvl.tolist(),
             "sigma_deg": [float(s) if np.isfinite(s) else None for s in self.sigma_deg],
             "residual_m_s": self.residual_m_s,
+            "expected_residual_m_s": self.expected_m_s,
             "windows": self.windows,
             "samples": self.samples,
             "gyro_bias_rad_s": self.gyro_bias.tolist(),
             "accel_bias_m_s2": self.accel_bias.tolist(),
+            "configured_excess_chi2": self.configured_excess,
         }
 
 
@@ -325,108 +369,219 @@ def fit_dvl_mounting(
     R_b_imu: FloatArray,
     t_b_imu: FloatArray,
     t_b_dvl: FloatArray,
-    biases: BiasModel = UNKNOWN_IMU,
+    noise: NoiseModel = UNKNOWN_SENSORS,
+    configured: FloatArray | None = None,
     window_s: float = WINDOW_S,
     quick: bool = False,
 ) -> MountingFit | None:
     """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows).
 
-    ``biases``: how the IMU's biases may vary (:meth:`BiasModel.of` the configured IMU).
+    ``noise``: the IMU's and DVL's errors (:meth:`NoiseModel.of` the configured sensors).
+    ``configured``: the configured ``R_b_dvl``; when the fit is more than
+    :data:`HELD_CHECK_DEG` from it, the biases are fitted again with the rotation held
+    there, for :attr:`MountingFit.configured_excess`.
     ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
     and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
     a rotation within a few tenths of a degree of the full fit, its sigmas the same, enough
     to tell a wrong mounting (the verdict's diagnosis)."""
-    iterations = DIAGNOSIS_ITERATIONS if quick else ITERATIONS
     use = dvl.valid & np.all(np.isfinite(dvl.v_dvl), axis=1)
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
     if len(imu) < 10 or np.count_nonzero(use) < 20:
         return None
-    d_t, v = dvl.t_ns[use], dvl.v_dvl[use]
+    d_t = dvl.t_ns[use]
     omega_raw, f_raw = step_means(imu.t_ns, imu.omega_imu @ R_b_imu.T, imu.f_imu @ R_b_imu.T)
     starts, pairs = _windows(imu.t_ns, d_t, window_s)
     if pairs.window.shape[0] < 20:
         return None
-    arm = np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64)
-    v_j = v[pairs.sample]
     rows = _Rows.of(pairs, ROW_SPAN_S)
-    chain = _BiasChain.of(rows, imu.t_ns[starts], biases)
-    bias = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
-    keep = np.ones(rows.window.shape[0], dtype=bool)
-    M: FloatArray | None = None
-    result: tuple[FloatArray, _Normal] | None = None
     unbiased = _preintegrate(imu.t_ns, omega_raw, f_raw, starts=starts, pairs=pairs)
-    for iteration in range(iterations + 1):
-        at_pair = bias[pairs.window]
-        if iteration == 0:
-            pre = unbiased
-        elif quick:
-            R, F = rebiased(
-                unbiased.R,
-                unbiased.F,
-                unbiased.A,
-                unbiased.B,
-                unbiased.C,
-                delta_g=at_pair[:, :3],
-                delta_a=at_pair[:, 3:],
+    # gravity's direction in each window's start frame: its integrated specific force
+    last = np.flatnonzero(np.diff(pairs.window, append=-1) != 0)
+    down = np.zeros((starts.shape[0], 3))
+    down[pairs.window[last]] = -unbiased.F[last]
+    problem = _Problem(
+        t_ns=imu.t_ns,
+        omega=omega_raw,
+        f=f_raw,
+        starts=starts,
+        pairs=pairs,
+        rows=rows,
+        chain=_BiasChain.of(rows, imu.t_ns[starts], noise),
+        arm=np.asarray(t_b_imu, dtype=np.float64) - np.asarray(t_b_dvl, dtype=np.float64),
+        v=dvl.v_dvl[use][pairs.sample],
+        unbiased=unbiased,
+        down=down,
+        noise=noise,
+        quick=quick,
+        window_s=window_s,
+    )
+    keep = np.ones(rows.window.shape[0], dtype=bool)
+    zero = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
+    solved = _iterate(problem, _initial_rotation(problem, keep), keep, zero, hold=False)
+    excess = None
+    if configured is not None and rotation_error_deg(configured, solved.M) > HELD_CHECK_DEG:
+        held = _iterate(problem, configured, solved.keep, solved.bias, hold=True)
+        excess = (held.chi2 - solved.chi2) / solved.scale
+    return solved.fit(problem, excess)
+
+
+#: The configured rotation is checked against the data (the biases fitted with the
+#: rotation held there) when the fit is further than this from it, deg.
+HELD_CHECK_DEG = 1.0
+#: A configured rotation whose weighted squared residual exceeds the fit's by more than this
+#: (in units of the fit's residual variance) is refuted by the data: the 99.7 % point of a
+#: chi-square with 3 degrees of freedom (the likelihood-ratio test of the 3 angles).
+REFUTED_CHI2 = 14.2
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What every iteration of a fit shares (see :func:`fit_dvl_mounting`): the IMU's
+    stamps and step means (body axes), the windows, pairs and rows, the bias unknowns, the
+    lever arm ``t_b_imu - t_b_dvl``, the DVL velocity at each pair, the preintegration at
+    zero bias, gravity's direction per window and the noise model."""
+
+    t_ns: Int64Array
+    omega: FloatArray
+    f: FloatArray
+    starts: Int64Array
+    pairs: _Pairs
+    rows: _Rows
+    chain: _BiasChain
+    arm: FloatArray
+    v: FloatArray
+    unbiased: _Preintegrated
+    down: FloatArray
+    noise: NoiseModel
+    quick: bool
+    window_s: float
+
+    def preintegrated(self, bias: FloatArray) -> _Preintegrated:
+        """The preintegration with each window's ``bias`` (len(starts), 6) removed: again,
+        or to first order from the one at zero bias when quick."""
+        if not np.any(bias):
+            return self.unbiased
+        if not self.quick:
+            return _preintegrate(
+                self.t_ns, self.omega, self.f, starts=self.starts, pairs=self.pairs, bias=bias
             )
-            pre = replace(unbiased, R=R, F=F, omega=unbiased.omega - at_pair[:, :3])
-        else:
-            pre = _preintegrate(imu.t_ns, omega_raw, f_raw, starts=starts, pairs=pairs, bias=bias)
+        at_pair = bias[self.pairs.window]
+        u = self.unbiased
+        R, F = rebiased(u.R, u.F, u.A, u.B, u.C, delta_g=at_pair[:, :3], delta_a=at_pair[:, 3:])
+        return replace(u, R=R, F=F, omega=u.omega - at_pair[:, :3])
+
+    def whitening(self, keep: NDArray[np.bool_]) -> Whitening:
+        """The weights of the kept rows."""
+        rows = self.rows
+        return Whitening.build(
+            rows.window,
+            rows.tau_s,
+            rows.count,
+            keep=keep,
+            down=self.down,
+            densities=self.noise.densities,
+        )
+
+
+def _initial_rotation(problem: _Problem, keep: NDArray[np.bool_]) -> FloatArray:
+    """A free 3x3 ``X`` and the biases by linear least squares (the gyro bias through the
+    integrated specific force alone), then the rotation nearest the free fit along the
+    velocities flown (Kabsch on ``X v``, ``v``): a column of ``X`` along which the DVL never
+    moved is not trusted."""
+    pre, rows, v = problem.unbiased, problem.rows, problem.v
+    lever = np.cross(pre.omega, problem.arm)
+    J_arm = pre.R @ _skew(np.broadcast_to(problem.arm, lever.shape))
+    J_M = np.einsum("nia,nb->niab", pre.R, v).reshape(-1, 3, 9)
+    e0 = np.einsum("nij,nj->ni", pre.R, lever) - pre.F
+    local = np.concatenate([J_arm - pre.B, -pre.C], axis=2)
+    system = _System(rows, problem.chain, problem.whitening(keep), keep)
+    zero = np.zeros((problem.starts.shape[0], 6))
+    x = _solve(system, rows.mean(J_M), rows.mean(local), -rows.mean(e0), bias=zero).shared
+    U, _, Vt = np.linalg.svd(x.reshape(3, 3) @ (v.T @ v))
+    return np.asarray(U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt)
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """The end of the Gauss-Newton iterations: the rotation, the biases per window, the
+    rows kept, their weights and the last step (its residuals); ``chi2`` the weighted
+    squared residual and ``scale`` its variance per degree of freedom."""
+
+    M: FloatArray
+    bias: FloatArray
+    keep: NDArray[np.bool_]
+    whitening: Whitening
+    normal: _Normal
+    chi2: float
+    scale: float
+
+    def fit(self, problem: _Problem, configured_excess: float | None) -> MountingFit:
+        """The :class:`MountingFit` with its sigmas."""
+        M, keep, chain, rows = self.M, self.keep, problem.chain, problem.rows
+        sigma = np.max(
+            [
+                np.rad2deg(np.sqrt(np.maximum(np.diag(M @ cov @ M.T), 0.0)))
+                for cov in _covariances(chain, self.normal, keep)
+            ],
+            axis=0,
+        )
+        sigma[~(sigma <= UNDETERMINED_DEG)] = np.inf
+        residual = self.normal.residual
+        used = chain.windows
+        return MountingFit(
+            R_b_dvl=M,
+            sigma_deg=sigma,
+            residual_m_s=float(np.sqrt(np.mean(np.sum(residual[keep] ** 2, axis=1)))),
+            expected_m_s=self.whitening.expected_m_s,
+            windows=int(np.unique(rows.window[keep]).shape[0]),
+            samples=int(np.sum(rows.count[keep])),
+            gyro_bias=self.bias[used, :3].mean(axis=0),
+            accel_bias=self.bias[used, 3:].mean(axis=0),
+            configured_excess=configured_excess,
+        )
+
+
+def _iterate(
+    problem: _Problem, M: FloatArray, keep: NDArray[np.bool_], bias: FloatArray, *, hold: bool
+) -> _Solved:
+    """Gauss-Newton from rotation ``M`` and per-window ``bias``: rows beyond
+    :data:`OUTLIER_SIGMAS` robust sigmas left out as it goes; ``hold``: the rotation held
+    at ``M`` and the rows kept as given (the biases alone fitted)."""
+    rows, v, arm = problem.rows, problem.v, problem.arm
+    whitening = problem.whitening(keep)
+    iterations = DIAGNOSIS_ITERATIONS if problem.quick else ITERATIONS
+    for iteration in range(1, iterations + 1):
+        pre = problem.preintegrated(bias)
         lever = np.cross(pre.omega, arm)
         J_arm = pre.R @ _skew(np.broadcast_to(arm, lever.shape))
-        if M is None:
-            # a free 3x3 M and the biases by linear least squares (the gyro bias through
-            # the integrated specific force alone), then the rotation nearest the free fit
-            # along the velocities flown (Kabsch on X v, v): a column of X along which the
-            # DVL never moved is not trusted
-            J_M = np.einsum("nia,nb->niab", pre.R, v_j).reshape(-1, 3, 9)
-            e0 = np.einsum("nij,nj->ni", pre.R, lever) - pre.F
-            local = np.concatenate([J_arm - pre.B, -pre.C], axis=2)
-            x = _solve(
-                rows, chain, rows.mean(J_M), rows.mean(local), -rows.mean(e0), keep=keep, bias=bias
-            ).shared
-            U, _, Vt = np.linalg.svd(x.reshape(3, 3) @ (v_j.T @ v_j))
-            M = U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt
-            continue
-        u = np.einsum("ij,nj->ni", M, v_j) + lever
+        u = np.einsum("ij,nj->ni", M, v) + lever
         e0 = np.einsum("nij,nj->ni", pre.R, u) - pre.F
-        J_theta = -pre.R @ M @ _skew(v_j)
+        J_theta = -pre.R @ M @ _skew(v)
         J_g = -pre.R @ _skew(u) @ pre.A + J_arm - pre.B
         local = np.concatenate([J_g, -pre.C], axis=2)
         normal = _solve(
-            rows, chain, rows.mean(J_theta), rows.mean(local), -rows.mean(e0), keep=keep, bias=bias
+            _System(rows, problem.chain, whitening, keep),
+            rows.mean(J_theta) * (0.0 if hold else 1.0),
+            rows.mean(local),
+            -rows.mean(e0),
+            bias=bias,
         )
         residual = normal.residual
         robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
         threshold = OUTLIER_SIGMAS * max(robust, ROBUST_SIGMA_FLOOR)
-        inliers = keep & (np.linalg.norm(residual, axis=1) <= threshold)
+        inliers = keep if hold else keep & (np.linalg.norm(residual, axis=1) <= threshold)
         settled = bool(np.array_equal(inliers, keep))
-        keep = inliers  # a sample once out stays out: the set can only shrink, so it settles
-        if (settled and _negligible(normal, window_s)) or iteration == iterations:
-            result = (residual, normal)
+        if (settled and _negligible(normal, problem.window_s)) or iteration == iterations:
             break
+        keep = inliers  # a row once out stays out: the set can only shrink, so it settles
         M = M @ so3_exp(normal.shared)
         bias = bias + normal.local_per_window
-    if result is None or M is None:
-        return None
-    residual, normal = result
-    sigma = np.max(
-        [
-            np.rad2deg(np.sqrt(np.maximum(np.diag(M @ cov @ M.T), 0.0)))
-            for cov in _covariances(chain, normal, keep)
-        ],
-        axis=0,
-    )
-    sigma[~(sigma <= UNDETERMINED_DEG)] = np.inf
-    used = chain.windows
-    return MountingFit(
-        R_b_dvl=M,
-        sigma_deg=sigma,
-        residual_m_s=float(np.sqrt(np.mean(np.sum(residual[keep] ** 2, axis=1)))),
-        windows=int(np.unique(rows.window[keep]).shape[0]),
-        samples=int(np.sum(rows.count[keep])),
-        gyro_bias=bias[used, :3].mean(axis=0),
-        accel_bias=bias[used, 3:].mean(axis=0),
+        if not settled:
+            whitening = problem.whitening(keep)
+    chi2 = float(np.sum(normal.white[keep] ** 2))
+    dof = max(1, 3 * int(np.count_nonzero(keep)) - 12 * problem.chain.windows.shape[0] - 3)
+    return _Solved(
+        M=M, bias=bias, keep=keep, whitening=whitening, normal=normal, chi2=chi2, scale=chi2 / dof
     )
 
 
@@ -444,10 +599,11 @@ def _negligible(normal: _Normal, window_s: float) -> bool:
 @dataclass(frozen=True)
 class _BiasChain:
     """The per-window biases as unknowns: the windows holding DVL samples (``windows``,
-    indices into the window starts; ``slot`` of each pair among them) and their priors as
-    weights against :data:`RESIDUAL_SIGMA`: ``first`` (6,) on the first window's biases (the
-    turn-on sigmas), ``step`` (K - 1, 6) on the change between consecutive windows (the
-    random walk over the time between their starts)."""
+    indices into the window starts; ``slot`` of each row among them) and their priors as
+    weights (inverse sigmas, against the whitened equations' unit variance): ``first``
+    (6,) on the first window's biases (the turn-on sigmas), ``step`` (K - 1, 6) on the
+    change between consecutive windows (the random walk over the time between their
+    starts)."""
 
     windows: Int64Array
     slot: Int64Array
@@ -455,7 +611,7 @@ class _BiasChain:
     step: FloatArray
 
     @classmethod
-    def of(cls, rows: _Rows, start_t_ns: Int64Array, biases: BiasModel) -> _BiasChain:
+    def of(cls, rows: _Rows, start_t_ns: Int64Array, biases: NoiseModel) -> _BiasChain:
         windows = np.unique(rows.window)
         turn_on = np.array([biases.gyro_sigma] * 3 + [biases.accel_sigma] * 3)
         walk = np.array([biases.gyro_walk] * 3 + [biases.accel_walk] * 3)
@@ -464,15 +620,16 @@ class _BiasChain:
         return cls(
             windows=windows,
             slot=np.searchsorted(windows, rows.window).astype(np.int64),
-            first=RESIDUAL_SIGMA / turn_on,
-            step=RESIDUAL_SIGMA / step_sigma,
+            first=1.0 / turn_on,
+            step=1.0 / step_sigma,
         )
 
 
 @dataclass(frozen=True)
 class _Normal:
     """A solved Gauss-Newton step: ``shared`` (the unknowns of all windows), ``local`` (K, 6)
-    (each window's bias update), the (n, 3) residuals of the linearised problem, and the
+    (each window's bias update), the (n, 3) residuals of the linearised problem (m/s, after
+    the unweighted removal of ``v0 + g0 tau``; and whitened: ``white``), and the
     blocks of its normal equations: ``blocks`` (K, s + 6, s + 6) and ``gradient`` (K, s + 6)
     of each window's data rows (at the residuals: the jackknife's), ``prior_diag`` (K, 6)
     and ``prior_off`` (K - 1, 6) of the bias priors (diagonal per axis)."""
@@ -480,6 +637,7 @@ class _Normal:
     shared: FloatArray
     local: FloatArray
     residual: FloatArray
+    white: FloatArray
     blocks: FloatArray
     gradient: FloatArray
     prior_diag: FloatArray
@@ -496,28 +654,39 @@ class _Normal:
         return out
 
 
+@dataclass(frozen=True)
+class _System:
+    """What the equations of an iteration share: the rows, the bias unknowns, the weights
+    and the rows kept."""
+
+    rows: _Rows
+    chain: _BiasChain
+    whitening: Whitening
+    keep: NDArray[np.bool_]
+
+
 def _solve(
-    rows: _Rows,
-    chain: _BiasChain,
+    system: _System,
     shared: FloatArray,
     local: FloatArray,
     rhs: FloatArray,
     *,
-    keep: NDArray[np.bool_],
     bias: FloatArray,
 ) -> _Normal:
-    """Least squares of ``shared x + local b_w = rhs`` after the per-window projection, with
-    the bias priors of ``chain`` at the current per-window ``bias`` (len(starts), 6).
+    """Generalised least squares of ``shared x + local b_w = rhs`` (each window whitened,
+    its ``v0 + g0 tau`` removed), with the bias priors of the chain at the current
+    per-window ``bias`` (len(starts), 6).
 
     ``shared`` (n, 3, s): columns of the unknowns common to all windows; ``local`` (n, 3, 6):
-    of the pair's window's gyro and accelerometer bias. The normal equations are an arrow:
+    of the row's window's gyro and accelerometer bias. The normal equations are an arrow:
     block-tridiagonal in the biases (the random walk ties neighbours), dense in the shared
     unknowns; the biases are eliminated by a banded Cholesky factorisation (the Schur
     complement), the shared unknowns solved in the least-squares sense (minimum norm along
     a direction the data do not determine).
     """
+    chain, keep = system.chain, system.keep
     s = shared.shape[2]
-    both = _project(rows, np.concatenate([shared, local, rhs[..., None]], axis=2), keep)
+    both = system.whitening.apply(np.concatenate([shared, local, rhs[..., None]], axis=2))
     J, r = both[..., :-1], both[..., -1]
     blocks, gradient = _window_sums(chain, J, r)
     value = bias[chain.windows]
@@ -540,14 +709,15 @@ def _solve(
         prior_gradient=prior_gradient,
         s=s,
     )
-    residual = r - np.einsum("nip,p->ni", J[..., :s], x)
-    residual -= np.einsum("nip,np->ni", J[..., s:], b[chain.slot])
-    residual[~keep] = 0.0
-    _, data_gradient = _window_sums(chain, J, residual)
+    white = r - np.einsum("nip,p->ni", J[..., :s], x)
+    white -= np.einsum("nip,np->ni", J[..., s:], b[chain.slot])
+    _, data_gradient = _window_sums(chain, J, white)
+    left = rhs - np.einsum("nip,p->ni", shared, x) - np.einsum("nip,np->ni", local, b[chain.slot])
     return _Normal(
         shared=x,
         local=b,
-        residual=residual,
+        residual=_project(system.rows, left[..., None], keep)[..., 0],
+        white=white,
         blocks=blocks,
         gradient=data_gradient,
         prior_diag=prior_diag,
@@ -606,10 +776,10 @@ def _covariances(
     chain: _BiasChain, normal: _Normal, keep: NDArray[np.bool_]
 ) -> tuple[FloatArray, FloatArray]:
     """3x3 covariances of ``dtheta`` (DVL axes): formal and block jackknife."""
-    residual = normal.residual
+    white = normal.white
     n_kept = int(np.count_nonzero(keep))
     dof = max(1, 3 * n_kept - 12 * chain.windows.shape[0] - 3)
-    formal = float(np.sum(residual[keep] ** 2)) / dof * np.linalg.pinv(normal.schur, rcond=1e-15)
+    formal = float(np.sum(white[keep] ** 2)) / dof * np.linalg.pinv(normal.schur, rcond=1e-15)
     used = np.unique(chain.slot[keep])
     groups = np.array_split(used, min(JACKKNIFE_GROUPS, used.shape[0]))
     if len(groups) < 3:
@@ -697,15 +867,23 @@ def _angles(rpy_deg: FloatArray) -> str:
     return "[" + ", ".join(f"{a + 0.0:.1f}" for a in np.round(rpy_deg, 1)) + "]"
 
 
-#: A fit whose velocity residual exceeds this many times the DVL's noise does not explain
-#: the data: its angles check nothing.
+#: A fit whose velocity residual exceeds this many times the one the configured IMU and
+#: DVL noise explain does not explain the data: its angles check nothing.
 MOUNTING_RESIDUAL_RATIO = 2.0
 
 
-def explains_data(fit: MountingFit, dvl_noise_sigma: float | None) -> bool:
+def explains_data(fit: MountingFit) -> bool:
     """Whether the fit's velocity residual (m/s) is within :data:`MOUNTING_RESIDUAL_RATIO`
-    times the DVL's noise sigma (m/s; ``None``: not known, taken as explained)."""
-    return dvl_noise_sigma is None or fit.residual_m_s <= MOUNTING_RESIDUAL_RATIO * dvl_noise_sigma
+    times the one its noise model explains (``expected_m_s``)."""
+    return fit.residual_m_s <= MOUNTING_RESIDUAL_RATIO * fit.expected_m_s
+
+
+def configured_fits(fit: MountingFit) -> bool:
+    """Whether the configured rotation explains the data as well as the fitted one, within
+    the likelihood-ratio test (:data:`REFUTED_CHI2`): on a short or gentle recording the
+    fit can wander far along a weak direction that its sigmas, from the curvature at the
+    fit, do not show."""
+    return fit.configured_excess is not None and fit.configured_excess <= REFUTED_CHI2
 
 
 def report_mounting(
@@ -714,15 +892,14 @@ def report_mounting(
     findings: Findings,
     *,
     topic: str,
-    dvl_noise_sigma: float | None = None,
 ) -> None:
     """The fitted DVL rotation against ``configured``, with the ``[sensors.dvl]`` fix.
 
     Within ``max(1 deg, 3 sigma)`` of the configuration: agrees (keep). Further
     than :data:`FAIL_DEG` (an axis swap, a sign flip, a wrong yaw): fail.
     In between: a misalignment (keep) with the fitted angles to set. A fit that does not
-    explain the data (:func:`explains_data` with the configured DVL noise) checks
-    nothing: keep, no fix, and the message says so.
+    explain the data (:func:`explains_data`) checks nothing: keep, no fix, and the
+    message says so.
     """
     if fit is None:
         message, decision, fix, count = (
@@ -732,7 +909,7 @@ def report_mounting(
             0,
         )
     else:
-        message, decision, fix = _judged(fit, configured, topic, dvl_noise_sigma)
+        message, decision, fix = _judged(fit, configured, topic)
         count = fit.samples
     findings.add(
         Check.DVL_MOUNTING,
@@ -746,7 +923,7 @@ def report_mounting(
 
 
 def _judged(
-    fit: MountingFit, configured: Mounting, topic: str, dvl_noise_sigma: float | None
+    fit: MountingFit, configured: Mounting, topic: str
 ) -> tuple[str, Decision, ConfigFix | None]:
     """The finding's message, decision and fix (the proposed ``rpy_deg``, 0.1 deg) for
     ``fit`` against ``configured``."""
@@ -759,13 +936,12 @@ def _judged(
         f"{apart:.1f} deg from the configured mounting (rpy "
         f"{_angles(rpy_deg_of(configured.R_b_s))})"
     )
-    if not explains_data(fit, dvl_noise_sigma):
-        assert dvl_noise_sigma is not None
+    if not explains_data(fit):
         return (
-            f"{what}; the fit leaves {fit.residual_m_s * 1e3:.0f} mm/s against the DVL's "
-            f"{dvl_noise_sigma * 1e3:.0f} mm/s of noise and does not explain the data, so it "
-            "cannot check the mounting (look for a wrong lever arm, a time offset between "
-            "the IMU and the DVL, or DVL noise above the configured)",
+            f"{what}; the fit leaves {fit.residual_m_s * 1e3:.0f} mm/s where the configured "
+            f"IMU and DVL noise explain {fit.expected_m_s * 1e3:.0f} mm/s and does not explain "
+            "the data, so it cannot check the mounting (look for a wrong lever arm, a time "
+            "offset between the IMU and the DVL, or IMU or DVL noise above the configured)",
             Decision.KEEP,
             None,
         )
@@ -774,6 +950,13 @@ def _judged(
     determined = finite.size == 3
     if apart <= tolerance or (not determined and apart <= FAIL_DEG):
         return f"{what}: agrees", Decision.KEEP, None
+    if configured_fits(fit):
+        return (
+            f"{what}: agrees (the configured rotation explains the data as well, within the "
+            "3-sigma likelihood-ratio test)",
+            Decision.KEEP,
+            None,
+        )
     rpy = np.round(rpy_deg_of(proposed_rotation(fit, configured.R_b_s)), 1) + 0.0
     return (
         f"{what}: {mounting_fix(fit, configured)}",

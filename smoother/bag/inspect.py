@@ -21,9 +21,9 @@ import numpy as np
 from smoother.bag.adapters import Conversion
 from smoother.bag.adapters.orientation import with_implicit_ahrs
 from smoother.bag.dvl_mounting import (
-    UNKNOWN_IMU,
-    BiasModel,
+    UNKNOWN_SENSORS,
     MountingFit,
+    NoiseModel,
     fit_dvl_mounting,
     report_mounting,
 )
@@ -34,7 +34,7 @@ from smoother.bag.probe import topic_probe
 from smoother.bag.reader import open_bags
 from smoother.bag.suggest import Suggestion, suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
-from smoother.config.model import Config, Mounting, TopicSpec
+from smoother.config.model import Config, Mounting, Sensors, TopicSpec
 from smoother.roles import Role
 from smoother.streams import DvlSamples, ImuSamples
 
@@ -211,14 +211,20 @@ def _mounting(
         R_b_imu=imu_mounting.R_b_s,
         t_b_imu=imu_mounting.t_b_s,
         t_b_dvl=dvl_mounting.t_b_s,
-        biases=BiasModel.of(sensors.imu) if sensors is not None else UNKNOWN_IMU,
+        noise=_noise_model(sensors),
+        configured=dvl_mounting.R_b_s,
     )
     findings = Findings()
-    noise = sensors.dvl.noise_sigma if sensors is not None and sensors.dvl else None
-    report_mounting(
-        fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic, dvl_noise_sigma=noise
-    )
+    report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
     return fit, tuple(findings.items)
+
+
+def _noise_model(sensors: Sensors | None) -> NoiseModel:
+    """The configured IMU's and DVL's errors for the mounting fit (unconfigured: a
+    consumer-grade IMU, a DVL of 1 cm/s)."""
+    if sensors is None:
+        return UNKNOWN_SENSORS
+    return NoiseModel.of(sensors.imu, sensors.dvl.noise_sigma if sensors.dvl else None)
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:

@@ -164,13 +164,13 @@ def _doubtful_mounting(inspection: InspectionResult, config: Config) -> str | No
     explain the data (:func:`~smoother.bag.dvl_mounting.explains_data`), so neither do its
     angles."""
     fit, dvl = inspection.dvl_mounting, config.sensors.dvl
-    if fit is None or dvl is None or explains_data(fit, dvl.noise_sigma):
+    if fit is None or dvl is None or explains_data(fit):
         return None
     return (
         f"the DVL mounting fitted from the data leaves a residual of "
-        f"{fit.residual_m_s * 1e3:.0f} mm/s against a DVL noise of {dvl.noise_sigma * 1e3:.0f} "
-        "mm/s: it does not explain the data and is not applied; check [sensors.dvl] mounting "
-        "on the vehicle"
+        f"{fit.residual_m_s * 1e3:.0f} mm/s where the configured IMU and DVL noise explain "
+        f"{fit.expected_m_s * 1e3:.0f} mm/s: it does not explain the data and is not applied; "
+        "check [sensors.dvl] mounting on the vehicle"
     )
 
 

@@ -69,7 +69,8 @@ from numpy.typing import NDArray
 
 from smoother.bag.dvl_mounting import (
     FAIL_DEG,
-    BiasModel,
+    NoiseModel,
+    configured_fits,
     explains_data,
     fit_dvl_mounting,
     mounting_fix,
@@ -324,18 +325,19 @@ def _mounting(data: SensorData, config: Config, checks: dict[str, float | None])
         R_b_imu=imu.R_b_s,
         t_b_imu=imu.t_b_s,
         t_b_dvl=spec.mounting.t_b_s,
-        biases=BiasModel.of(config.sensors.imu),
+        noise=NoiseModel.of(config.sensors.imu, spec.noise_sigma),
+        configured=spec.mounting.R_b_s,
         quick=True,
     )
     if fit is None:
         return []
     apart = rotation_error_deg(spec.mounting.R_b_s, fit.R_b_dvl)
     checks["dvl_mounting_deg"] = apart
-    if not explains_data(fit, spec.noise_sigma):
+    if not explains_data(fit):
         return []  # its angles check nothing (the other checks name the trouble)
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
     tolerance = max(1.0, 3.0 * float(np.max(finite)) if finite.size else FAIL_DEG)
-    if apart <= tolerance:
+    if apart <= tolerance or configured_fits(fit):
         return []
     status = Status.FAILED if apart > FAIL_DEG else Status.SUSPECT
     finding = f"the DVL's rotation fitted from IMU and DVL is {apart:.1f} deg from the configured"

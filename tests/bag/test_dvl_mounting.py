@@ -7,16 +7,20 @@ import numpy as np
 import pytest
 
 from smoother.bag.dvl_mounting import (
-    BiasModel,
     MountingFit,
+    NoiseModel,
     _arrow_solve,
+    configured_fits,
+    explains_data,
     fit_dvl_mounting,
+    proposed_rotation,
     rotation_error_deg,
 )
 from smoother.config.loader import load_config
 from smoother.config.packaged import packaged_vehicle_path
 from smoother.rotations import rpy_to_R
 from smoother.simulate.mission import Simulation, run_scenario
+from smoother.simulate.options import Quirks
 
 
 def test_the_arrow_solve_is_the_dense_least_squares_solution() -> None:
@@ -81,7 +85,8 @@ def _fit_error_deg(sim: Simulation) -> tuple[float, MountingFit]:
         R_b_imu=imu.mounting.R_b_s,
         t_b_imu=imu.mounting.t_b_s,
         t_b_dvl=dvl_spec.mounting.t_b_s,
-        biases=BiasModel.of(imu),
+        noise=NoiseModel.of(imu, dvl_spec.noise_sigma),
+        configured=dvl_spec.mounting.R_b_s,
     )
     assert fit is not None
     true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
@@ -99,3 +104,27 @@ def test_the_bluerov2_mounting_is_found_exactly_from_perfect_sensors(
     assert error < 0.05
     dvl = bluerov2_survey.sensor_data.dvl
     assert dvl is not None and fit.samples > 0.95 * np.count_nonzero(dvl.valid)
+
+
+def test_a_pitched_dvl_on_the_bluerov2_is_found_with_realistic_sensors() -> None:
+    """Ten minutes of the BlueROV2's survey with its Pixhawk-class IMU (biases walking by
+    several mrad/s and tenths of m/s^2 over the recording, as configured) and a DVL
+    pitched 90 deg from the configuration: the fit explains the data (a constant bias
+    left 24 mm/s against 10 mm/s of DVL noise and a fit 86 deg off), the configured
+    rotation is refuted, the fit is within 3 of its sigmas and the proposal is the true
+    rotation."""
+    config = load_config(packaged_vehicle_path("bluerov2-heavy"))
+    sim = run_scenario(
+        "survey",
+        seed=3,
+        duration_s=600.0,
+        config=config,
+        quirks=Quirks(dvl_rotation_rpy_deg=(0.0, 90.0, 0.0)),
+    )
+    error, fit = _fit_error_deg(sim)
+    dvl_spec = sim.config.sensors.dvl
+    assert dvl_spec is not None
+    assert explains_data(fit) and not configured_fits(fit)
+    assert error < 3.0 * float(np.max(fit.sigma_deg))
+    true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
+    assert rotation_error_deg(true, proposed_rotation(fit, dvl_spec.mounting.R_b_s)) < 0.5

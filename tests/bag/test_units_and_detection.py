@@ -167,30 +167,36 @@ def test_the_suggestion_for_a_clean_bag_is_unchanged(tmp_path: Path) -> None:
 
 
 def test_a_mounting_fit_that_does_not_explain_the_data_proposes_nothing() -> None:
-    """A fit 86 deg from the configuration but with 24 mm/s of residual against a DVL of
-    10 mm/s: no fix and no failure (its angles check nothing); the same fit with 8 mm/s
-    of residual fails with the mounting to set."""
+    """A fit 86 deg from the configuration but with 24 mm/s of residual where the noise
+    modelled explains 10 mm/s: no fix and no failure (its angles check nothing); the same fit
+    with 8 mm/s of residual fails with the mounting to set, unless the configured rotation
+    explains the data as well (the likelihood-ratio test): then it agrees."""
     from smoother.bag.dvl_mounting import MountingFit, report_mounting
     from smoother.bag.findings import Decision, Finding
     from smoother.config.model import Mounting
 
-    def finding(residual_m_s: float) -> Finding:
+    def finding(residual_m_s: float, excess: float | None = None) -> Finding:
         fit = MountingFit(
             R_b_dvl=rpy_to_R(*np.radians([85.1, 39.7, 174.2])),
             sigma_deg=np.array([6.6, 2.8, 3.9]),
             residual_m_s=residual_m_s,
+            expected_m_s=0.01,
             windows=58,
             samples=5312,
             gyro_bias=np.zeros(3),
             accel_bias=np.zeros(3),
+            configured_excess=excess,
         )
         findings = Findings()
         configured = Mounting(rpy_to_R(0.0, 0.0, np.radians(135.0)), np.array([-0.1, 0.0, 0.12]))
-        report_mounting(fit, configured, findings, topic="/dvl/twist", dvl_noise_sigma=0.01)
+        report_mounting(fit, configured, findings, topic="/dvl/twist")
         return findings.items[0]
 
     unexplained = finding(0.024)
     assert unexplained.decision is Decision.KEEP and unexplained.fix is None
     assert "does not explain the data" in unexplained.message
-    explained = finding(0.008)
+    explained = finding(0.008, excess=5000.0)
     assert explained.decision is Decision.FAIL and explained.fix is not None
+    as_well = finding(0.008, excess=6.0)
+    assert as_well.decision is Decision.KEEP and as_well.fix is None
+    assert "explains the data as well" in as_well.message
