@@ -45,12 +45,12 @@ from numpy.typing import NDArray
 from scipy import linalg
 
 from smoother.bag.findings import Check, ConfigFix, Decision, Findings
-from smoother.bag.window_noise import ErrorDensities, Whitening
+from smoother.bag.window_noise import SIGMA_FLOOR_M_S, ErrorDensities, Whitening
 from smoother.bag.window_preintegration import preintegrate_windows, rebiased, step_means
 from smoother.config.model import ImuSpec, Mounting
 from smoother.roles import Role
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp, so3_log
-from smoother.streams import DvlSamples, ImuSamples
+from smoother.streams import DepthSamples, DvlSamples, ImuSamples
 
 FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
@@ -371,6 +371,7 @@ def fit_dvl_mounting(
     t_b_dvl: FloatArray,
     noise: NoiseModel = UNKNOWN_SENSORS,
     configured: FloatArray | None = None,
+    depth: DepthInput | None = None,
     window_s: float = WINDOW_S,
     quick: bool = False,
 ) -> MountingFit | None:
@@ -379,7 +380,8 @@ def fit_dvl_mounting(
     ``noise``: the IMU's and DVL's errors (:meth:`NoiseModel.of` the configured sensors).
     ``configured``: the configured ``R_b_dvl``; when the fit is more than
     :data:`HELD_CHECK_DEG` from it, the biases are fitted again with the rotation held
-    there, for :attr:`MountingFit.configured_excess`.
+    there, for :attr:`MountingFit.configured_excess`. ``depth``: the pressure sensor, whose
+    depth rate adds an equation per row (:func:`_depth_rates`).
     ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
     and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
     a rotation within a few tenths of a degree of the full fit, its sigmas the same, enough
@@ -388,6 +390,7 @@ def fit_dvl_mounting(
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
     if len(imu) < 10 or np.count_nonzero(use) < 20:
         return None
+    use[use] = _screened(dvl.v_dvl[use], noise.dvl_sigma)
     d_t = dvl.t_ns[use]
     omega_raw, f_raw = step_means(imu.t_ns, imu.omega_imu @ R_b_imu.T, imu.f_imu @ R_b_imu.T)
     starts, pairs = _windows(imu.t_ns, d_t, window_s)
@@ -399,6 +402,7 @@ def fit_dvl_mounting(
     last = np.flatnonzero(np.diff(pairs.window, append=-1) != 0)
     down = np.zeros((starts.shape[0], 3))
     down[pairs.window[last]] = -unbiased.F[last]
+    pair_t_ns = d_t[pairs.sample]
     problem = _Problem(
         t_ns=imu.t_ns,
         omega=omega_raw,
@@ -414,6 +418,9 @@ def fit_dvl_mounting(
         noise=noise,
         quick=quick,
         window_s=window_s,
+        depth=None
+        if depth is None or len(depth.samples) < 3
+        else _depth_rates(depth, rows, pair_t_ns, noise.dvl_sigma, t_b_dvl),
     )
     keep = np.ones(rows.window.shape[0], dtype=bool)
     zero = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
@@ -439,7 +446,8 @@ class _Problem:
     """What every iteration of a fit shares (see :func:`fit_dvl_mounting`): the IMU's
     stamps and step means (body axes), the windows, pairs and rows, the bias unknowns, the
     lever arm ``t_b_imu - t_b_dvl``, the DVL velocity at each pair, the preintegration at
-    zero bias, gravity's direction per window and the noise model."""
+    zero bias, gravity's direction per window, the noise model and the depth rates per row
+    (None: no depth sensor)."""
 
     t_ns: Int64Array
     omega: FloatArray
@@ -455,6 +463,7 @@ class _Problem:
     noise: NoiseModel
     quick: bool
     window_s: float
+    depth: _DepthRates | None
 
     def preintegrated(self, bias: FloatArray) -> _Preintegrated:
         """The preintegration with each window's ``bias`` (len(starts), 6) removed: again,
@@ -483,6 +492,29 @@ class _Problem:
         )
 
 
+#: A DVL sample is compared with the median of the five around it: this many times the
+#: noise, on top of :data:`OUTLIER_SIGMAS`, is the spread of that difference.
+SCREEN_SPREAD = 1.2
+
+
+def _screened(v: FloatArray, sigma: float) -> NDArray[np.bool_]:
+    """The DVL samples (n, 3) not outliers against their neighbours: on every axis within
+    :data:`OUTLIER_SIGMAS` x :data:`SCREEN_SPREAD` x the noise (the configured ``sigma`` m/s,
+    or the samples' robust spread if larger) of the median of the five around them (a trend
+    over five samples moves the median with it). An outlier averaged into an equation
+    would pass the equations' own test on a vehicle whose IMU errors dominate, and bias the
+    depth-rate equations."""
+    n = v.shape[0]
+    if n < 5:
+        return np.ones(n, dtype=bool)
+    padded = np.pad(v, ((2, 2), (0, 0)), mode="edge")
+    median = np.median(np.stack([padded[k : k + n] for k in range(5)]), axis=0)
+    deviation = np.abs(v - median)
+    spread = np.maximum(sigma, 1.4826 * np.median(deviation, axis=0) / SCREEN_SPREAD)
+    result: NDArray[np.bool_] = np.all(deviation <= OUTLIER_SIGMAS * SCREEN_SPREAD * spread, axis=1)
+    return result
+
+
 def _initial_rotation(problem: _Problem, keep: NDArray[np.bool_]) -> FloatArray:
     """A free 3x3 ``X`` and the biases by linear least squares (the gyro bias through the
     integrated specific force alone), then the rotation nearest the free fit along the
@@ -499,6 +531,133 @@ def _initial_rotation(problem: _Problem, keep: NDArray[np.bool_]) -> FloatArray:
     x = _solve(system, rows.mean(J_M), rows.mean(local), -rows.mean(e0), bias=zero).shared
     U, _, Vt = np.linalg.svd(x.reshape(3, 3) @ (v.T @ v))
     return np.asarray(U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt)
+
+
+@dataclass(frozen=True)
+class DepthInput:
+    """The pressure sensor for the fit's depth-rate equations: its depth samples (m,
+    positive down), its lever arm ``t_b`` (m, body) and its depth noise sigma (m)."""
+
+    samples: DepthSamples
+    t_b: FloatArray
+    sigma_m: float
+
+
+@dataclass(frozen=True)
+class _DepthRates:
+    """Per row: the depth rate over the row's span (m/s, positive down), the weight of its
+    equation (1/sigma, s/m; zero where the span holds fewer than 3 depth samples), and the
+    lever arm ``t_b_depth - t_b_dvl`` (m)."""
+
+    rate: FloatArray
+    weight: FloatArray
+    arm: FloatArray
+
+
+def _depth_rates(
+    depth: DepthInput, rows: _Rows, pair_t_ns: Int64Array, dvl_sigma: float, t_b_dvl: FloatArray
+) -> _DepthRates:
+    """The depth rate over each row's span (its first to its last DVL sample, widened by
+    half the DVL's period on each side): the least-squares slope of the depth samples
+    there, ``(n S_tz - S_t S_z) / (n S_tt - S_t^2)``, of variance ``n sigma_z^2 / (n S_tt -
+    S_t^2)``; the row's sigma adds the DVL's over its samples, ``sigma_dvl^2 / count``."""
+    t_ns, z = depth.samples.t_ns, depth.samples.depth
+    last = pair_t_ns[rows.first + rows.count - 1]
+    half = np.median(np.diff(pair_t_ns)) / 2.0 if pair_t_ns.shape[0] > 1 else 0.0
+    lo = np.searchsorted(t_ns, pair_t_ns[rows.first] - half, side="left")
+    hi = np.searchsorted(t_ns, last + half, side="right")
+    t = (t_ns - t_ns[0]) * 1e-9
+
+    def window_sum(values: FloatArray) -> FloatArray:
+        total = np.concatenate([[0.0], np.cumsum(values)])
+        result: FloatArray = total[hi] - total[lo]
+        return result
+
+    n = (hi - lo).astype(np.float64)
+    S_t, S_tt, S_z, S_tz = window_sum(t), window_sum(t * t), window_sum(z), window_sum(t * z)
+    spread = n * S_tt - S_t**2
+    usable = (n >= 3) & (spread > 0.0)
+    safe = np.where(usable, spread, 1.0)
+    rate = np.where(usable, (n * S_tz - S_t * S_z) / safe, 0.0)
+    variance = n * depth.sigma_m**2 / safe + dvl_sigma**2 / rows.count
+    weight = np.where(usable, 1.0 / np.sqrt(np.maximum(variance, SIGMA_FLOOR_M_S**2)), 0.0)
+    return _DepthRates(
+        rate=rate, weight=weight, arm=np.asarray(depth.t_b, dtype=np.float64) - t_b_dvl
+    )
+
+
+@dataclass(frozen=True)
+class _DepthEquations:
+    """The depth-rate equations of an iteration, weighed: columns ``J`` (m, 1, s + 6) of the
+    shared unknowns and the row's window's biases, right-hand sides ``r`` (m, 1) and each
+    one's window ``slot``."""
+
+    J: FloatArray
+    r: FloatArray
+    slot: Int64Array
+
+
+def _depth_equations(
+    problem: _Problem,
+    pre: _Preintegrated,
+    M: FloatArray,
+    *,
+    shared: FloatArray,
+    line: FloatArray,
+    keep: NDArray[np.bool_],
+) -> _DepthEquations | None:
+    """The depth rate against the vertical velocity of the pressure sensor in each row:
+
+        g^T mean_j R_0j (R_b_dvl v_dvl,j + omega_j x (t_b_depth - t_b_dvl)) = z_dot
+
+    with ``g`` gravity's direction in the window's start frame, from the slope of the
+    window's equations (``line``: their left-hand sides ``R_0j u_j - F_0j = v0 + g0 tau``,
+    per row). Unlike the windows' equations it sees a constant vertical velocity, so a
+    pitch of the DVL at steady speed (forward speed read as heave) and its roll in a crab
+    (sway read as heave). ``shared`` (rows, 3, s): the rows' rotation columns."""
+    rates, rows = problem.depth, problem.rows
+    if rates is None:
+        return None
+    use = keep & (rates.weight > 0.0)
+    down = _window_slopes(rows, line, keep)[rows.window]
+    norm = np.linalg.norm(down, axis=1)
+    use &= norm > 0.0
+    g = down[use] / norm[use, None]
+    u = np.einsum("ij,nj->ni", M, problem.v) + np.cross(pre.omega, rates.arm)
+    velocity = rows.mean(np.einsum("nij,nj->ni", pre.R, u))[use]
+    J_g = rows.mean(-pre.R @ _skew(u) @ pre.A + pre.R @ _skew(np.broadcast_to(rates.arm, u.shape)))[
+        use
+    ]
+    weight = rates.weight[use]
+    columns = np.concatenate(
+        [
+            np.einsum("ni,nip->np", g, shared[use]),
+            np.einsum("ni,nip->np", g, J_g),
+            np.zeros((g.shape[0], 3)),
+        ],
+        axis=1,
+    )
+    residual = np.einsum("ni,ni->n", g, velocity) - rates.rate[use]
+    return _DepthEquations(
+        J=(columns * weight[:, None])[:, None, :],
+        r=(-residual * weight)[:, None],
+        slot=problem.chain.slot[use],
+    )
+
+
+def _window_slopes(rows: _Rows, y: FloatArray, keep: NDArray[np.bool_]) -> FloatArray:
+    """Per window (by window index): the least-squares slope over ``tau`` of the kept rows'
+    ``y`` (n, 3)."""
+    window, tau, values = rows.window[keep], rows.tau_s[keep], y[keep]
+    n = int(rows.window.max()) + 1
+    count = np.bincount(window, minlength=n)
+    mean = np.bincount(window, weights=tau, minlength=n) / np.maximum(count, 1)
+    dt = tau - mean[window]
+    s_tt = np.bincount(window, weights=dt * dt, minlength=n)
+    s_ty = np.zeros((n, 3))
+    np.add.at(s_ty, window, dt[:, None] * values)
+    result: FloatArray = s_ty / np.where(s_tt > 0.0, s_tt, 1.0)[:, None]
+    return result
 
 
 @dataclass(frozen=True)
@@ -559,12 +718,15 @@ def _iterate(
         J_theta = -pre.R @ M @ _skew(v)
         J_g = -pre.R @ _skew(u) @ pre.A + J_arm - pre.B
         local = np.concatenate([J_g, -pre.C], axis=2)
+        shared = rows.mean(J_theta) * (0.0 if hold else 1.0)
+        rhs = -rows.mean(e0)
         normal = _solve(
             _System(rows, problem.chain, whitening, keep),
-            rows.mean(J_theta) * (0.0 if hold else 1.0),
+            shared,
             rows.mean(local),
-            -rows.mean(e0),
+            rhs,
             bias=bias,
+            depth=_depth_equations(problem, pre, M, shared=shared, line=-rhs, keep=keep),
         )
         residual = normal.residual
         robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
@@ -578,8 +740,9 @@ def _iterate(
         bias = bias + normal.local_per_window
         if not settled:
             whitening = problem.whitening(keep)
-    chi2 = float(np.sum(normal.white[keep] ** 2))
-    dof = max(1, 3 * int(np.count_nonzero(keep)) - 12 * problem.chain.windows.shape[0] - 3)
+    chi2 = float(np.sum(normal.white[keep] ** 2) + np.sum(normal.white_depth**2))
+    equations = 3 * int(np.count_nonzero(keep)) + normal.white_depth.shape[0]
+    dof = max(1, equations - 12 * problem.chain.windows.shape[0] - 3)
     return _Solved(
         M=M, bias=bias, keep=keep, whitening=whitening, normal=normal, chi2=chi2, scale=chi2 / dof
     )
@@ -629,7 +792,8 @@ class _BiasChain:
 class _Normal:
     """A solved Gauss-Newton step: ``shared`` (the unknowns of all windows), ``local`` (K, 6)
     (each window's bias update), the (n, 3) residuals of the linearised problem (m/s, after
-    the unweighted removal of ``v0 + g0 tau``; and whitened: ``white``), and the
+    the unweighted removal of ``v0 + g0 tau``; and whitened: ``white``; those of the
+    depth-rate equations, weighed: ``white_depth``), and the
     blocks of its normal equations: ``blocks`` (K, s + 6, s + 6) and ``gradient`` (K, s + 6)
     of each window's data rows (at the residuals: the jackknife's), ``prior_diag`` (K, 6)
     and ``prior_off`` (K - 1, 6) of the bias priors (diagonal per axis)."""
@@ -638,6 +802,7 @@ class _Normal:
     local: FloatArray
     residual: FloatArray
     white: FloatArray
+    white_depth: FloatArray
     blocks: FloatArray
     gradient: FloatArray
     prior_diag: FloatArray
@@ -672,6 +837,7 @@ def _solve(
     rhs: FloatArray,
     *,
     bias: FloatArray,
+    depth: _DepthEquations | None = None,
 ) -> _Normal:
     """Generalised least squares of ``shared x + local b_w = rhs`` (each window whitened,
     its ``v0 + g0 tau`` removed), with the bias priors of the chain at the current
@@ -682,13 +848,17 @@ def _solve(
     block-tridiagonal in the biases (the random walk ties neighbours), dense in the shared
     unknowns; the biases are eliminated by a banded Cholesky factorisation (the Schur
     complement), the shared unknowns solved in the least-squares sense (minimum norm along
-    a direction the data do not determine).
+    a direction the data do not determine). ``depth``: the depth-rate equations, weighed,
+    joined to the windows' ones.
     """
     chain, keep = system.chain, system.keep
-    s = shared.shape[2]
+    s, K = shared.shape[2], chain.windows.shape[0]
     both = system.whitening.apply(np.concatenate([shared, local, rhs[..., None]], axis=2))
     J, r = both[..., :-1], both[..., -1]
-    blocks, gradient = _window_sums(chain, J, r)
+    blocks, gradient = _window_sums(chain.slot, K, J, r)
+    if depth is not None:
+        depth_blocks, depth_gradient = _window_sums(depth.slot, K, depth.J, depth.r)
+        blocks, gradient = blocks + depth_blocks, gradient + depth_gradient
     value = bias[chain.windows]
     first2, step2 = chain.first**2, chain.step**2
     prior_diag = np.zeros_like(value)
@@ -711,13 +881,19 @@ def _solve(
     )
     white = r - np.einsum("nip,p->ni", J[..., :s], x)
     white -= np.einsum("nip,np->ni", J[..., s:], b[chain.slot])
-    _, data_gradient = _window_sums(chain, J, white)
+    _, data_gradient = _window_sums(chain.slot, K, J, white)
+    white_depth = np.zeros((0, 1))
+    if depth is not None:
+        white_depth = depth.r - np.einsum("nip,p->ni", depth.J[..., :s], x)
+        white_depth -= np.einsum("nip,np->ni", depth.J[..., s:], b[depth.slot])
+        data_gradient += _window_sums(depth.slot, K, depth.J, white_depth)[1]
     left = rhs - np.einsum("nip,p->ni", shared, x) - np.einsum("nip,np->ni", local, b[chain.slot])
     return _Normal(
         shared=x,
         local=b,
         residual=_project(system.rows, left[..., None], keep)[..., 0],
         white=white,
+        white_depth=white_depth,
         blocks=blocks,
         gradient=data_gradient,
         prior_diag=prior_diag,
@@ -728,13 +904,16 @@ def _solve(
     )
 
 
-def _window_sums(chain: _BiasChain, J: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Per window: ``J^T J`` (K, p, p) and ``J^T r`` (K, p) of its (n, 3, p) rows (pairs
-    sorted by window)."""
-    first = np.flatnonzero(np.diff(chain.slot, prepend=-1))
-    outer = np.einsum("nia,nib->nab", J, J)
-    inner = np.einsum("nia,ni->na", J, r)
-    return np.add.reduceat(outer, first, axis=0), np.add.reduceat(inner, first, axis=0)
+def _window_sums(
+    slot: Int64Array, K: int, J: FloatArray, r: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Per window: ``J^T J`` (K, p, p) and ``J^T r`` (K, p) of its (n, c, p) rows (``slot``:
+    the window of each row, among ``K``)."""
+    p = J.shape[2]
+    outer, inner = np.zeros((K, p, p)), np.zeros((K, p))
+    np.add.at(outer, slot, np.einsum("nia,nib->nab", J, J))
+    np.add.at(inner, slot, np.einsum("nia,ni->na", J, r))
+    return outer, inner
 
 
 def _arrow_solve(

@@ -22,6 +22,7 @@ from smoother.bag.adapters import Conversion
 from smoother.bag.adapters.orientation import with_implicit_ahrs
 from smoother.bag.dvl_mounting import (
     UNKNOWN_SENSORS,
+    DepthInput,
     MountingFit,
     NoiseModel,
     fit_dvl_mounting,
@@ -36,7 +37,7 @@ from smoother.bag.suggest import Suggestion, suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
 from smoother.config.model import Config, Mounting, Sensors, TopicSpec
 from smoother.roles import Role
-from smoother.streams import DvlSamples, ImuSamples
+from smoother.streams import DepthSamples, DvlSamples, ImuSamples
 
 
 @dataclass(frozen=True)
@@ -213,6 +214,7 @@ def _mounting(
         t_b_dvl=dvl_mounting.t_b_s,
         noise=_noise_model(sensors),
         configured=dvl_mounting.R_b_s,
+        depth=_depth_input(streams, report, config),
     )
     findings = Findings()
     report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
@@ -225,6 +227,28 @@ def _noise_model(sensors: Sensors | None) -> NoiseModel:
     if sensors is None:
         return UNKNOWN_SENSORS
     return NoiseModel.of(sensors.imu, sensors.dvl.noise_sigma if sensors.dvl else None)
+
+
+#: The depth noise taken for a pressure sensor not configured, m (50 Pa in water).
+UNCONFIGURED_DEPTH_SIGMA_M = 0.005
+
+
+def _depth_input(
+    streams: dict[str, Stream], report: ValidationReport, config: Config | None
+) -> DepthInput | None:
+    """The depth stream for the mounting fit's depth-rate equations, with the configured
+    lever arm and noise (unconfigured: none and :data:`UNCONFIGURED_DEPTH_SIGMA_M`); None
+    without depth, or with a depth finding that fails (a wrong unit would read the vertical
+    velocity wrong, and the DVL's pitch with it)."""
+    depth = streams.get(Role.DEPTH.value)
+    if not isinstance(depth, DepthSamples):
+        return None
+    if any(f.role == Role.DEPTH.value for f in report.failures):
+        return None
+    spec = config.sensors.depth if config is not None else None
+    if spec is None or config is None:
+        return DepthInput(depth, np.zeros(3), UNCONFIGURED_DEPTH_SIGMA_M)
+    return DepthInput(depth, spec.mounting.t_b_s, spec.depth_sigma(config.vehicle.gravity))
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:

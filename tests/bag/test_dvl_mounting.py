@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 from smoother.bag.dvl_mounting import (
+    DepthInput,
     MountingFit,
     NoiseModel,
     _arrow_solve,
+    _depth_rates,
+    _Pairs,
+    _Rows,
     configured_fits,
     explains_data,
     fit_dvl_mounting,
@@ -18,9 +22,10 @@ from smoother.bag.dvl_mounting import (
 )
 from smoother.config.loader import load_config
 from smoother.config.packaged import packaged_vehicle_path
-from smoother.rotations import rpy_to_R
+from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate.mission import Simulation, run_scenario
 from smoother.simulate.options import Quirks
+from smoother.streams import DepthSamples
 
 
 def test_the_arrow_solve_is_the_dense_least_squares_solution() -> None:
@@ -128,3 +133,61 @@ def test_a_pitched_dvl_on_the_bluerov2_is_found_with_realistic_sensors() -> None
     assert error < 3.0 * float(np.max(fit.sigma_deg))
     true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
     assert rotation_error_deg(true, proposed_rotation(fit, dvl_spec.mounting.R_b_s)) < 0.5
+
+
+def test_the_depth_rate_of_a_row_is_the_slope_of_the_depth_over_its_span() -> None:
+    """Rows of 10 DVL samples at 10 Hz over depth samples at 10 Hz descending at 0.2 m/s:
+    the rate is exact, its weight the inverse of the sigma of a 10-sample slope and of the
+    DVL's mean; a row over a gap in the depth has no weight."""
+    dvl_t = np.arange(40, dtype=np.int64) * 100_000_000 + 30_000_000
+    pairs = _Pairs(
+        window=np.zeros(40, dtype=np.int64),
+        sample=np.arange(40, dtype=np.int64),
+        local=np.zeros(40, dtype=np.int64),
+        partial_s=np.zeros(40),
+        tau_s=(dvl_t - dvl_t[0]) * 1e-9,
+    )
+    rows = _Rows.of(pairs, 1.0)
+    depth_t = np.arange(45, dtype=np.int64) * 100_000_000
+    keep = (depth_t < 2_000_000_000) | (depth_t > 2_900_000_000)
+    depth_t = depth_t[keep]
+    samples = DepthSamples(
+        t_ns=depth_t, depth=np.asarray(5.0 + 0.2 * depth_t * 1e-9, dtype=np.float64)
+    )
+    rates = _depth_rates(DepthInput(samples, np.zeros(3), 0.005), rows, dvl_t, 0.01, np.zeros(3))
+    assert rates.rate[:2] == pytest.approx([0.2, 0.2])
+    t = depth_t[(depth_t >= dvl_t[0] - 50_000_000) & (depth_t <= dvl_t[9] + 50_000_000)] * 1e-9
+    sigma = np.sqrt(0.005**2 / np.sum((t - t.mean()) ** 2) + 0.01**2 / 10)
+    assert rates.weight[0] == pytest.approx(1.0 / sigma)
+    assert rates.weight[2] == 0.0 and rates.weight[3] > 0.0
+
+
+def test_the_depth_rate_pins_the_pitch_of_the_dvl() -> None:
+    """Five minutes of the Falcon's survey with realistic sensors and a DVL yawed 45 deg
+    from its configuration: at steady speed a pitch of the DVL reads forward speed as
+    heave, which the windows' equations take for a tilt of gravity (pitch off by 3.5 deg,
+    sigma 2.8) and the pressure sensor's depth rate does not: within 0.1 deg."""
+    sim = run_scenario(
+        "survey", seed=2, duration_s=300.0, quirks=Quirks(dvl_rotation_rpy_deg=(0.0, 0.0, 45.0))
+    )
+    config = sim.config
+    imu, dvl_spec, depth_spec = config.sensors.imu, config.sensors.dvl, config.sensors.depth
+    assert dvl_spec is not None and depth_spec is not None
+    assert sim.sensor_data.dvl is not None and sim.sensor_data.depth is not None
+    fit = fit_dvl_mounting(
+        sim.sensor_data.imu,
+        sim.sensor_data.dvl,
+        R_b_imu=imu.mounting.R_b_s,
+        t_b_imu=imu.mounting.t_b_s,
+        t_b_dvl=dvl_spec.mounting.t_b_s,
+        noise=NoiseModel.of(imu, dvl_spec.noise_sigma),
+        depth=DepthInput(
+            sim.sensor_data.depth,
+            depth_spec.mounting.t_b_s,
+            depth_spec.depth_sigma(config.vehicle.gravity),
+        ),
+    )
+    assert fit is not None
+    true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
+    body_error_deg = np.rad2deg(true @ so3_log(true.T @ fit.R_b_dvl))
+    assert abs(body_error_deg[1]) < 0.1 and fit.sigma_deg[1] < 0.1
