@@ -164,7 +164,7 @@ class MountingFit:
     windows; ``configured_excess``: by how much more the configured rotation leaves (the
     biases fitted again with it held; the increase of the weighted squared residual in
     units of the fit's residual variance; None: not evaluated, the fit being within
-    :data:`HELD_CHECK_DEG` of it or no rotation configured).
+    max(1 deg, 3 sigma) of it or no rotation configured).
     """
 
     R_b_dvl: FloatArray
@@ -378,9 +378,9 @@ def fit_dvl_mounting(
     """Fit ``R_b_dvl`` from validated IMU and DVL streams (None without enough DVL windows).
 
     ``noise``: the IMU's and DVL's errors (:meth:`NoiseModel.of` the configured sensors).
-    ``configured``: the configured ``R_b_dvl``; when the fit is more than
-    :data:`HELD_CHECK_DEG` from it, the biases are fitted again with the rotation held
-    there, for :attr:`MountingFit.configured_excess`. ``depth``: the pressure sensor, whose
+    ``configured``: the configured ``R_b_dvl``; when the fit is more than max(1 deg,
+    3 sigma) from it, the biases are fitted again with the rotation held there, for
+    :attr:`MountingFit.configured_excess`. ``depth``: the pressure sensor, whose
     depth rate adds an equation per row (:func:`_depth_rates`).
     ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
     and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
@@ -425,16 +425,20 @@ def fit_dvl_mounting(
     keep = np.ones(rows.window.shape[0], dtype=bool)
     zero = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
     solved = _iterate(problem, _initial_rotation(problem, keep), keep, zero, hold=False)
-    excess = None
-    if configured is not None and rotation_error_deg(configured, solved.M) > HELD_CHECK_DEG:
-        held = _iterate(problem, configured, solved.keep, solved.bias, hold=True)
-        excess = (held.chi2 - solved.chi2) / solved.scale
-    return solved.fit(problem, excess)
+    fit = solved.fit(problem)
+    if configured is None or rotation_error_deg(configured, fit.R_b_dvl) <= _held_check_deg(fit):
+        return fit
+    held = _iterate(problem, configured, solved.keep, solved.bias, hold=True)
+    return replace(fit, configured_excess=(held.chi2 - solved.chi2) / solved.scale)
 
 
-#: The configured rotation is checked against the data (the biases fitted with the
-#: rotation held there) when the fit is further than this from it, deg.
-HELD_CHECK_DEG = 1.0
+def _held_check_deg(fit: MountingFit) -> float:
+    """The angle (deg) from the configured rotation beyond which it is checked against the
+    data: max(1 deg, 3 sigma), where the sigmas alone would call it wrong."""
+    finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
+    return max(1.0, 3.0 * float(np.max(finite)) if finite.size else 0.0)
+
+
 #: A configured rotation whose weighted squared residual exceeds the fit's by more than this
 #: (in units of the fit's residual variance) is refuted by the data: the 99.7 % point of a
 #: chi-square with 3 degrees of freedom (the likelihood-ratio test of the 3 angles).
@@ -674,7 +678,7 @@ class _Solved:
     chi2: float
     scale: float
 
-    def fit(self, problem: _Problem, configured_excess: float | None) -> MountingFit:
+    def fit(self, problem: _Problem) -> MountingFit:
         """The :class:`MountingFit` with its sigmas."""
         M, keep, chain, rows = self.M, self.keep, problem.chain, problem.rows
         sigma = np.max(
@@ -696,7 +700,6 @@ class _Solved:
             samples=int(np.sum(rows.count[keep])),
             gyro_bias=self.bias[used, :3].mean(axis=0),
             accel_bias=self.bias[used, 3:].mean(axis=0),
-            configured_excess=configured_excess,
         )
 
 
