@@ -92,62 +92,43 @@ UNDETERMINED_DEG = 45.0
 @dataclass(frozen=True)
 class NoiseModel:
     """The errors the fit allows for: the IMU's biases (its unknowns) and the IMU's and
-    the DVL's noise (the weights of its equations, :mod:`smoother.bag.window_noise`).
+    the DVL's noise (``densities``, the weights of its equations,
+    :mod:`smoother.bag.window_noise`).
 
     Each window has its own gyro and accelerometer bias (body axes); the first window's
     is ``N(0, sigma^2)`` (``gyro_sigma`` rad/s, ``accel_sigma`` m/s^2: the turn-on
     spread; a level, straight track cannot tell a body-z accelerometer bias from
     gravity), and from one window to the next they walk by ``N(0, q^2 dt)`` per axis
-    (``gyro_walk`` rad/s^2/sqrt(Hz), ``accel_walk`` m/s^3/sqrt(Hz); ``dt`` s between
-    the windows' starts). A consumer-grade IMU's biases walk by several mrad/s and tenths
-    of m/s^2 over half an hour: a bias constant over the recording leaves errors growing
-    with the square of the time in every window, which no rotation explains.
-    ``gyro_noise`` (rad/s/sqrt(Hz)), ``accel_noise`` (m/s^2/sqrt(Hz)): white-noise
-    densities; ``dvl_sigma``: the DVL's noise, m/s.
+    (the densities' ``gyro_walk``, ``accel_walk``; ``dt`` s between the windows'
+    starts). A consumer-grade IMU's biases walk by several mrad/s and tenths of m/s^2
+    over half an hour: a bias constant over the recording leaves errors growing with the
+    square of the time in every window, which no rotation explains.
     """
 
     gyro_sigma: float
     accel_sigma: float
-    gyro_walk: float
-    accel_walk: float
-    gyro_noise: float
-    accel_noise: float
-    dvl_sigma: float
+    densities: ErrorDensities
 
     @classmethod
     def of(cls, imu: ImuSpec, dvl_sigma: float | None) -> NoiseModel:
         """The configured IMU's and DVL's (``None``: :data:`UNKNOWN_SENSORS`' DVL)."""
-        return cls(
-            gyro_sigma=imu.gyro_bias_sigma,
-            accel_sigma=imu.accel_bias_sigma,
-            gyro_walk=imu.gyro_bias_random_walk,
-            accel_walk=imu.accel_bias_random_walk,
+        densities = ErrorDensities(
             gyro_noise=imu.gyro_noise_density,
+            gyro_walk=imu.gyro_bias_random_walk,
             accel_noise=imu.accel_noise_density,
-            dvl_sigma=UNKNOWN_SENSORS.dvl_sigma if dvl_sigma is None else dvl_sigma,
+            accel_walk=imu.accel_bias_random_walk,
+            dvl_sigma=UNKNOWN_SENSORS.densities.dvl_sigma if dvl_sigma is None else dvl_sigma,
         )
-
-    @property
-    def densities(self) -> ErrorDensities:
-        """The densities that weigh the equations."""
-        return ErrorDensities(
-            gyro_noise=self.gyro_noise,
-            gyro_walk=self.gyro_walk,
-            accel_noise=self.accel_noise,
-            accel_walk=self.accel_walk,
-            dvl_sigma=self.dvl_sigma,
-        )
+        return cls(imu.gyro_bias_sigma, imu.accel_bias_sigma, densities)
 
 
 #: Sensors not configured: a consumer-grade MEMS IMU and a DVL of 1 cm/s.
 UNKNOWN_SENSORS = NoiseModel(
     gyro_sigma=0.005,
     accel_sigma=0.1,
-    gyro_walk=4e-5,
-    accel_walk=6e-3,
-    gyro_noise=3.4e-4,
-    accel_noise=4e-3,
-    dvl_sigma=0.01,
+    densities=ErrorDensities(
+        gyro_noise=3.4e-4, gyro_walk=4e-5, accel_noise=4e-3, accel_walk=6e-3, dvl_sigma=0.01
+    ),
 )
 
 
@@ -390,7 +371,7 @@ def fit_dvl_mounting(
     use &= (dvl.t_ns >= imu.t_ns[0]) & (dvl.t_ns <= imu.t_ns[-1]) if len(imu) else use
     if len(imu) < 10 or np.count_nonzero(use) < 20:
         return None
-    use[use] = _screened(dvl.v_dvl[use], noise.dvl_sigma)
+    use[use] = _screened(dvl.v_dvl[use], noise.densities.dvl_sigma)
     d_t = dvl.t_ns[use]
     omega_raw, f_raw = step_means(imu.t_ns, imu.omega_imu @ R_b_imu.T, imu.f_imu @ R_b_imu.T)
     starts, pairs = _windows(imu.t_ns, d_t, window_s)
@@ -420,7 +401,7 @@ def fit_dvl_mounting(
         window_s=window_s,
         depth=None
         if depth is None or len(depth.samples) < 3
-        else _depth_rates(depth, rows, pair_t_ns, noise.dvl_sigma, t_b_dvl),
+        else _depth_rates(depth, rows, pair_t_ns, noise.densities.dvl_sigma, t_b_dvl),
     )
     keep = np.ones(rows.window.shape[0], dtype=bool)
     zero = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
@@ -780,7 +761,7 @@ class _BiasChain:
     def of(cls, rows: _Rows, start_t_ns: Int64Array, biases: NoiseModel) -> _BiasChain:
         windows = np.unique(rows.window)
         turn_on = np.array([biases.gyro_sigma] * 3 + [biases.accel_sigma] * 3)
-        walk = np.array([biases.gyro_walk] * 3 + [biases.accel_walk] * 3)
+        walk = np.array([biases.densities.gyro_walk] * 3 + [biases.densities.accel_walk] * 3)
         dt = np.diff(start_t_ns[windows]) * 1e-9
         step_sigma = np.maximum(walk * np.sqrt(dt)[:, None], BIAS_STEADY * turn_on)
         return cls(
