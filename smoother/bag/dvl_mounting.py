@@ -409,14 +409,6 @@ def fit_dvl_mounting(
     fit = solved.fit(problem)
     if configured is None or rotation_error_deg(configured, fit.R_b_dvl) <= _held_check_deg(fit):
         return fit
-    # the fit started from the configured rotation: where the data cannot tell the two
-    # apart (a roll of 180 deg about the direction of a level, straight run), the one
-    # nearer the configuration
-    near = _iterate(problem, configured, solved.keep, solved.bias, hold=False, reject=False)
-    if near.chi2 - solved.chi2 <= REFUTED_CHI2 * solved.scale:
-        solved, fit = near, near.fit(problem)
-        if rotation_error_deg(configured, fit.R_b_dvl) <= _held_check_deg(fit):
-            return fit
     held = _iterate(problem, configured, solved.keep, solved.bias, hold=True)
     return replace(fit, configured_excess=(held.chi2 - solved.chi2) / solved.scale)
 
@@ -693,19 +685,11 @@ class _Solved:
 
 
 def _iterate(
-    problem: _Problem,
-    M: FloatArray,
-    keep: NDArray[np.bool_],
-    bias: FloatArray,
-    *,
-    hold: bool,
-    reject: bool = True,
+    problem: _Problem, M: FloatArray, keep: NDArray[np.bool_], bias: FloatArray, *, hold: bool
 ) -> _Solved:
     """Gauss-Newton from rotation ``M`` and per-window ``bias``: rows beyond
-    :data:`OUTLIER_SIGMAS` robust sigmas left out as it goes (not when ``reject`` is
-    false: the rows kept as given, for a cost comparable with another solution's);
-    ``hold``: the rotation held at ``M``, the rows kept as given (the biases alone
-    fitted)."""
+    :data:`OUTLIER_SIGMAS` robust sigmas left out as it goes; ``hold``: the rotation held
+    at ``M`` and the rows kept as given (the biases alone fitted)."""
     rows, v, arm = problem.rows, problem.v, problem.arm
     whitening = problem.whitening(keep)
     iterations = DIAGNOSIS_ITERATIONS if problem.quick else ITERATIONS
@@ -731,8 +715,7 @@ def _iterate(
         residual = normal.residual
         robust = 1.4826 * float(np.median(np.linalg.norm(residual[keep], axis=1)))
         threshold = OUTLIER_SIGMAS * max(robust, ROBUST_SIGMA_FLOOR)
-        out = np.linalg.norm(residual, axis=1) > threshold
-        inliers = keep & ~out if reject and not hold else keep
+        inliers = keep if hold else keep & (np.linalg.norm(residual, axis=1) <= threshold)
         settled = bool(np.array_equal(inliers, keep))
         if (settled and _negligible(normal, problem.window_s)) or iteration == iterations:
             break
