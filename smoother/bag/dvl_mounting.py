@@ -133,6 +133,16 @@ UNKNOWN_SENSORS = NoiseModel(
 
 
 @dataclass(frozen=True)
+class HeldRotation:
+    """A rotation checked against the data: ``R_b_dvl`` (DVL frame to body) held and the
+    biases fitted again, ``excess`` the increase of the weighted squared residual over the
+    fit's, in units of the fit's residual variance (chi-square, 3 degrees of freedom)."""
+
+    R_b_dvl: FloatArray
+    excess: float
+
+
+@dataclass(frozen=True)
 class MountingFit:
     """The fitted DVL rotation and how well the recording determines it.
 
@@ -144,8 +154,11 @@ class MountingFit:
     used; ``gyro_bias`` (rad/s) and ``accel_bias`` (m/s^2): body axes, the mean over the
     windows; ``configured_excess``: by how much more the configured rotation leaves (the
     biases fitted again with it held; the increase of the weighted squared residual in
-    units of the fit's residual variance; None: not evaluated, the fit being within
-    max(1 deg, 3 sigma) of it or no rotation configured).
+    units of the fit's residual variance, per window a DVL sample enters:
+    :data:`REFUTED_CHI2`; None: not evaluated, the fit being within max(1 deg, 3 sigma) of
+    it or no rotation configured); ``right_angles``: the rotations
+    by multiples of 90 deg near the fit but outside the snap tolerance, each with its
+    excess, the same test (:func:`fit_dvl_mounting`, :func:`proposed_rotation`).
     """
 
     R_b_dvl: FloatArray
@@ -157,6 +170,7 @@ class MountingFit:
     gyro_bias: FloatArray
     accel_bias: FloatArray
     configured_excess: float | None = None
+    right_angles: tuple[HeldRotation, ...] = ()
 
     @property
     def rpy_deg(self) -> FloatArray:
@@ -176,6 +190,10 @@ class MountingFit:
             "gyro_bias_rad_s": self.gyro_bias.tolist(),
             "accel_bias_m_s2": self.accel_bias.tolist(),
             "configured_excess_chi2": self.configured_excess,
+            "right_angles": [
+                {"rpy_deg": rpy_deg_of(held.R_b_dvl).tolist(), "excess_chi2": held.excess}
+                for held in self.right_angles
+            ],
         }
 
 
@@ -361,7 +379,11 @@ def fit_dvl_mounting(
     ``noise``: the IMU's and DVL's errors (:meth:`NoiseModel.of` the configured sensors).
     ``configured``: the configured ``R_b_dvl``; when the fit is more than max(1 deg,
     3 sigma) from it, the biases are fitted again with the rotation held there, for
-    :attr:`MountingFit.configured_excess`. ``depth``: the pressure sensor, whose
+    :attr:`MountingFit.configured_excess`; so for each rotation by multiples of 90 deg
+    that :func:`proposed_rotation` considers (:func:`right_angle_candidates`) further from
+    the fit than its snap tolerance (:func:`snap_tolerance_deg`) but within
+    :data:`FAIL_DEG`: :attr:`MountingFit.right_angles` (at most two refits, and none when
+    no right angle is near). ``depth``: the pressure sensor, whose
     depth rate adds an equation per row (:func:`_depth_rates`).
     ``quick``: :data:`DIAGNOSIS_ITERATIONS` Gauss-Newton iterations, the IMU integrated once
     and the bias updates applied to first order (:func:`rebiased`), at a third of the cost:
@@ -407,10 +429,33 @@ def fit_dvl_mounting(
     zero = np.zeros((starts.shape[0], 6))  # per window: gyro (rad/s), accelerometer (m/s^2)
     solved = _iterate(problem, _initial_rotation(problem, keep), keep, zero, hold=False)
     fit = solved.fit(problem)
-    if configured is None or rotation_error_deg(configured, fit.R_b_dvl) <= _held_check_deg(fit):
-        return fit
-    held = _iterate(problem, configured, solved.keep, solved.bias, hold=True)
-    return replace(fit, configured_excess=(held.chi2 - solved.chi2) / solved.scale)
+
+    # the windows overlap by half: each DVL sample enters about two, and a squared residual
+    # summed over them counts its information that many times
+    overlap = pairs.sample.shape[0] / np.unique(pairs.sample).shape[0]
+
+    def excess(R_held: FloatArray) -> float:
+        held = _iterate(problem, R_held, solved.keep, solved.bias, hold=True)
+        return float((held.chi2 - solved.chi2) / solved.scale / overlap)
+
+    if configured is not None and rotation_error_deg(configured, fit.R_b_dvl) > _held_check_deg(
+        fit
+    ):
+        fit = replace(fit, configured_excess=excess(configured))
+    snap = snap_tolerance_deg(fit)
+    right_angles = tuple(
+        HeldRotation(
+            candidate,
+            fit.configured_excess
+            if configured is not None
+            and fit.configured_excess is not None
+            and np.allclose(candidate, configured)
+            else excess(candidate),
+        )
+        for candidate in right_angle_candidates(fit.R_b_dvl, configured)
+        if snap < rotation_error_deg(candidate, fit.R_b_dvl) <= FAIL_DEG
+    )
+    return replace(fit, right_angles=right_angles)
 
 
 def _held_check_deg(fit: MountingFit) -> float:
@@ -421,8 +466,10 @@ def _held_check_deg(fit: MountingFit) -> float:
 
 
 #: A configured rotation whose weighted squared residual exceeds the fit's by more than this
-#: (in units of the fit's residual variance) is refuted by the data: the 99.7 % point of a
-#: chi-square with 3 degrees of freedom (the likelihood-ratio test of the 3 angles).
+#: (in units of the fit's residual variance, divided by the number of windows a DVL sample
+#: enters on average: the windows overlap by half, and each sample's residual is summed
+#: once per window) is refuted by the data: the 99.7 % point of a chi-square with 3
+#: degrees of freedom (the likelihood-ratio test of the 3 angles).
 REFUTED_CHI2 = 14.2
 
 
@@ -996,20 +1043,50 @@ SNAP_DEG = 3.0
 FAIL_DEG = 10.0
 
 
-def proposed_rotation(fit: MountingFit, R_configured: FloatArray) -> FloatArray:
-    """The rotation to configure: the fit snapped to multiples of 90 deg where it is near one.
-
-    First the fit's rotation from the configured mounting (``R_c^T R_fit``: a
-    DVL turned by right angles from where the configuration says), then the
-    fit itself; within :data:`SNAP_DEG` (or 3 sigma) of such a rotation that is
-    proposed, else the fitted rotation.
-    """
+def snap_tolerance_deg(fit: MountingFit) -> float:
+    """The angle (deg) within which the fit is snapped to a rotation by multiples of 90 deg
+    without asking the data: max(:data:`SNAP_DEG`, 3 sigma), at most :data:`FAIL_DEG`."""
     finite = fit.sigma_deg[np.isfinite(fit.sigma_deg)]
-    tolerance = min(FAIL_DEG, max(SNAP_DEG, 3.0 * float(np.max(finite)) if finite.size else 0.0))
-    relative = nearest_right_angles(R_configured.T @ fit.R_b_dvl)
-    for candidate in (R_configured @ relative, nearest_right_angles(fit.R_b_dvl)):
+    return min(FAIL_DEG, max(SNAP_DEG, 3.0 * float(np.max(finite)) if finite.size else 0.0))
+
+
+def right_angle_candidates(R_fit: FloatArray, R_configured: FloatArray | None) -> list[FloatArray]:
+    """The rotations by multiples of 90 deg a fit ``R_fit`` may be snapped to, in order: the
+    configured one turned by the right angles nearest the fit's turn from it (``R_c
+    nearest(R_c^T R_fit)``: a DVL turned by right angles from where the configuration
+    says), then the right angles nearest the fit itself (once, when they differ; only
+    these without a configured rotation)."""
+    candidates = (
+        []
+        if R_configured is None
+        else [R_configured @ nearest_right_angles(R_configured.T @ R_fit)]
+    )
+    absolute = nearest_right_angles(R_fit)
+    if not any(np.allclose(absolute, c) for c in candidates):
+        candidates.append(absolute)
+    return candidates
+
+
+def proposed_rotation(fit: MountingFit, R_configured: FloatArray) -> FloatArray:
+    """The rotation to configure: the fit snapped to multiples of 90 deg where it is near
+    one, or where the data cannot refute one.
+
+    The candidates of :func:`right_angle_candidates`, in order: the first within the snap
+    tolerance of the fit (:func:`snap_tolerance_deg`) is proposed; else the first that
+    the likelihood-ratio test does not refute (its :attr:`MountingFit.right_angles`
+    excess, the biases fitted again with it held, within :data:`REFUTED_CHI2`: a fit a few
+    sigmas from a right angle along a direction its curvature overstates); else the fitted
+    rotation.
+    """
+    tolerance = snap_tolerance_deg(fit)
+    candidates = right_angle_candidates(fit.R_b_dvl, R_configured)
+    for candidate in candidates:
         if rotation_error_deg(candidate, fit.R_b_dvl) <= tolerance:
             return candidate
+    for candidate in candidates:
+        for held in fit.right_angles:
+            if np.allclose(held.R_b_dvl, candidate) and held.excess <= REFUTED_CHI2:
+                return candidate
     return fit.R_b_dvl
 
 

@@ -8,6 +8,7 @@ import pytest
 
 from smoother.bag.dvl_mounting import (
     DepthInput,
+    HeldRotation,
     MountingFit,
     NoiseModel,
     _arrow_solve,
@@ -18,6 +19,7 @@ from smoother.bag.dvl_mounting import (
     explains_data,
     fit_dvl_mounting,
     proposed_rotation,
+    right_angle_candidates,
     rotation_error_deg,
 )
 from smoother.config.loader import load_config
@@ -191,3 +193,32 @@ def test_the_depth_rate_pins_the_pitch_of_the_dvl() -> None:
     true = rpy_to_R(*np.deg2rad(sim.info["dvl"]["true_mounting_rpy_deg"]))
     body_error_deg = np.rad2deg(true @ so3_log(true.T @ fit.R_b_dvl))
     assert abs(body_error_deg[1]) < 0.1 and fit.sigma_deg[1] < 0.1
+
+
+def test_a_right_angle_outside_the_snap_tolerance_is_proposed_unless_the_data_refute_it() -> None:
+    """A fit 4.1 deg from the configured mounting rolled by 180 deg, with sigmas of 1 deg
+    (snap tolerance 3.2 deg): that right angle is proposed when its likelihood-ratio test
+    (the biases fitted again with it held) leaves it within the refuted excess, else the
+    fitted angles."""
+    R_configured = rpy_to_R(0.0, 0.0, np.radians(45.0))
+    right_angle = rpy_to_R(np.pi, 0.0, np.radians(45.0))
+    R_fit = rpy_to_R(*np.radians([-177.4, -2.5, 43.0]))
+    assert np.allclose(right_angle_candidates(R_fit, R_configured)[0], right_angle)
+
+    def fit(excess: float | None) -> MountingFit:
+        held = () if excess is None else (HeldRotation(right_angle, excess),)
+        return MountingFit(
+            R_b_dvl=R_fit,
+            sigma_deg=np.array([1.0, 0.12, 1.05]),
+            residual_m_s=0.0067,
+            expected_m_s=0.007,
+            windows=43,
+            samples=1700,
+            gyro_bias=np.zeros(3),
+            accel_bias=np.zeros(3),
+            right_angles=held,
+        )
+
+    assert np.allclose(proposed_rotation(fit(8.2), R_configured), right_angle)
+    assert np.allclose(proposed_rotation(fit(16.4), R_configured), R_fit)
+    assert np.allclose(proposed_rotation(fit(None), R_configured), R_fit)
