@@ -20,7 +20,14 @@ import numpy as np
 
 from smoother.bag.adapters import Conversion
 from smoother.bag.adapters.orientation import with_implicit_ahrs
-from smoother.bag.dvl_mounting import MountingFit, fit_dvl_mounting, report_mounting
+from smoother.bag.dvl_mounting import (
+    UNKNOWN_SENSORS,
+    DepthInput,
+    MountingFit,
+    NoiseModel,
+    fit_dvl_mounting,
+    report_mounting,
+)
 from smoother.bag.findings import Finding, Findings, ValidationReport
 from smoother.bag.gyro_unit import check_gyro_against_field
 from smoother.bag.ingest import ingest
@@ -28,9 +35,9 @@ from smoother.bag.probe import topic_probe
 from smoother.bag.reader import open_bags
 from smoother.bag.suggest import Suggestion, suggest_topics, suggestion_toml
 from smoother.bag.validation import Stream
-from smoother.config.model import Config, Mounting, TopicSpec
+from smoother.config.model import Config, Mounting, Sensors, TopicSpec
 from smoother.roles import Role
-from smoother.streams import DvlSamples, ImuSamples
+from smoother.streams import DepthSamples, DvlSamples, ImuSamples
 
 
 @dataclass(frozen=True)
@@ -205,13 +212,43 @@ def _mounting(
         R_b_imu=imu_mounting.R_b_s,
         t_b_imu=imu_mounting.t_b_s,
         t_b_dvl=dvl_mounting.t_b_s,
+        noise=_noise_model(sensors),
+        configured=dvl_mounting.R_b_s,
+        depth=_depth_input(streams, report, config),
     )
     findings = Findings()
-    noise = sensors.dvl.noise_sigma if sensors is not None and sensors.dvl else None
-    report_mounting(
-        fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic, dvl_noise_sigma=noise
-    )
+    report_mounting(fit, dvl_mounting, findings, topic=mapping[Role.DVL.value].topic)
     return fit, tuple(findings.items)
+
+
+def _noise_model(sensors: Sensors | None) -> NoiseModel:
+    """The configured IMU's and DVL's errors for the mounting fit (unconfigured: a
+    consumer-grade IMU, a DVL of 1 cm/s)."""
+    if sensors is None:
+        return UNKNOWN_SENSORS
+    return NoiseModel.of(sensors.imu, sensors.dvl.noise_sigma if sensors.dvl else None)
+
+
+#: The depth noise taken for a pressure sensor not configured, m (50 Pa in water).
+UNCONFIGURED_DEPTH_SIGMA_M = 0.005
+
+
+def _depth_input(
+    streams: dict[str, Stream], report: ValidationReport, config: Config | None
+) -> DepthInput | None:
+    """The depth stream for the mounting fit's depth-rate equations, with the configured
+    lever arm and noise (unconfigured: none and :data:`UNCONFIGURED_DEPTH_SIGMA_M`); None
+    without depth, or with a depth finding that fails (a wrong unit would read the vertical
+    velocity wrong, and the DVL's pitch with it)."""
+    depth = streams.get(Role.DEPTH.value)
+    if not isinstance(depth, DepthSamples):
+        return None
+    if any(f.role == Role.DEPTH.value for f in report.failures):
+        return None
+    spec = config.sensors.depth if config is not None else None
+    if spec is None or config is None:
+        return DepthInput(depth, np.zeros(3), UNCONFIGURED_DEPTH_SIGMA_M)
+    return DepthInput(depth, spec.mounting.t_b_s, spec.depth_sigma(config.vehicle.gravity))
 
 
 def _topic_names(spec: TopicSpec) -> list[str]:
