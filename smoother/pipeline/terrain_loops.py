@@ -38,8 +38,11 @@
    when the RMS of those changes is at most ``converged_sigmas`` (the offsets move by
    less than their own uncertainty: re-registering a new map of the same seabed moves
    each by a few centimetres whatever the trajectory, so the largest change over a
-   hundred crossings never settles), at the latest after ``max_rounds``; at least two
-   rounds (the Huber one and a Cauchy one).
+   hundred crossings never settles) and the round moved the keyframes by at most
+   ``converged_move_m`` RMS (the parts of the drift the closures see only weakly, a
+   rotation and scale of the whole survey, settle over several rounds while the offsets
+   already agree), at the latest after ``max_rounds``; at least two rounds (the Huber one
+   and a Cauchy one).
 5. The covariances of every round's estimate, the final one too, are the first
    smoothing's: those of the graph without closures, an upper bound (closures only add
    information), and what the map's per-point sigmas and search radii use. The
@@ -92,8 +95,9 @@ class TerrainLoopOptions:
     (m), the magnetometer heading error's knot spacing (s), random walk (deg/sqrt(h)) and
     first sigma (deg), the Huber threshold of round 1 and the Cauchy scale of later ones
     (sigmas), the whitened error beyond which a closure is rejected (sigmas), the RMS
-    change of the measurements between rounds that counts as converged (their sigmas),
-    and the map's options. The first knot's sigma is small: the closures see only how the
+    change of the measurements between rounds (their sigmas) and the RMS horizontal move
+    of the keyframes in a round (m) that count as converged, and the map's options. The
+    first knot's sigma is small: the closures see only how the
     heading error changes (a constant one rotates the whole survey about its start and
     moves no crossing), so the level stays the magnetometer's at the start."""
 
@@ -106,6 +110,7 @@ class TerrainLoopOptions:
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
     converged_sigmas: float = 0.5
+    converged_move_m: float = 0.05
     map: MapOptions = field(default_factory=MapOptions)
 
 
@@ -186,13 +191,15 @@ def _finite(value: float) -> float | None:
 class LoopRound:
     """One round: its kernel, the closures used, their whitened errors after the solve
     (sigmas), which were accepted, how far the closures measured on the new map moved from
-    them (:class:`Change`) and the time it took (s: solve, map)."""
+    them (:class:`Change`), the RMS horizontal move of the keyframes in the round (m) and
+    the time it took (s: solve, map)."""
 
     kernel: str
     closures: tuple[Closure, ...]
     errors: FloatArray
     accepted: NDArray[np.bool_]
     change: Change
+    moved_rms_m: float
     solve_s: float
     map_s: float
 
@@ -205,6 +212,7 @@ class LoopRound:
             "rejected": int(np.count_nonzero(~self.accepted)),
             "largest_change_m": _finite(self.change.largest_m),
             "change_rms_sigmas": _finite(self.change.rms_sigmas),
+            "moved_rms_m": self.moved_rms_m,
             "solve_s": self.solve_s,
             "map_s": self.map_s,
             "closure_list": [
@@ -348,7 +356,10 @@ def smooth_with_terrain_loops(
     while closures and len(rounds) < loops.max_rounds:
         kernel, parameter = _kernel(loops, first_round=not rounds)
         clock = time.perf_counter()
+        before_n = keyframe_positions(state)
         state, errors, accepted = _solve(state, closures, loops, kernel, parameter, drop=True)
+        moved = np.linalg.norm(keyframe_positions(state)[:, :2] - before_n[:, :2], axis=1)
+        moved_rms_m = float(np.sqrt(np.mean(moved**2)))
         solve_s = time.perf_counter() - clock
         clock = time.perf_counter()
         estimate = _estimate(state, options, first)
@@ -364,11 +375,16 @@ def smooth_with_terrain_loops(
                 errors=errors,
                 accepted=accepted,
                 change=change,
+                moved_rms_m=moved_rms_m,
                 solve_s=solve_s,
                 map_s=map_s,
             )
         )
-        converged = len(rounds) >= 2 and change.rms_sigmas <= loops.converged_sigmas
+        converged = (
+            len(rounds) >= 2
+            and change.rms_sigmas <= loops.converged_sigmas
+            and moved_rms_m <= loops.converged_move_m
+        )
         if converged:
             break
         closures = following
