@@ -38,11 +38,12 @@
    when the RMS of those changes is at most ``converged_sigmas`` (the offsets move by
    less than their own uncertainty: re-registering a new map of the same seabed moves
    each by a few centimetres whatever the trajectory, so the largest change over a
-   hundred crossings never settles) and the round moved the keyframes by at most
-   ``converged_move_m`` RMS (the parts of the drift the closures see only weakly, a
-   rotation and scale of the whole survey, settle over several rounds while the offsets
-   already agree), at the latest after ``max_rounds``; at least two rounds (the Huber one
-   and a Cauchy one).
+   hundred crossings never settles), at the latest after ``max_rounds``; at least two
+   rounds (the Huber one and a Cauchy one). Each round also reports how far it moved the
+   keyframes (``moved_rms_m``): the rotation and scale of the whole survey about its
+   start, which no crossing sees, are held only by the priors and can keep moving by
+   decimetres from round to round after the offsets agree; more rounds then do not
+   reduce the error (docs/results.md).
 5. The covariances of every round's estimate, the final one too, are the first
    smoothing's: those of the graph without closures, an upper bound (closures only add
    information), and what the map's per-point sigmas and search radii use. The
@@ -95,8 +96,8 @@ class TerrainLoopOptions:
     (m), the magnetometer heading error's knot spacing (s), random walk (deg/sqrt(h)) and
     first sigma (deg), the Huber threshold of round 1 and the Cauchy scale of later ones
     (sigmas), the whitened error beyond which a closure is rejected (sigmas), the RMS
-    change of the measurements between rounds (their sigmas) and the RMS horizontal move
-    of the keyframes in a round (m) that count as converged, and the map's options. The
+    change of the measurements between rounds that counts as converged (their sigmas),
+    and the map's options. The
     first knot's sigma is small: the closures see only how the
     heading error changes (a constant one rotates the whole survey about its start and
     moves no crossing), so the level stays the magnetometer's at the start."""
@@ -110,7 +111,6 @@ class TerrainLoopOptions:
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
     converged_sigmas: float = 0.5
-    converged_move_m: float = 0.05
     map: MapOptions = field(default_factory=MapOptions)
 
 
@@ -380,11 +380,7 @@ def smooth_with_terrain_loops(
                 map_s=map_s,
             )
         )
-        converged = (
-            len(rounds) >= 2
-            and change.rms_sigmas <= loops.converged_sigmas
-            and moved_rms_m <= loops.converged_move_m
-        )
+        converged = len(rounds) >= 2 and change.rms_sigmas <= loops.converged_sigmas
         if converged:
             break
         closures = following
