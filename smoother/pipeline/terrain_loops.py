@@ -350,24 +350,25 @@ def smooth_with_terrain_loops(
         progress.stage("map", total=None)
     first_seabed = build_map(first, data, config, loops.map)
     seabed, estimate = first_seabed, first
-    closures = _closures(seabed, state, loops)
+    t_ns, p_n = keyframe_times(state), keyframe_positions(state)
+    closures = _closures(seabed, t_ns, p_n, loops)
     rounds: list[LoopRound] = []
     converged = not closures
     while closures and len(rounds) < loops.max_rounds:
         kernel, parameter = _kernel(loops, first_round=not rounds)
         clock = time.perf_counter()
-        before_n = keyframe_positions(state)
         state, errors, accepted = _solve(state, closures, loops, kernel, parameter, drop=True)
-        moved = np.linalg.norm(keyframe_positions(state)[:, :2] - before_n[:, :2], axis=1)
+        before_n, p_n = p_n, keyframe_positions(state)
+        moved = np.linalg.norm(p_n[:, :2] - before_n[:, :2], axis=1)
         moved_rms_m = float(np.sqrt(np.mean(moved**2)))
         solve_s = time.perf_counter() - clock
         clock = time.perf_counter()
         estimate = _estimate(state, options, first)
         seabed = build_map(estimate, data, config, loops.map)
         map_s = time.perf_counter() - clock
-        following = _closures(seabed, state, loops)
+        following = _closures(seabed, t_ns, p_n, loops)
         kept = [c for c, ok in zip(closures, accepted, strict=True) if ok]
-        change = _change(kept, following, keyframe_times(state), keyframe_positions(state))
+        change = _change(kept, following, t_ns, p_n)
         rounds.append(
             LoopRound(
                 kernel=kernel,
@@ -434,8 +435,8 @@ def _kernel(loops: TerrainLoopOptions, *, first_round: bool) -> tuple[str, float
     return ("huber", loops.huber_k) if first_round else ("cauchy", loops.cauchy_k)
 
 
-def _closures(seabed: SeabedMap, state: SmootherState, loops: TerrainLoopOptions) -> list[Closure]:
-    """The closures of a map made from ``state``'s keyframes."""
-    return closures_from_crossings(
-        seabed.crossings, keyframe_times(state), keyframe_positions(state), loops.sigma_floor_m
-    )
+def _closures(
+    seabed: SeabedMap, t_ns: Int64Array, p_n: FloatArray, loops: TerrainLoopOptions
+) -> list[Closure]:
+    """The closures of a map made from the keyframes at ``t_ns`` with positions ``p_n``."""
+    return closures_from_crossings(seabed.crossings, t_ns, p_n, loops.sigma_floor_m)
