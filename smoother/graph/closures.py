@@ -34,7 +34,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from factors.heading import HeadingErrorKnots, heading_factor
-from factors.keys import E, KeyframeKeys
+from factors.keys import (
+    AHRS_HEADING_BIAS_KEY,
+    DVL_BORESIGHT_KEY,
+    DVL_SCALE_KEY,
+    E,
+    KeyframeKeys,
+    VariableKind,
+    variable_dimension,
+    variable_kind,
+)
 from factors.noise import RobustKernel, RobustSpec
 from factors.relative_position import relative_position_factor
 from smoother.graph.builder import FactorKind
@@ -142,6 +151,33 @@ def _heading_error_factors(
     return graph, frozenset(int(i) for i in index.graph_index), keys
 
 
+#: The mission-wide calibrations :func:`resmooth` can hold: the DVL's scale factor scales
+#: the whole survey about its start, the yaw of its boresight and an AHRS's heading bias
+#: turn it; the closures see neither (every crossing stays a crossing).
+CALIBRATION_KEYS: tuple[int, ...] = (DVL_SCALE_KEY, DVL_BORESIGHT_KEY, AHRS_HEADING_BIAS_KEY)
+
+#: The sigma of a held variable's prior, per tangent direction (its units: 1, rad, rad).
+_HELD_SIGMA = 1.0e-6
+
+
+def held_factors(values: gtsam.Values, keys: Sequence[int]) -> gtsam.NonlinearFactorGraph:
+    """Priors holding the variables ``keys`` present in ``values`` at their values there
+    (sigma ``_HELD_SIGMA`` per tangent direction); a Vector or Rot3 variable each."""
+    graph = gtsam.NonlinearFactorGraph()
+    for key in keys:
+        if not values.exists(key):
+            continue
+        noise = gtsam.noiseModel.Isotropic.Sigma(variable_dimension(key), _HELD_SIGMA)
+        kind = variable_kind(key)
+        if kind is VariableKind.ROTATION:
+            graph.add(gtsam.PriorFactorRot3(key, values.atRot3(key), noise))
+        elif kind is VariableKind.VECTOR:
+            graph.add(gtsam.PriorFactorVector(key, values.atVector(key), noise))
+        else:
+            raise ValueError(f"cannot hold {gtsam.DefaultKeyFormatter(key)} ({kind.value})")
+    return graph
+
+
 def resmooth(
     state: SmootherState,
     closures: Sequence[PositionClosure],
@@ -149,20 +185,24 @@ def resmooth(
     parameter: float,
     *,
     heading_error: HeadingErrorModel | None = None,
+    held: Sequence[int] = (),
     progress: Progress | None = None,
 ) -> SmootherState:
     """The full pass with ``closures`` (module docstring), from ``state``'s solution; their
     robust ``kernel`` (``none``, ``huber``, ``cauchy``, ``tukey``: :mod:`factors.noise`)
     with ``parameter`` (sigmas). With ``heading_error`` the magnetometer factors estimate
-    the magnetometer's heading error too (:class:`HeadingErrorModel`). No marginals: the
+    the magnetometer's heading error too (:class:`HeadingErrorModel`). The variables
+    ``held`` (e.g. :data:`CALIBRATION_KEYS`) stay at ``state``'s values
+    (:func:`held_factors`). No marginals: the
     state's are None (with closures joining keyframes far apart, the two-filter marginals'
     frontier grows with every open closure)."""
     robust = RobustSpec(RobustKernel(kernel), parameter)
-    extra = gtsam.NonlinearFactorGraph()
-    without: frozenset[int] = frozenset()
     start = state.batch.values
+    extra = held_factors(start, held)
+    without: frozenset[int] = frozenset()
     if heading_error is not None:
-        extra, without, keys = _heading_error_factors(state, heading_error)
+        heading, without, keys = _heading_error_factors(state, heading_error)
+        extra.push_back(heading)
         missing = [key for key in keys if not start.exists(key)]
         if missing:
             start = gtsam.Values(start)

@@ -19,7 +19,9 @@
    were 2-5 times larger (docs/results.md, "Seabed map").
 3. The full pass again with the closures (:func:`smoother.graph.closures.resmooth`), then
    a new map. In that pass the magnetometer's heading error is a variable too (knots every
-   ``heading_knot_s``, a random walk of ``heading_walk_deg_per_sqrt_h``): the drift the
+   ``heading_knot_s``, a random walk of ``heading_walk_deg_per_sqrt_h`` in round 1, in
+   later rounds the walk the previous round's knots show, at most that and at least a
+   tenth of it: :func:`estimated_heading_walk`): the drift the
    closures measure is mostly that error, and with every keyframe's heading held by the
    magnetometer to a fraction of a degree the closures could only bend the velocities.
    Round 1 uses a Huber kernel (convex: from the drifted first estimate every
@@ -43,7 +45,10 @@
    keyframes (``moved_rms_m``): the rotation and scale of the whole survey about its
    start, which no crossing sees, are held only by the priors and can keep moving by
    decimetres from round to round after the offsets agree; more rounds then do not
-   reduce the error (docs/results.md).
+   reduce the error (docs/results.md). With ``hold_calibrations`` the mission-wide
+   calibrations that scale or turn the whole survey (the DVL's scale factor and
+   boresight, an AHRS's heading bias: :data:`smoother.graph.closures.CALIBRATION_KEYS`)
+   stay at the first smoothing's values in every round.
 5. The covariances of every round's estimate, the final one too, are the first
    smoothing's: those of the graph without closures, an upper bound (closures only add
    information), and what the map's per-point sigmas and search radii use. The
@@ -67,6 +72,7 @@ from smoother.config.model import Config
 from smoother.errors import ConfigError
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.graph.closures import (
+    CALIBRATION_KEYS,
     HeadingErrorModel,
     PositionClosure,
     closure_errors,
@@ -94,7 +100,8 @@ _SAME_CROSSING_S = 10.0
 class TerrainLoopOptions:
     """The rounds (module docstring): most rounds, the sigma added to each registration
     (m), the magnetometer heading error's knot spacing (s), random walk (deg/sqrt(h)) and
-    first sigma (deg), the Huber threshold of round 1 and the Cauchy scale of later ones
+    first sigma (deg), whether the calibrations no crossing sees are held (step 4), the
+    Huber threshold of round 1 and the Cauchy scale of later ones
     (sigmas), the whitened error beyond which a closure is rejected (sigmas), the RMS
     change of the measurements between rounds that counts as converged (their sigmas),
     and the map's options. The
@@ -107,6 +114,7 @@ class TerrainLoopOptions:
     heading_knot_s: float = 120.0
     heading_walk_deg_per_sqrt_h: float = 2.0
     heading_first_sigma_deg: float = 0.1
+    hold_calibrations: bool = True
     huber_k: float = 1.345
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
@@ -191,8 +199,9 @@ def _finite(value: float) -> float | None:
 class LoopRound:
     """One round: its kernel, the closures used, their whitened errors after the solve
     (sigmas), which were accepted, how far the closures measured on the new map moved from
-    them (:class:`Change`), the RMS horizontal move of the keyframes in the round (m) and
-    the time it took (s: solve, map)."""
+    them (:class:`Change`), the RMS horizontal move of the keyframes in the round (m), the
+    heading error's random walk it used (deg/sqrt(h)) and the time it took (s: solve,
+    map)."""
 
     kernel: str
     closures: tuple[Closure, ...]
@@ -200,6 +209,7 @@ class LoopRound:
     accepted: NDArray[np.bool_]
     change: Change
     moved_rms_m: float
+    heading_walk_deg_per_sqrt_h: float
     solve_s: float
     map_s: float
 
@@ -213,6 +223,7 @@ class LoopRound:
             "largest_change_m": _finite(self.change.largest_m),
             "change_rms_sigmas": _finite(self.change.rms_sigmas),
             "moved_rms_m": self.moved_rms_m,
+            "heading_walk_deg_per_sqrt_h": self.heading_walk_deg_per_sqrt_h,
             "solve_s": self.solve_s,
             "map_s": self.map_s,
             "closure_list": [
@@ -354,10 +365,11 @@ def smooth_with_terrain_loops(
     closures = _closures(seabed, t_ns, p_n, loops)
     rounds: list[LoopRound] = []
     converged = not closures
+    model = _heading_model(loops)
     while closures and len(rounds) < loops.max_rounds:
         kernel, parameter = _kernel(loops, first_round=not rounds)
         clock = time.perf_counter()
-        state, errors, accepted = _solve(state, closures, loops, kernel, parameter, drop=True)
+        state, errors, accepted = _solve(state, closures, loops, model, (kernel, parameter))
         before_n, p_n = p_n, keyframe_positions(state)
         moved = np.linalg.norm(p_n[:, :2] - before_n[:, :2], axis=1)
         moved_rms_m = float(np.sqrt(np.mean(moved**2)))
@@ -377,10 +389,12 @@ def smooth_with_terrain_loops(
                 accepted=accepted,
                 change=change,
                 moved_rms_m=moved_rms_m,
+                heading_walk_deg_per_sqrt_h=_deg_per_sqrt_h(model.walk_rad_per_sqrt_s),
                 solve_s=solve_s,
                 map_s=map_s,
             )
         )
+        model = estimated_heading_walk(model, heading_errors(state), loops)
         converged = len(rounds) >= 2 and change.rms_sigmas <= loops.converged_sigmas
         if converged:
             break
@@ -402,21 +416,21 @@ def _solve(
     state: SmootherState,
     closures: Sequence[Closure],
     loops: TerrainLoopOptions,
-    kernel: str,
-    parameter: float,
-    *,
-    drop: bool,
+    model: HeadingErrorModel,
+    kernel: tuple[str, float],
 ) -> tuple[SmootherState, FloatArray, NDArray[np.bool_]]:
-    """One round's solve, each closure's whitened error after it and which were accepted;
-    with ``drop``, the solve again without the rejected ones (module docstring, step 3)."""
+    """One round's solve with the heading error ``model`` and the closures' ``kernel``
+    (name, parameter), each closure's whitened error after it and which were accepted;
+    the solve again without the rejected ones (module docstring, step 3)."""
     used = [c.closure for c in closures]
-    model = _heading_model(loops)
-    state = resmooth(state, used, kernel, parameter, heading_error=model)
+    name, parameter = kernel
+    held = CALIBRATION_KEYS if loops.hold_calibrations else ()
+    state = resmooth(state, used, name, parameter, heading_error=model, held=held)
     errors = closure_errors(state, used)
     accepted = errors <= loops.reject_sigmas
-    if drop and not accepted.all():
+    if not accepted.all():
         kept = [c for c, ok in zip(used, accepted, strict=True) if ok]
-        state = resmooth(state, kept, kernel, parameter, heading_error=model)
+        state = resmooth(state, kept, name, parameter, heading_error=model, held=held)
         errors = closure_errors(state, used)
     return state, errors, accepted
 
@@ -428,6 +442,25 @@ def _heading_model(loops: TerrainLoopOptions) -> HeadingErrorModel:
         walk_rad_per_sqrt_s=math.radians(loops.heading_walk_deg_per_sqrt_h) / 60.0,
         first_sigma_rad=math.radians(loops.heading_first_sigma_deg),
     )
+
+
+def estimated_heading_walk(
+    model: HeadingErrorModel, knots_rad: FloatArray, loops: TerrainLoopOptions
+) -> HeadingErrorModel:
+    """The next round's heading error model: the random walk the knots just estimated show,
+    ``sqrt(mean((E(j+1) - E(j))^2) / knot_s)`` (an empirical-Bayes step), between a tenth
+    of the configured walk and the configured walk itself (module docstring, step 3)."""
+    steps = np.diff(knots_rad)
+    if steps.size < 2:
+        return model
+    configured = _heading_model(loops).walk_rad_per_sqrt_s
+    walk = math.sqrt(float(np.mean(steps**2)) / model.knot_s)
+    return replace(model, walk_rad_per_sqrt_s=min(max(walk, 0.1 * configured), configured))
+
+
+def _deg_per_sqrt_h(rad_per_sqrt_s: float) -> float:
+    """A random walk in deg/sqrt(h) from rad/sqrt(s)."""
+    return math.degrees(rad_per_sqrt_s) * 60.0
 
 
 def _kernel(loops: TerrainLoopOptions, *, first_round: bool) -> tuple[str, float]:

@@ -33,6 +33,7 @@ def loops_section(entries: Mapping[str, Mapping[str, Any]]) -> str:
         rows = [
             "<tr><th>round</th><th>kernel</th><th>closures</th><th>accepted</th>"
             "<th>rejected</th><th>change RMS [sigma]</th><th>largest change [m]</th>"
+            "<th>keyframes moved RMS [m]</th><th>heading error walk [deg/sqrt(h)]</th>"
             "<th>solve [s]</th><th>map [s]</th></tr>"
         ]
         for k, loop_round in enumerate(entry["round_list"], start=1):
@@ -42,6 +43,8 @@ def loops_section(entries: Mapping[str, Mapping[str, Any]]) -> str:
                 f"<td>{loop_round['rejected']}</td>"
                 f"<td>{_number(loop_round['change_rms_sigmas'], 2)}</td>"
                 f"<td>{_number(loop_round['largest_change_m'], 3)}</td>"
+                f"<td>{_number(loop_round.get('moved_rms_m'), 3)}</td>"
+                f"<td>{_number(loop_round.get('heading_walk_deg_per_sqrt_h'), 2)}</td>"
                 f"<td>{_number(loop_round['solve_s'], 1)}</td>"
                 f"<td>{_number(loop_round['map_s'], 1)}</td></tr>"
             )

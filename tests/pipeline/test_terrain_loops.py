@@ -7,8 +7,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from smoother.estimate import Estimate, EstimatorOptions
+from smoother.graph.closures import HeadingErrorModel
 from smoother.mapping.registration import DETERMINED
 from smoother.pipeline import terrain_loops
 from smoother.pipeline.terrain_loops import TerrainLoopRun, smooth_with_terrain_loops
@@ -43,6 +45,15 @@ def test_closures_remove_the_drift(
         drifting_run.estimate.cov_p_n, drifting_run.first_estimate.cov_p_n
     )
     assert np.isfinite(drifting_run.estimate.summary["final_horizontal_sigma_m"])
+    # the DVL's scale factor, which no crossing sees, stays the first smoothing's
+    assert _dvl_scale(drifting_run.estimate) == pytest.approx(
+        _dvl_scale(drifting_run.first_estimate), abs=1e-5
+    )
+
+
+def _dvl_scale(estimate: Estimate) -> float:
+    """The estimated DVL scale factor (dimensionless)."""
+    return float(estimate.summary["calibration"]["dvl_scale_factor"]["value"])
 
 
 def test_flat_seabed_gives_no_closure(flat_survey: Simulation) -> None:
@@ -103,3 +114,22 @@ def test_wrong_registrations_are_rejected(
     rms, _ = _errors(run.estimate, drifting_survey)
     assert rms <= 1.2 * rms_reference  # no worse than without them, but for the rounds' paths
     assert rms < 0.6 * rms_without
+
+
+def test_later_rounds_take_the_walk_the_knots_show() -> None:
+    """The heading error's random walk of round 2 on: that of the knots just estimated,
+    clamped between a tenth of the configured walk and the configured walk."""
+    loops = terrain_loops.TerrainLoopOptions()
+    configured = math.radians(loops.heading_walk_deg_per_sqrt_h) / 60.0
+    model = HeadingErrorModel(
+        knot_s=loops.heading_knot_s, walk_rad_per_sqrt_s=configured, first_sigma_rad=1e-3
+    )
+    rng = np.random.default_rng(7)
+    walk = 0.3 * configured
+    knots = np.cumsum(rng.normal(0.0, walk * math.sqrt(model.knot_s), 400))
+    estimated = terrain_loops.estimated_heading_walk(model, knots, loops).walk_rad_per_sqrt_s
+    assert estimated == pytest.approx(walk, rel=0.1)
+    still = terrain_loops.estimated_heading_walk(model, np.zeros(60), loops)
+    assert still.walk_rad_per_sqrt_s == pytest.approx(0.1 * configured)
+    fast = terrain_loops.estimated_heading_walk(model, 100.0 * knots, loops)
+    assert fast.walk_rad_per_sqrt_s == pytest.approx(configured)
