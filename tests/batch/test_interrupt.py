@@ -13,9 +13,14 @@ from pathlib import Path
 
 from tests.batch.conftest import write_bag
 
+# The child handles Ctrl-C as a program started from a terminal does, even when the test
+# runs as a background job of a non-interactive shell (which starts it with SIGINT ignored,
+# and Python then installs no KeyboardInterrupt handler).
 _SCRIPT = """
+import signal
 import sys
 from pathlib import Path
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from smoother.batch.executors import LocalPoolExecutor
 from smoother.batch.run import run_batch
 from tests.batch.fakes import fake_job
