@@ -394,10 +394,10 @@ def smooth_with_terrain_loops(
                 map_s=map_s,
             )
         )
-        model = estimated_heading_walk(model, heading_errors(state), loops)
         converged = len(rounds) >= 2 and change.rms_sigmas <= loops.converged_sigmas
         if converged:
             break
+        model = estimated_heading_walk(model, heading_errors(state), loops)
         closures = following
     return TerrainLoopRun(
         estimate=estimate,
