@@ -1,7 +1,7 @@
 """Terrain loop closures on the simulated loop-survey (docs/results.md, "Terrain loop closures").
 
     PYTHONPATH=. python scripts/terrain_loop_results.py --seeds 1 2 3 [--duration 3600]
-        [--inject-wrong]
+        [--inject-wrong] [--grid-phases 4]
 
 Simulates the survey (A50 message with beam ranges) per seed, runs the smoother once and
 with terrain loop closures (the first smoothing of
@@ -11,18 +11,25 @@ keyframes, final), the map's crossover height RMS, the rounds, the closures acce
 rejected in the last round, and the run times (s). ``--inject-wrong`` runs the closures a
 third time with about one registration in ten offset by 5 m along its closure's first
 direction (``tests/pipeline/wrong_registrations.py``, shared with
-the tests) and adds a row.
+the tests) and adds a row. ``--grid-phases`` sets the registrations' grid phases
+(:class:`smoother.mapping.registration.RegistrationOptions`) in the rounds' maps.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.pipeline.terrain_loops import TerrainLoopRun, smooth_with_terrain_loops
+from smoother.mapping.seabed_map import MapOptions
+from smoother.pipeline.terrain_loops import (
+    TerrainLoopOptions,
+    TerrainLoopRun,
+    smooth_with_terrain_loops,
+)
 from smoother.simulate import DvlMessage, run_scenario
 from smoother.simulate.mission import Simulation
 from tests.pipeline.wrong_registrations import inject_wrong_registrations, is_wrong
@@ -72,7 +79,13 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=None, help="s (default: the scenario's)")
     parser.add_argument("--scenario", default="loop-survey")
     parser.add_argument("--inject-wrong", action="store_true")
+    parser.add_argument("--grid-phases", type=int, choices=(1, 2, 4), default=1)
     args = parser.parse_args()
+    crossovers = MapOptions().crossovers
+    registration = replace(crossovers.registration, grid_phases=args.grid_phases)
+    loops = TerrainLoopOptions(
+        map=MapOptions(crossovers=replace(crossovers, registration=registration))
+    )
     table = []
     for seed in args.seeds:
         started = time.perf_counter()
@@ -80,7 +93,7 @@ def main() -> None:
             args.scenario, seed=seed, duration_s=args.duration, dvl_message=DvlMessage.A50
         )
         simulated = time.perf_counter() - started
-        run = smooth_with_terrain_loops(sim.sensor_data, sim.config, EstimatorOptions())
+        run = smooth_with_terrain_loops(sim.sensor_data, sim.config, EstimatorOptions(), loops)
         summary = run.to_json()
         seconds = ", ".join(
             f"round {k}: solve {r['solve_s']:.1f} s, map {r['map_s']:.1f} s"
@@ -95,7 +108,7 @@ def main() -> None:
         if args.inject_wrong:
             with inject_wrong_registrations():
                 injected = smooth_with_terrain_loops(
-                    sim.sensor_data, sim.config, EstimatorOptions()
+                    sim.sensor_data, sim.config, EstimatorOptions(), loops
                 )
             last = injected.rounds[-1] if injected.rounds else None
             verdicts = [] if last is None else list(zip(last.closures, last.accepted, strict=True))

@@ -18,6 +18,12 @@ east) and a depth offset ``h``: B's points lie on A's seabed once moved by ``-o`
    ``fit_radius_m``: one pass's beam line fixes the slope along it, the crossing line the
    other). Huber weights (2 sigma) keep boulders and outliers from pulling.
 
+The cell means quantise each pass's points, and what that leaves in the offset depends on
+where the cell edges fall: with ``grid_phases`` 2 or 4 the registration is made again
+with the points shifted by half a cell (north; east; both) and the offset is the mean of
+the phases that agree with the first (the same status, within ``2 max_sigma_m``); the
+uncertainty and status are the first phase's.
+
 Uncertainty: with ``h`` profiled out, the information on ``o`` is
 ``I = sum_k (g_k - g_mean)(g_k - g_mean)^T / sigma^2`` (``sigma`` the residuals' RMS), so
 the offset is fixed only where the slopes vary across the patch: on a flat or uniformly
@@ -31,7 +37,7 @@ straight crests fix the offset across them only) or ``not determined``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,8 +57,9 @@ class RegistrationOptions:
     """Cell sizes (m), the plane-fit radius (m), the largest 1-sigma of a determined
     direction (m), the fewest common cells, the Gauss-Newton iterations, the coarse
     candidates refined, the RMS ratio under which a distant second solution makes
-    the offset ambiguous, and the largest residual RMS of a registration (m; a worse fit
-    found no common seabed: twice the configured beam range noise is the map's choice)."""
+    the offset ambiguous, the largest residual RMS of a registration (m; a worse fit
+    found no common seabed: twice the configured beam range noise is the map's choice),
+    and the grid phases averaged (1, 2 or 4; module docstring)."""
 
     coarse_cell_m: float = 0.5
     cell_m: float = 0.5
@@ -63,6 +70,11 @@ class RegistrationOptions:
     candidates: int = 8
     ambiguity_ratio: float = 3.0
     max_rms_m: float = 0.02
+    grid_phases: int = 1
+
+    def __post_init__(self) -> None:
+        if self.grid_phases not in (1, 2, 4):
+            raise ValueError(f"grid_phases must be 1, 2 or 4, got {self.grid_phases}")
 
 
 @dataclass(frozen=True)
@@ -334,6 +346,25 @@ def register_patches(
     offset is not determined.
     """
     options = options or RegistrationOptions()
+    half = 0.5 * options.cell_m
+    shifts = [np.array([n, e, 0.0]) for n, e in ((0, 0), (half, 0), (0, half), (half, half))]
+    shifts = shifts[: options.grid_phases]
+    first, *others = (_register(a + shift, b + shift, search_m, options) for shift in shifts)
+    agreeing = [
+        r.offset_n
+        for r in others
+        if r.status == first.status
+        and float(np.linalg.norm(r.offset_n - first.offset_n)) <= 2.0 * options.max_sigma_m
+    ]
+    if not agreeing:
+        return first
+    return replace(first, offset_n=np.mean([first.offset_n, *agreeing], axis=0))
+
+
+def _register(
+    a: FloatArray, b: FloatArray, search_m: float, options: RegistrationOptions
+) -> Registration:
+    """One phase of :func:`register_patches`."""
     patches = _Patches.of(a, b)
     fits = [
         _refine(patches, np.array([shift[0], shift[1], 0.0]), options)
