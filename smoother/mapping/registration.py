@@ -347,9 +347,12 @@ def register_patches(
     """
     options = options or RegistrationOptions()
     half = 0.5 * options.cell_m
-    shifts = [np.array([n, e, 0.0]) for n, e in ((0, 0), (half, 0), (0, half), (half, half))]
-    shifts = shifts[: options.grid_phases]
-    first, *others = (_register(a + shift, b + shift, search_m, options) for shift in shifts)
+    shifts = [np.array([n, e, 0.0]) for n, e in ((half, 0), (0, half), (half, half))]
+    first = _register(a, b, search_m, options)
+    others = [
+        _register(a + shift, b + shift, search_m, options)
+        for shift in shifts[: options.grid_phases - 1]
+    ]
     agreeing = [
         r.offset_n
         for r in others
