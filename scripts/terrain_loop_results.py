@@ -1,7 +1,7 @@
 """Terrain loop closures on the simulated loop-survey (docs/results.md, "Terrain loop closures").
 
     PYTHONPATH=. python scripts/terrain_loop_results.py --seeds 1 2 3 [--duration 3600]
-        [--inject-wrong] [--grid-phases 4]
+        [--inject-wrong] [--grid-phases 1]
 
 Simulates the survey (A50 message with beam ranges) per seed, runs the smoother once and
 with terrain loop closures (the first smoothing of
@@ -12,7 +12,8 @@ rejected in the last round, and the run times (s). ``--inject-wrong`` runs the c
 third time with about one registration in ten offset by 5 m along its closure's first
 direction (``tests/pipeline/wrong_registrations.py``, shared with
 the tests) and adds a row. ``--grid-phases`` sets the registrations' grid phases
-(:class:`smoother.mapping.registration.RegistrationOptions`) in the rounds' maps.
+(:class:`smoother.mapping.registration.RegistrationOptions`) in the rounds' maps
+(default 4, the rounds' own: :func:`smoother.pipeline.terrain_loops.loop_map_options`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from smoother.mapping.seabed_map import MapOptions
 from smoother.pipeline.terrain_loops import (
     TerrainLoopOptions,
     TerrainLoopRun,
+    loop_map_options,
     smooth_with_terrain_loops,
 )
 from smoother.simulate import DvlMessage, run_scenario
@@ -79,9 +81,9 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=None, help="s (default: the scenario's)")
     parser.add_argument("--scenario", default="loop-survey")
     parser.add_argument("--inject-wrong", action="store_true")
-    parser.add_argument("--grid-phases", type=int, choices=(1, 2, 4), default=1)
+    parser.add_argument("--grid-phases", type=int, choices=(1, 2, 4), default=4)
     args = parser.parse_args()
-    crossovers = MapOptions().crossovers
+    crossovers = loop_map_options().crossovers
     registration = replace(crossovers.registration, grid_phases=args.grid_phases)
     loops = TerrainLoopOptions(
         map=MapOptions(crossovers=replace(crossovers, registration=registration))

@@ -83,8 +83,8 @@ from smoother.graph.closures import (
 )
 from smoother.graph.estimator import smoothed_estimate, smoother_options
 from smoother.graph.run import ESTIMATOR_NAME, SmootherState, smooth, smoother_result
-from smoother.mapping.crossovers import Crossing
-from smoother.mapping.registration import DETERMINED, PARTLY_DETERMINED
+from smoother.mapping.crossovers import Crossing, CrossoverOptions
+from smoother.mapping.registration import DETERMINED, PARTLY_DETERMINED, RegistrationOptions
 from smoother.mapping.seabed_map import MapOptions, SeabedMap, build_map, crossover_summary
 from smoother.progress import Progress
 from smoother.streams import SensorData
@@ -96,6 +96,16 @@ Int64Array = NDArray[np.int64]
 _SAME_CROSSING_S = 10.0
 
 
+def loop_map_options() -> MapOptions:
+    """The rounds' maps: the plain map's options with each crossing registered over four
+    grid phases (:class:`RegistrationOptions`). A closure carries the registered offset
+    itself, and the cell quantisation left in a one-phase registration (a few centimetres,
+    depending on where the cell edges fall) is the largest error of the closures on the
+    simulated survey. Four phases make a round's map about 2.5 times as long as one phase
+    (docs/results.md, "Terrain loop closures"; docs/benchmarks.md)."""
+    return MapOptions(crossovers=CrossoverOptions(registration=RegistrationOptions(grid_phases=4)))
+
+
 @dataclass(frozen=True)
 class TerrainLoopOptions:
     """The rounds (module docstring): most rounds, the sigma added to each registration
@@ -104,7 +114,7 @@ class TerrainLoopOptions:
     Huber threshold of round 1 and the Cauchy scale of later ones
     (sigmas), the whitened error beyond which a closure is rejected (sigmas), the RMS
     change of the measurements between rounds that counts as converged (their sigmas),
-    and the map's options. The
+    and the map's options (:func:`loop_map_options`). The
     first knot's sigma is small: the closures see only how the
     heading error changes (a constant one rotates the whole survey about its start and
     moves no crossing), so the level stays the magnetometer's at the start."""
@@ -119,7 +129,7 @@ class TerrainLoopOptions:
     cauchy_k: float = 3.0
     reject_sigmas: float = 9.0
     converged_sigmas: float = 0.5
-    map: MapOptions = field(default_factory=MapOptions)
+    map: MapOptions = field(default_factory=loop_map_options)
 
 
 @dataclass(frozen=True)
