@@ -8,6 +8,12 @@ configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of i
 on (``calibrate_dvl_boresight``, off by default) and prints, per run,
 the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), the estimate
 (calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma.
+
+``--accel-bias-scale k`` simulates and configures an accelerometer whose turn-on bias
+sigma and bias random walk are ``k`` times the vehicle's: a tilt of the DVL against the
+body and a tilt of the body against gravity differ in the accelerometer's bias only
+(``delta theta = b / g``), so the roll and pitch of the boresight are known no better than
+``accel_bias_sigma / g`` (docs/results.md, "Online DVL boresight").
 """
 
 from __future__ import annotations
@@ -23,11 +29,14 @@ import numpy as np
 
 from smoother.bag import read_mission
 from smoother.config.loader import load_config
+from smoother.config.model import Config
 from smoother.graph.options import SmootherOptions
 from smoother.graph.run import run_isam2
 from smoother.rotations import rpy_to_R, so3_log
+from smoother.simulate.mission import default_config
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
+from smoother.simulate.scenarios import SCENARIOS as SIMULATED
 
 ROTATIONS_DEG: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (1.0, -1.0, 2.0))
 SCENARIOS = (("survey", 1800.0), ("lake-transect", None))
@@ -37,13 +46,32 @@ def _R(rpy_deg: Sequence[float]) -> np.ndarray:
     return rpy_to_R(*np.radians(rpy_deg))
 
 
+def scaled_accel_bias(scenario: str, scale: float) -> Config:
+    """The scenario vehicle's configuration with the accelerometer's turn-on bias sigma and
+    bias random walk times ``scale``."""
+    config = default_config(SIMULATED[scenario].vehicle)
+    imu = dataclasses.replace(
+        config.sensors.imu,
+        accel_bias_sigma=config.sensors.imu.accel_bias_sigma * scale,
+        accel_bias_random_walk=config.sensors.imu.accel_bias_random_walk * scale,
+    )
+    return dataclasses.replace(config, sensors=dataclasses.replace(config.sensors, imu=imu))
+
+
 def run(
-    scenario: str, duration_s: float | None, seed: int, rotation: tuple[float, float, float]
+    scenario: str,
+    duration_s: float | None,
+    seed: int,
+    rotation: tuple[float, float, float],
+    accel_bias_scale: float = 1.0,
 ) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "sim"
         quirks = Quirks(dvl_rotation_rpy_deg=rotation)
-        write_mission(folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks)
+        base = None if accel_bias_scale == 1.0 else scaled_accel_bias(scenario, accel_bias_scale)
+        write_mission(
+            folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks, config=base
+        )
         config = load_config(folder / "config.toml")
         data = read_mission([folder / "mission"], config).data
         result = run_isam2(data, config, SmootherOptions(calibrate_dvl_boresight=True))
@@ -82,6 +110,8 @@ def _fmt(values: Sequence[float] | np.ndarray) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument("--accel-bias-scale", type=float, default=1.0)
+    parser.add_argument("--scenarios", nargs="+", default=[name for name, _ in SCENARIOS])
     args = parser.parse_args()
     print(
         "| scenario | seed | applied rpy (deg) | true boresight rpy (deg) | estimated rpy (deg) "
@@ -89,9 +119,12 @@ def main() -> None:
     )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for scenario, duration_s in SCENARIOS:
+        if scenario not in args.scenarios:
+            continue
         for seed in args.seeds:
             for rotation in ROTATIONS_DEG:
-                print(run(scenario, duration_s, seed, rotation), flush=True)
+                row = run(scenario, duration_s, seed, rotation, args.accel_bias_scale)
+                print(row, flush=True)
 
 
 if __name__ == "__main__":

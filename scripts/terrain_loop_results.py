@@ -11,9 +11,11 @@ keyframes, final), the map's crossover height RMS, the rounds, the closures acce
 rejected in the last round, and the run times (s). ``--inject-wrong`` runs the closures a
 third time with about one registration in ten offset by 5 m along its closure's first
 direction (``tests/pipeline/wrong_registrations.py``, shared with
-the tests) and adds a row. ``--grid-phases`` sets the registrations' grid phases
-(:class:`smoother.mapping.registration.RegistrationOptions`) in the rounds' maps
-(default 4, the rounds' own: :func:`smoother.pipeline.terrain_loops.loop_map_options`).
+the tests) and a fourth with those closures left out (what a perfect rejection gives:
+the clean run minus the information of those crossings), a row each. ``--grid-phases``
+sets the registrations' grid phases
+(:class:`smoother.mapping.registration.RegistrationOptions`) in the rounds' maps (default
+4, the rounds' own: :func:`smoother.pipeline.terrain_loops.loop_map_options`).
 """
 
 from __future__ import annotations
@@ -57,21 +59,28 @@ def _row(seed: int, label: str, estimate: Estimate, sim: Simulation, run: Terrai
     )
     seconds = run.smooth_s if without else run.total_s
     return (
-        f"| {seed} | {label} | {rms:.2f} | {final:.2f} | {height['height_rms_m']:.3f} | "
+        f"| {seed} | {label} | {rms:.3f} | {final:.3f} | {height['height_rms_m']:.3f} | "
         f"{height['count']} / {height['determined']} | {loops} | {seconds:.0f} |"
     )
 
 
 def rows(
-    seed: int, sim: Simulation, run: TerrainLoopRun, injected: TerrainLoopRun | None
+    seed: int,
+    sim: Simulation,
+    run: TerrainLoopRun,
+    injected: TerrainLoopRun | None,
+    left_out: TerrainLoopRun | None,
 ) -> list[str]:
-    """The table's rows of one seed: without, with closures, with 10 % wrong ones."""
+    """The table's rows of one seed: without, with closures, with 10 % wrong ones, and
+    with those crossings left out."""
     out = [
         _row(seed, "without", run.first_estimate, sim, run),
         _row(seed, "with", run.estimate, sim, run),
     ]
     if injected is not None:
         out.append(_row(seed, "with, 10 % wrong by 5 m", injected.estimate, sim, injected))
+    if left_out is not None:
+        out.append(_row(seed, "with, those 10 % left out", left_out.estimate, sim, left_out))
     return out
 
 
@@ -106,7 +115,7 @@ def main() -> None:
             f"with closures {run.total_s:.1f} s ({run.total_s / run.smooth_s:.2f} x); {seconds}",
             flush=True,
         )
-        injected = None
+        injected = left_out = None
         if args.inject_wrong:
             with inject_wrong_registrations():
                 injected = smooth_with_terrain_loops(
@@ -121,7 +130,11 @@ def main() -> None:
                 f"{wrong.count(False)} rejected; honest ones rejected: {honest.count(False)}",
                 flush=True,
             )
-        table.extend(rows(seed, sim, run, injected))
+            with inject_wrong_registrations(push_m=None):
+                left_out = smooth_with_terrain_loops(
+                    sim.sensor_data, sim.config, EstimatorOptions(), loops
+                )
+        table.extend(rows(seed, sim, run, injected, left_out))
     print(
         "\n| seed | closures | horizontal RMS (m) | final horizontal (m) | crossover height "
         "RMS (m) | crossings / determined | rounds | accepted / rejected | converged | "
