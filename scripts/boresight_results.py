@@ -7,7 +7,8 @@ configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of i
 0.1 deg misalignment), runs the smoother with the configured mounting and the boresight
 on (``calibrate_dvl_boresight``, off by default) and prints, per run,
 the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), the estimate
-(calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma.
+(calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma (about
+the DVL's axes), and the error and 1-sigma about the body's axes (``sigma_body_deg``).
 
 ``--accel-bias-scale k`` simulates and configures an accelerometer whose turn-on bias
 sigma and bias random walk are ``k`` times the vehicle's: a tilt of the DVL against the
@@ -81,7 +82,8 @@ def run(
     B_true = config.sensors.dvl.mounting.R_b_s.T @ _R(info["true_mounting_rpy_deg"])
     boresight = estimate.summary["calibration"]["dvl_boresight"]
     B_est = _R(boresight["rpy_deg"])
-    error = np.degrees(np.linalg.norm(so3_log(B_est.T @ B_true)))
+    error_dvl = so3_log(B_est.T @ B_true)  # about the estimated DVL axes
+    error_b = config.sensors.dvl.mounting.R_b_s @ B_est @ error_dvl
     true_rpy = np.degrees(np.array([*_rpy(B_true)]))
     cells = [
         scenario,
@@ -89,8 +91,10 @@ def run(
         _fmt(rotation),
         _fmt(true_rpy),
         _fmt(boresight["rpy_deg"]),
-        f"{error:.3f}",
+        f"{np.degrees(np.linalg.norm(error_dvl)):.3f}",
         _fmt(boresight["sigma_deg"]),
+        _fmt(np.degrees(error_b)),
+        _fmt(boresight["sigma_body_deg"]),
     ]
     return "| " + " | ".join(cells) + " |"
 
@@ -115,9 +119,10 @@ def main() -> None:
     args = parser.parse_args()
     print(
         "| scenario | seed | applied rpy (deg) | true boresight rpy (deg) | estimated rpy (deg) "
-        "| error (deg) | 1-sigma (deg) |"
+        "| error (deg) | 1-sigma (deg) | error about body x, y, z (deg) "
+        "| 1-sigma about body x, y, z (deg) |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for scenario, duration_s in SCENARIOS:
         if scenario not in args.scenarios:
             continue

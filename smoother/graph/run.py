@@ -379,6 +379,17 @@ def _sigma(cov: FloatArray | None, row: int) -> float:
     return float(np.sqrt(max(cov[row, row], 0.0)))
 
 
+def _boresight_cov_body(R_b_dvl: FloatArray, cov: FloatArray | None) -> FloatArray | None:
+    """The boresight's covariance about the body axes (rad^2).
+
+    The boresight ``B`` is perturbed on the right, ``R_b_dvl,est = R_b_dvl B Exp(d)`` with
+    ``d`` in the estimated DVL frame; the same rotation about the body axes is
+    ``d_b = R_b_dvl,est d``, so ``cov_b = R_b_dvl,est cov R_b_dvl,est^T``. A vehicle moving
+    straight ahead leaves the roll about its direction of travel (body x) undetermined,
+    whichever way the DVL is mounted."""
+    return None if cov is None else R_b_dvl @ cov @ R_b_dvl.T
+
+
 def _calibration(
     builder: GraphBuilder, values: gtsam.Values, marginals: KeyframeMarginals | None
 ) -> dict[str, Any]:
@@ -403,11 +414,17 @@ def _calibration(
         }
     if builder.dvl_boresight_key is not None:
         cov = None if marginals is None else marginals.globals[DVL_BORESIGHT_KEY]
+        boresight = values.atRot3(DVL_BORESIGHT_KEY)
+        dvl = builder.config.sensors.dvl
+        assert dvl is not None  # a boresight key exists only with a DVL
+        cov_b = _boresight_cov_body(np.asarray(dvl.mounting.R_b_s) @ boresight.matrix(), cov)
         out["dvl_boresight"] = {
-            "rpy_deg": np.degrees(values.atRot3(DVL_BORESIGHT_KEY).rpy()).tolist(),
+            "rpy_deg": np.degrees(boresight.rpy()).tolist(),
             "sigma_deg": [math.degrees(_sigma(cov, i)) for i in range(3)],
+            "sigma_body_deg": [math.degrees(_sigma(cov_b, i)) for i in range(3)],
             "prior_sigma_deg": math.degrees(builder.options.dvl_boresight_prior_sigma),
             "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
+            "sigma_body_frame": "about the body's x (roll), y (pitch), z (yaw) axes",
         }
     for key in builder.ahrs.global_keys():
         cov = None if marginals is None else marginals.globals[key]
