@@ -3,8 +3,9 @@
 For each scenario and each DVL mounting rotation (relative to the configured one) the
 simulator writes a bag whose config.toml states the configured, i.e. wrong, mounting;
 ``inspect_bags`` fits the DVL rotation from the recording; the table gives the angle
-between the fitted and the true rotation (scenario.json), the fit's sigmas and the
-proposed ``[sensors.dvl] mounting``.
+between the fitted and the true rotation (scenario.json), the same error as a rotation
+vector about the body axes (``R_b_dvl,true = Exp(e_b) R_b_dvl,fitted``) and the fit's
+sigmas about the body axes.
 
     .venv/bin/python scripts/dvl_mounting_results.py [--seed 1] [--quick]
 """
@@ -22,7 +23,7 @@ import numpy as np
 from smoother.bag import inspect_bags
 from smoother.bag.dvl_mounting import rotation_error_deg
 from smoother.config.loader import load_config
-from smoother.rotations import rpy_to_R
+from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
 
@@ -42,9 +43,9 @@ def main() -> None:
     args = parser.parse_args()
     print(
         "| scenario | DVL rotation | true rpy deg | fitted rpy deg | error deg "
-        "| sigma x, y, z deg | inspect s |"
+        "| error about body x, y, z deg | sigma x, y, z deg | inspect s |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for scenario in SCENARIOS:
         for label, rpy in ROTATIONS.items():
             with tempfile.TemporaryDirectory() as tmp:
@@ -63,14 +64,16 @@ def main() -> None:
                 elapsed = time.perf_counter() - start
             fit = result.dvl_mounting
             if fit is None:
-                print(f"| {scenario} | {label} | no fit | | | | |")
+                print(f"| {scenario} | {label} | no fit | | | | | |")
                 continue
             sigma = ", ".join(f"{s:.2f}" for s in fit.sigma_deg)
+            body_error = ", ".join(f"{e:.2f}" for e in np.degrees(so3_log(true @ fit.R_b_dvl.T)))
             print(
                 f"| {scenario} | {label} | "
                 f"{np.round(info['dvl']['true_mounting_rpy_deg'], 2).tolist()} | "
                 f"{np.round(fit.rpy_deg, 2).tolist()} | "
-                f"{rotation_error_deg(true, fit.R_b_dvl):.2f} | {sigma} | {elapsed:.0f} |",
+                f"{rotation_error_deg(true, fit.R_b_dvl):.2f} | {body_error} | {sigma} | "
+                f"{elapsed:.0f} |",
                 flush=True,
             )
 
