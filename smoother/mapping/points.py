@@ -5,7 +5,9 @@ DVL frame meets the seabed at
 
     x_n = p_n(t) + R_nb(t) l_b,    l_b = t_b_dvl + r R_b_dvl u_i
 
-(``p_n`` the body origin, NED m; ``t_b_dvl``, ``R_b_dvl`` the DVL's mounting), with the
+(``p_n`` the body origin, NED m; ``t_b_dvl``, ``R_b_dvl`` the DVL's mounting: the
+configured one, times the boresight ``B`` where the estimate calibrated one,
+``R_b_dvl = R_b_dvl,configured B``, :func:`beam_mounting`), with the
 pose interpolated on SE(3) (:mod:`smoother.mapping.pose`). Its covariance propagates the
 pose marginals and the range noise ``sigma_r``:
 
@@ -23,6 +25,7 @@ The beam directions come from the DVL's message where it carries them
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +35,7 @@ from smoother.config.model import DvlSpec
 from smoother.errors import MapError
 from smoother.estimate import Estimate
 from smoother.mapping.pose import poses_at
+from smoother.rotations import rpy_to_R
 from smoother.streams import DvlSamples
 
 FloatArray = NDArray[np.float64]
@@ -45,6 +49,31 @@ class BeamGeometry:
 
     unit_dvl: FloatArray
     source: str
+
+
+@dataclass(frozen=True)
+class BeamMounting:
+    """The DVL's rotation to the body (3, 3) and lever arm (3,) m the beams are placed
+    with, and where the rotation came from (``"configuration"``, or ``"configuration and
+    the estimated boresight"``)."""
+
+    R_b_dvl: FloatArray
+    t_b_dvl: FloatArray
+    source: str
+
+
+def beam_mounting(estimate: Estimate, spec: DvlSpec) -> BeamMounting:
+    """The configured mounting, rotated by the DVL boresight the estimate calibrated
+    (summary ``calibration.dvl_boresight.rpy_deg``: ``R_b_dvl = R_b_dvl,configured B``,
+    ``B = Rz Ry Rx``): a DVL turned on its mounting turns its beams with its velocities."""
+    R_b_dvl = np.asarray(spec.mounting.R_b_s, dtype=float)
+    t_b_dvl = np.asarray(spec.mounting.t_b_s, dtype=float)
+    calibration = estimate.summary.get("calibration")
+    boresight = calibration.get("dvl_boresight") if isinstance(calibration, Mapping) else None
+    if not isinstance(boresight, Mapping) or "rpy_deg" not in boresight:
+        return BeamMounting(R_b_dvl, t_b_dvl, "configuration")
+    B = rpy_to_R(*np.radians(np.asarray(boresight["rpy_deg"], dtype=float)))
+    return BeamMounting(R_b_dvl @ B, t_b_dvl, "configuration and the estimated boresight")
 
 
 def beam_geometry(dvl: DvlSamples, spec: DvlSpec) -> BeamGeometry:
@@ -98,10 +127,14 @@ class SeabedPoints:
 
 
 def seabed_points(
-    estimate: Estimate, dvl: DvlSamples, spec: DvlSpec, geometry: BeamGeometry
+    estimate: Estimate,
+    dvl: DvlSamples,
+    spec: DvlSpec,
+    geometry: BeamGeometry,
+    mounting: BeamMounting,
 ) -> SeabedPoints:
     """Every finite beam range of ``dvl`` inside the estimate's span, as a seabed point
-    (module docstring); MapError when there is none."""
+    (module docstring; ``spec`` gives the range noise); MapError when there is none."""
     ranges = dvl.beam_ranges
     if ranges.shape[1] == 0 or not np.isfinite(ranges).any():
         raise MapError(
@@ -116,9 +149,8 @@ def seabed_points(
         raise MapError("no beam range falls inside the trajectory's time span: nothing to map")
     r = ranges[rows[ping], beam]
     R_nb = poses.R_nb[ping]
-    mounting = spec.mounting
-    d_b = geometry.unit_dvl[beam] @ mounting.R_b_s.T
-    l_b = mounting.t_b_s + r[:, None] * d_b
+    d_b = geometry.unit_dvl[beam] @ mounting.R_b_dvl.T
+    l_b = mounting.t_b_dvl + r[:, None] * d_b
     p_n = poses.p_n[ping] + np.einsum("nij,nj->ni", R_nb, l_b)
     d_n = np.einsum("nij,nj->ni", R_nb, d_b)
     skew = np.zeros((l_b.shape[0], 3, 3))

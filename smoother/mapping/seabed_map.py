@@ -4,7 +4,9 @@
 (no files); :func:`write_map` writes its files (:mod:`smoother.mapping.files`) and
 :func:`map_summary` gives the ``seabed`` entry of ``summary.json``:
 
-- ``points``, ``geometry`` (where the beam directions came from), ``sigma_h_m`` and
+- ``points``, ``geometry`` (where the beam directions came from), ``mounting`` (where the
+  DVL's rotation came from: the configuration, with the estimated boresight where the
+  estimate has one), ``sigma_h_m`` and
   ``sigma_v_m`` (median per-point sigmas);
 - ``grid`` (definition, filled cells), ``files``, ``mesh`` (vertices, triangles);
 - ``crossovers``: ``count``, ``determined``, ``height_rms_m`` and ``height_robust_spread_m``
@@ -31,7 +33,7 @@ from smoother.estimate import Estimate
 from smoother.mapping import files
 from smoother.mapping.crossovers import Crossing, CrossoverOptions, find_crossings
 from smoother.mapping.grid import BathymetryGrid, GridSpec, grid_points
-from smoother.mapping.points import SeabedPoints, beam_geometry, seabed_points
+from smoother.mapping.points import SeabedPoints, beam_geometry, beam_mounting, seabed_points
 from smoother.mapping.registration import DETERMINED
 from smoother.streams import SensorData
 
@@ -48,14 +50,15 @@ class MapOptions:
 
 @dataclass(frozen=True)
 class SeabedMap:
-    """The map of one estimate: its points, grid, crossings, where the beam geometry came
-    from, and the time each stage took (s)."""
+    """The map of one estimate: its points, grid, crossings, where the beam geometry and
+    the DVL's rotation came from, and the time each stage took (s)."""
 
     estimator: str
     points: SeabedPoints
     grid: BathymetryGrid
     crossings: tuple[Crossing, ...]
     geometry: str
+    mounting: str
     stage_seconds: dict[str, float]
 
     @property
@@ -78,7 +81,8 @@ def build_map(
     clock: dict[str, float] = {}
     started = time.perf_counter()
     geometry = beam_geometry(data.dvl, spec)
-    points = seabed_points(estimate, data.dvl, spec, geometry)
+    mounting = beam_mounting(estimate, spec)
+    points = seabed_points(estimate, data.dvl, spec, geometry, mounting)
     clock["points"] = time.perf_counter() - started
     started = time.perf_counter()
     grid = grid_points(points.p_n, points.sigma_v, GridSpec.covering(points.p_n, options.cell_m))
@@ -86,7 +90,9 @@ def build_map(
     started = time.perf_counter()
     crossings = tuple(find_crossings(points, options.crossovers))
     clock["crossovers"] = time.perf_counter() - started
-    return SeabedMap(estimate.estimator, points, grid, crossings, geometry.source, clock)
+    return SeabedMap(
+        estimate.estimator, points, grid, crossings, geometry.source, mounting.source, clock
+    )
 
 
 def write_map(
@@ -118,6 +124,7 @@ def map_summary(seabed: SeabedMap) -> dict[str, Any]:
         "estimator": seabed.estimator,
         "points": len(points),
         "geometry": seabed.geometry,
+        "mounting": seabed.mounting,
         "sigma_h_m": float(np.median(points.sigma_h)),
         "sigma_v_m": float(np.median(points.sigma_v)),
         "grid": {**seabed.grid.spec.to_json(), "filled_cells": seabed.grid.filled},

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -130,9 +130,10 @@ def map_run_folder(run_dir: Path, options: MapOptions | None = None) -> MappedRu
     config = load_config(Path(inputs["config"]))
     bags = tuple(Path(b) for b in inputs["bags"])
     mission = read_mission(list(bags), config)
-    estimate = read_trajectory_csv(
+    trajectory = read_trajectory_csv(
         run_dir / TRAJECTORY_CSV, estimator=str(summary.get("estimator", "unknown"))
     )
+    estimate = replace(trajectory, summary=summary)  # its calibration: the DVL boresight
     seabed, entry = map_into(run_dir, estimate, mission.data, config, options)
     summary["seabed"] = entry
     write_summary(run_dir, summary)

@@ -3,16 +3,22 @@ crossover offsets against the true navigation errors, flat seabed, the mesh, the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 
 import numpy as np
 import pytest
 
+from smoother.config.model import Mounting
 from smoother.errors import MapError
+from smoother.estimate import Estimate
 from smoother.mapping.files import MESH_PLY, POINTS_ENU_PLY, POINTS_PLY, write_grid
+from smoother.mapping.points import beam_geometry, beam_mounting, seabed_points
 from smoother.mapping.registration import DETERMINED, NOT_DETERMINED
 from smoother.mapping.seabed_map import build_map, write_map
+from smoother.rotations import R_to_rpy, rpy_to_R
+from smoother.simulate.mission import Simulation
 from smoother.simulate.scenarios import SURVEY_TERRAIN
 from tests.mapping.conftest import drifting_estimate, metre_drift
 
@@ -31,6 +37,50 @@ def test_points_lie_on_the_simulated_seabed(survey) -> None:
     assert grid.filled > 500
     assert np.all(np.isfinite(grid.mean[filled])) and np.all(np.isnan(grid.mean[~filled]))
     assert int(grid.count.sum()) == len(seabed.points)
+
+
+def _with_boresight(estimate: Estimate, B: np.ndarray) -> Estimate:
+    """``estimate`` as the smoother with ``calibrate_dvl_boresight`` reports ``B``."""
+    rpy_deg = np.degrees(R_to_rpy(B)).tolist()
+    return dataclasses.replace(
+        estimate, summary={"calibration": {"dvl_boresight": {"rpy_deg": rpy_deg}}}
+    )
+
+
+def _depth_rms(sim: Simulation, estimate: Estimate) -> tuple[float, str]:
+    """The points' depth error against the simulated seabed (RMS, m), and the mounting's
+    source."""
+    spec = sim.config.sensors.dvl
+    dvl = sim.sensor_data.dvl
+    assert spec is not None and dvl is not None
+    mounting = beam_mounting(estimate, spec)
+    p = seabed_points(estimate, dvl, spec, beam_geometry(dvl, spec), mounting).p_n
+    error = p[:, 2] - SURVEY_TERRAIN.depth_at(p[:, 0], p[:, 1])
+    return float(np.sqrt(np.mean(error**2))), mounting.source
+
+
+def test_the_estimated_boresight_turns_the_beams(survey) -> None:
+    """A boresight ``B`` places the beams as the mounting ``R_b_dvl B`` configured would;
+    the true one (the simulator's 0.1 deg misalignment) brings the points closer to the
+    seabed, a wrong one moves them off."""
+    spec = survey.config.sensors.dvl
+    assert spec is not None
+    estimate = drifting_estimate(survey, lambda t: np.zeros((t.size, 3)))
+    B = rpy_to_R(*np.radians([1.0, -2.0, 3.0]))
+    turned = beam_mounting(_with_boresight(estimate, B), spec)
+    configured = Mounting(spec.mounting.R_b_s @ B, spec.mounting.t_b_s)
+    as_configured = beam_mounting(estimate, dataclasses.replace(spec, mounting=configured))
+    np.testing.assert_allclose(turned.R_b_dvl, as_configured.R_b_dvl, atol=1e-12)
+    assert as_configured.source == "configuration"
+
+    R_true = rpy_to_R(*np.radians(survey.info["dvl"]["true_mounting_rpy_deg"]))
+    B_true = spec.mounting.R_b_s.T @ R_true
+    rms_configured, _ = _depth_rms(survey, estimate)
+    rms_true, source = _depth_rms(survey, _with_boresight(estimate, B_true))
+    rms_wrong, _ = _depth_rms(survey, _with_boresight(estimate, B))
+    assert source == "configuration and the estimated boresight"
+    assert rms_true < 0.95 * rms_configured  # 0.0093 against 0.0110 m
+    assert rms_wrong > 3.0 * rms_true
 
 
 def test_crossover_offsets_equal_the_difference_of_navigation_errors(survey) -> None:
