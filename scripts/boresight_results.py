@@ -1,6 +1,6 @@
 """The smoother's online DVL boresight against the truth (docs/results.md, run by hand).
 
-    .venv/bin/python scripts/boresight_results.py --seeds 1 2 3
+    .venv/bin/python scripts/boresight_results.py --seeds 1 2 3 [--scenarios survey identification]
 
 Simulates the 30 min survey and the lake transect with the DVL mounted rotated from its
 configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of its own
@@ -40,7 +40,9 @@ from smoother.simulate.recording import write_mission
 from smoother.simulate.scenarios import SCENARIOS as SIMULATED
 
 ROTATIONS_DEG: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (1.0, -1.0, 2.0))
-SCENARIOS = (("survey", 1800.0), ("lake-transect", None))
+SCENARIOS = ("survey", "lake-transect")
+#: The survey is cut to 30 min; the others run their whole plan.
+DURATIONS_S = {"survey": 1800.0}
 
 
 def _R(rpy_deg: Sequence[float]) -> np.ndarray:
@@ -115,7 +117,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--accel-bias-scale", type=float, default=1.0)
-    parser.add_argument("--scenarios", nargs="+", default=[name for name, _ in SCENARIOS])
+    parser.add_argument("--scenarios", nargs="+", choices=sorted(SIMULATED), default=SCENARIOS)
     args = parser.parse_args()
     print(
         "| scenario | seed | applied rpy (deg) | true boresight rpy (deg) | estimated rpy (deg) "
@@ -123,11 +125,10 @@ def main() -> None:
         "| 1-sigma about body x, y, z (deg) |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for scenario, duration_s in SCENARIOS:
-        if scenario not in args.scenarios:
-            continue
+    for scenario in args.scenarios:
         for seed in args.seeds:
             for rotation in ROTATIONS_DEG:
+                duration_s = DURATIONS_S.get(scenario)
                 row = run(scenario, duration_s, seed, rotation, args.accel_bias_scale)
                 print(row, flush=True)
 

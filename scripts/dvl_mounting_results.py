@@ -8,6 +8,7 @@ vector about the body axes (``R_b_dvl,true = Exp(e_b) R_b_dvl,fitted``) and the 
 sigmas about the body axes.
 
     .venv/bin/python scripts/dvl_mounting_results.py [--seed 1] [--quick]
+        [--scenarios survey lake-transect identification]
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from smoother.config.loader import load_config
 from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
+from smoother.simulate.scenarios import SCENARIOS as SIMULATED
 
 ROTATIONS = {
     "pitched 90 deg": (0.0, 90.0, 0.0),
@@ -33,20 +35,21 @@ ROTATIONS = {
     "yawed 45 deg": (0.0, 0.0, 45.0),
     "2 deg misalignment": (2.0, 0.0, 0.0),
 }
-SCENARIOS = {"survey": None, "lake-transect": None}
+SCENARIOS = ("survey", "lake-transect")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="120 s missions instead of full")
+    parser.add_argument("--scenarios", nargs="+", choices=sorted(SIMULATED), default=SCENARIOS)
     args = parser.parse_args()
     print(
         "| scenario | DVL rotation | true rpy deg | fitted rpy deg | error deg "
         "| error about body x, y, z deg | sigma x, y, z deg | inspect s |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
-    for scenario in SCENARIOS:
+    for scenario in args.scenarios:
         for label, rpy in ROTATIONS.items():
             with tempfile.TemporaryDirectory() as tmp:
                 folder = Path(tmp) / "sim"
