@@ -2,19 +2,20 @@
 
     .venv/bin/python scripts/boresight_results.py --seeds 1 2 3 [--scenarios survey identification]
 
-Simulates the 30 min survey and the lake transect with the DVL mounted rotated from its
-configured mounting (the simulator's ``dvl_rotation_rpy_deg`` quirk, on top of its own
-0.1 deg misalignment), runs the smoother with the configured mounting and the boresight
-on (``calibrate_dvl_boresight``, off by default) and prints, per run,
+Simulates the scenarios (default: the 30 min survey and the lake transect) with the DVL
+mounted rotated from its configured mounting (the simulator's ``dvl_rotation_rpy_deg``
+quirk, on top of its own 0.1 deg misalignment), runs the smoother with the configured
+mounting and the boresight on (``calibrate_dvl_boresight``, off by default) and prints,
+per run,
 the true boresight ``B = R_b_dvl,configured^T R_b_dvl,true`` (scenario.json), the estimate
 (calibration ``dvl_boresight``), the angle between them and the estimate's 1-sigma (about
 the DVL's axes), and the error and 1-sigma about the body's axes (``sigma_body_deg``).
 
 ``--accel-bias-scale k`` simulates and configures an accelerometer whose turn-on bias
-sigma and bias random walk are ``k`` times the vehicle's: a tilt of the DVL against the
-body and a tilt of the body against gravity differ in the accelerometer's bias only
-(``delta theta = b / g``), so the roll and pitch of the boresight are known no better than
-``accel_bias_sigma / g`` (docs/results.md, "Online DVL boresight").
+sigma and bias random walk are ``k`` times the vehicle's: a tilt of the body against
+gravity differs from one of the accelerometer in its bias (``delta theta = b / g``), and
+this tells whether that is what limits the boresight's roll and pitch (it is not:
+docs/results.md, "Online DVL boresight").
 """
 
 from __future__ import annotations
