@@ -1,6 +1,7 @@
 """The smoother's online DVL boresight against the truth (docs/results.md, run by hand).
 
     .venv/bin/python scripts/boresight_results.py --seeds 1 2 3 [--scenarios survey identification]
+        [--calibrate-on identification] [--accel-bias-scale 0.1]
 
 Simulates the scenarios (default: the 30 min survey and the lake transect) with the DVL
 mounted rotated from its configured mounting (the simulator's ``dvl_rotation_rpy_deg``
@@ -15,7 +16,9 @@ the DVL's axes), and the error and 1-sigma about the body's axes (``sigma_body_d
 sigma and bias random walk are ``k`` times the vehicle's: a tilt of the body against
 gravity differs from one of the accelerometer in its bias (``delta theta = b / g``), and
 this tells whether that is what limits the boresight's roll and pitch (it is not:
-docs/results.md, "Online DVL boresight").
+docs/results.md, "Online DVL boresight"). ``--calibrate-on SCENARIO`` first runs
+SCENARIO (same seed and rotation; e.g. ``identification``, a 240 s calibration pattern)
+and starts each run's smoother from its calibration (``reconstruct --calibration``).
 """
 
 from __future__ import annotations
@@ -26,13 +29,15 @@ import json
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from smoother.bag import read_mission
+from smoother.calibration import ModelCalibration
 from smoother.config.loader import load_config
 from smoother.config.model import Config
-from smoother.graph.options import SmootherOptions
+from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
 from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate.mission import default_config
@@ -62,28 +67,51 @@ def scaled_accel_bias(scenario: str, scale: float) -> Config:
     return dataclasses.replace(config, sensors=dataclasses.replace(config.sensors, imu=imu))
 
 
-def run(
+def smooth(
     scenario: str,
-    duration_s: float | None,
     seed: int,
     rotation: tuple[float, float, float],
     accel_bias_scale: float = 1.0,
-) -> str:
+    calibration: ModelCalibration | None = None,
+) -> tuple[dict[str, Any], Config, dict[str, Any]]:
+    """The smoother's calibration (boresight on), the configuration and scenario.json's
+    ``dvl`` entry of the scenario simulated with the DVL turned by ``rotation``; the
+    smoother starts from ``calibration`` where given (``--calibration``)."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "sim"
         quirks = Quirks(dvl_rotation_rpy_deg=rotation)
         base = None if accel_bias_scale == 1.0 else scaled_accel_bias(scenario, accel_bias_scale)
+        duration_s = DURATIONS_S.get(scenario)
         write_mission(
             folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks, config=base
         )
         config = load_config(folder / "config.toml")
         data = read_mission([folder / "mission"], config).data
-        result = run_isam2(data, config, SmootherOptions(calibrate_dvl_boresight=True))
-        estimate = dataclasses.replace(result.smoothed, summary=result.summary)
+        options = SmootherOptions(calibrate_dvl_boresight=True)
+        if calibration is not None:
+            options = with_model_calibration(options, calibration)
+        result = run_isam2(data, config, options)
         info = json.loads((folder / "scenario.json").read_text())["dvl"]
+    return result.summary["calibration"], config, info
+
+
+def run(
+    scenario: str,
+    seed: int,
+    rotation: tuple[float, float, float],
+    accel_bias_scale: float = 1.0,
+    calibrate_on: str | None = None,
+) -> str:
+    """The table's row of one scenario, seed and rotation; ``calibrate_on``: the scenario
+    whose run (same seed and rotation) the smoother starts from."""
+    calibration = None
+    if calibrate_on is not None:
+        content, _, _ = smooth(calibrate_on, seed, rotation, accel_bias_scale)
+        calibration = ModelCalibration.from_mapping(content, source=calibrate_on)
+    summary, config, info = smooth(scenario, seed, rotation, accel_bias_scale, calibration)
     assert config.sensors.dvl is not None
     B_true = config.sensors.dvl.mounting.R_b_s.T @ _R(info["true_mounting_rpy_deg"])
-    boresight = estimate.summary["calibration"]["dvl_boresight"]
+    boresight = summary["dvl_boresight"]
     B_est = _R(boresight["rpy_deg"])
     error_dvl = so3_log(B_est.T @ B_true)  # about the estimated DVL axes
     error_b = config.sensors.dvl.mounting.R_b_s @ B_est @ error_dvl
@@ -118,6 +146,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--accel-bias-scale", type=float, default=1.0)
+    parser.add_argument("--calibrate-on", choices=sorted(SIMULATED), default=None)
     parser.add_argument("--scenarios", nargs="+", choices=sorted(SIMULATED), default=SCENARIOS)
     args = parser.parse_args()
     print(
@@ -129,8 +158,7 @@ def main() -> None:
     for scenario in args.scenarios:
         for seed in args.seeds:
             for rotation in ROTATIONS_DEG:
-                duration_s = DURATIONS_S.get(scenario)
-                row = run(scenario, duration_s, seed, rotation, args.accel_bias_scale)
+                row = run(scenario, seed, rotation, args.accel_bias_scale, args.calibrate_on)
                 print(row, flush=True)
 
 

@@ -1,14 +1,21 @@
-"""The model scales of an earlier mission's ``calibration.json``, as a starting point.
+"""The model scales and DVL boresight of an earlier mission's ``calibration.json``, as a
+starting point.
 
 The smoother writes ``calibration.json`` (:mod:`smoother.graph.outputs`) with, per
 calibrated model axis, an entry ``surge_model`` / ``sway_model`` holding
 ``drag_scale``, ``thrust_scale`` (dimensionless factors on the identified
 drag and thrust of that axis, eq. 12) and their 1-sigma ``drag_scale_sigma``,
 ``thrust_scale_sigma`` (``null`` in the file, NaN in memory, when the
-marginals were not computed).
+marginals were not computed), and, where the smoother estimated one, ``dvl_boresight``
+(``rpy_deg`` of the rotation ``B`` in the configured DVL frame, ``R_b_dvl =
+R_b_dvl,configured B``, ``B = Rz Ry Rx``, with ``covariance_rad2`` on the right tangent
+``B Exp(d)``, or only ``sigma_deg``).
 :class:`ModelCalibration` is that content, checked: the workflow for a
 mission without a DVL is to start its smoother from the scales a mission with
-a DVL estimated (``hydronav reconstruct --calibration FILE``).
+a DVL estimated (``hydronav reconstruct --calibration FILE``); for the boresight, a
+short calibration pattern (sway steps, depth changes) determines the roll about the
+direction of travel that a survey flown along its lines cannot, and the survey's
+smoother starts from it (:class:`BoresightPrior`).
 """
 
 from __future__ import annotations
@@ -19,6 +26,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from smoother.errors import ConfigError
 
@@ -44,11 +54,40 @@ class AxisScales:
 
 
 @dataclass(frozen=True)
+class BoresightPrior:
+    """An earlier mission's DVL boresight: ``rpy_deg`` of ``B`` (module docstring) and its
+    covariance ``cov_rad2`` (3, 3) rad^2 on the right tangent (``None``: not computed)."""
+
+    rpy_deg: tuple[float, float, float]
+    cov_rad2: tuple[tuple[float, float, float], ...] | None
+
+    @classmethod
+    def from_mapping(cls, entry: Any, *, source: str) -> BoresightPrior:
+        """Parse a ``dvl_boresight`` entry; a ConfigError names ``source`` and the key."""
+        key = "dvl_boresight"
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{source}: {key} must be a table, got {entry!r}")
+        rpy = _vector(entry.get("rpy_deg"), source, f"{key}.rpy_deg")
+        if rpy is None:
+            raise ConfigError(f"{source}: {key}.rpy_deg is missing: give [roll, pitch, yaw] deg")
+        cov = _covariance(entry, source, key)
+        rows = None if cov is None else tuple((r[0], r[1], r[2]) for r in cov.tolist())
+        return cls(rpy_deg=(rpy[0], rpy[1], rpy[2]), cov_rad2=rows)
+
+    def to_json(self) -> dict[str, Any]:
+        """The entry as written into ``summary.json``."""
+        cov = None if self.cov_rad2 is None else [list(r) for r in self.cov_rad2]
+        return {"rpy_deg": list(self.rpy_deg), "covariance_rad2": cov}
+
+
+@dataclass(frozen=True)
 class ModelCalibration:
-    """Model scales per axis (``axes``: name in :data:`AXES` -> scales) and where they came from."""
+    """Model scales per axis (``axes``: name in :data:`AXES` -> scales), the DVL boresight
+    (``None`` when the file has none) and where they came from."""
 
     source: str
     axes: Mapping[str, AxisScales]
+    dvl_boresight: BoresightPrior | None = None
 
     @classmethod
     def from_mapping(cls, content: Mapping[str, Any], *, source: str) -> ModelCalibration:
@@ -71,16 +110,24 @@ class ModelCalibration:
                 None if drag_sigma is None or thrust_sigma is None else (drag_sigma, thrust_sigma)
             )
             axes[axis] = AxisScales(scales=scales, sigmas=sigmas)
-        if not axes:
+        boresight = content.get("dvl_boresight")
+        prior = None if boresight is None else BoresightPrior.from_mapping(boresight, source=source)
+        if not axes and prior is None:
             raise ConfigError(
-                f"{source}: no surge_model or sway_model entry: use the calibration.json of a run "
-                "with the DVL and the hydrodynamic model"
+                f"{source}: no surge_model, sway_model or dvl_boresight entry: use the "
+                "calibration.json of a run with the DVL and the hydrodynamic model"
             )
-        return cls(source=source, axes=axes)
+        return cls(source=source, axes=axes, dvl_boresight=prior)
 
     def to_json(self) -> dict[str, Any]:
         """The calibration as written into ``summary.json``."""
-        return {"source": self.source, **{f"{a}_model": s.to_json() for a, s in self.axes.items()}}
+        out: dict[str, Any] = {
+            "source": self.source,
+            **{f"{a}_model": s.to_json() for a, s in self.axes.items()},
+        }
+        if self.dvl_boresight is not None:
+            out["dvl_boresight"] = self.dvl_boresight.to_json()
+        return out
 
 
 def read_calibration(path: Path) -> ModelCalibration:
@@ -115,3 +162,57 @@ def _optional_number(entry: Mapping[str, Any], name: str, source: str, key: str)
     if not (math.isfinite(number) and number > 0.0):
         raise ConfigError(f"{source}: {key}.{name} must be a positive number, got {value!r}")
     return number
+
+
+def _vector(value: Any, source: str, key: str) -> list[float] | None:
+    """Three finite numbers, or ``None`` when absent or any is null or NaN (not computed:
+    the smoother writes NaN as null)."""
+    if value is None:
+        return None
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 3
+        or not all(
+            v is None or (isinstance(v, int | float) and not isinstance(v, bool)) for v in value
+        )
+    ):
+        raise ConfigError(f"{source}: {key} must be three numbers, got {value!r}")
+    if any(v is None for v in value):
+        return None
+    numbers = [float(v) for v in value]
+    if not all(math.isfinite(v) for v in numbers):
+        return None
+    return numbers
+
+
+def _covariance(entry: Mapping[str, Any], source: str, key: str) -> NDArray[np.float64] | None:
+    """``covariance_rad2`` (3 x 3, symmetric positive definite), else the diagonal of
+    ``sigma_deg``; ``None`` when neither was computed."""
+    rows = entry.get("covariance_rad2")
+    if rows is not None:
+        matrix = [_vector(row, source, f"{key}.covariance_rad2") for row in _rows(rows, source)]
+        if all(row is not None for row in matrix):
+            cov: NDArray[np.float64] = np.array(matrix, dtype=float)
+            symmetric: NDArray[np.float64] = 0.5 * (cov + cov.T)
+            if np.allclose(cov, symmetric, atol=1e-15, rtol=1e-6) and bool(
+                np.all(np.linalg.eigvalsh(symmetric) > 0.0)
+            ):
+                return symmetric
+            raise ConfigError(
+                f"{source}: {key}.covariance_rad2 must be symmetric positive definite"
+            )
+    sigma = _vector(entry.get("sigma_deg"), source, f"{key}.sigma_deg")
+    if sigma is None:
+        return None
+    if not all(v > 0.0 for v in sigma):
+        raise ConfigError(f"{source}: {key}.sigma_deg must be positive, got {sigma!r}")
+    diagonal: NDArray[np.float64] = np.diag(np.radians(sigma) ** 2)
+    return diagonal
+
+
+def _rows(value: Any, source: str) -> list[Any]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ConfigError(
+            f"{source}: dvl_boresight.covariance_rad2 must be three rows of three numbers"
+        )
+    return value

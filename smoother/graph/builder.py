@@ -125,6 +125,20 @@ def model_spans(
     return spans
 
 
+def _boresight_prior(options: SmootherOptions) -> tuple[gtsam.Rot3, gtsam.noiseModel.Base]:
+    """The DVL boresight's prior mean and noise: identity with ``dvl_boresight_prior_sigma``
+    per axis, or an earlier mission's estimate with its covariance (right tangent, as
+    :class:`gtsam.PriorFactorRot3` measures it: ``Log(B_prior^-1 B)``)."""
+    prior = options.dvl_boresight_prior
+    if prior is None:
+        return gtsam.Rot3(), gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
+    roll, pitch, yaw = np.radians(prior.rpy_deg)
+    mean = gtsam.Rot3.RzRyRx(float(roll), float(pitch), float(yaw))
+    if prior.cov_rad2 is None:
+        return mean, gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
+    return mean, gtsam.noiseModel.Gaussian.Covariance(np.array(prior.cov_rad2, dtype=float))
+
+
 class GraphBuilder:
     """Builds the factors of each keyframe; measurements are prepared once, vectorised."""
 
@@ -337,9 +351,9 @@ class GraphBuilder:
             factors.append(gtsam.PriorFactorVector(self.dvl_scale_key, np.zeros(1), noise))
             values.insert(self.dvl_scale_key, np.zeros(1))
         if self.dvl_boresight_key is not None:
-            noise = gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
-            factors.append(gtsam.PriorFactorRot3(self.dvl_boresight_key, gtsam.Rot3(), noise))
-            values.insert(self.dvl_boresight_key, gtsam.Rot3())
+            mean, boresight_noise = _boresight_prior(options)
+            factors.append(gtsam.PriorFactorRot3(self.dvl_boresight_key, mean, boresight_noise))
+            values.insert(self.dvl_boresight_key, mean)
         bias_priors, bias_values = self.ahrs.prior()
         factors.extend(bias_priors)
         values.insert(bias_values)

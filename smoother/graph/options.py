@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 
 from factors.noise import RobustSpec
-from smoother.calibration import AxisScales, ModelCalibration
+from smoother.calibration import AxisScales, BoresightPrior, ModelCalibration
 from smoother.config.tuning import SMOOTHER_TUNING
 from smoother.errors import ConfigError
 
@@ -80,7 +80,9 @@ class SmootherOptions:
     earlier mission, :func:`with_model_calibration`),
     ``calibrate_dvl_scale`` (prior 0 with ``dvl_scale_prior_sigma``),
     ``calibrate_dvl_boresight`` (a small rotation of the DVL against its configured
-    mounting, prior identity with ``dvl_boresight_prior_sigma`` rad per axis).
+    mounting, prior identity with ``dvl_boresight_prior_sigma`` rad per axis, or
+    ``dvl_boresight_prior``, an earlier mission's estimate and covariance:
+    :func:`with_model_calibration`).
 
     Priors at the first keyframe: ``initial_position_sigma`` (m, horizontal;
     the origin), ``initial_roll_pitch_sigma``, ``initial_yaw_sigma`` (rad),
@@ -135,6 +137,7 @@ class SmootherOptions:
     dvl_scale_prior_sigma: float = 0.003
     calibrate_dvl_boresight: bool = False
     dvl_boresight_prior_sigma: float = math.radians(2.0)
+    dvl_boresight_prior: BoresightPrior | None = None
 
     initial_position_sigma: float = 0.01
     initial_roll_pitch_sigma: float = math.radians(2.0)
@@ -184,10 +187,18 @@ def with_model_calibration(
 
     Each axis in ``calibration`` sets the scales (the values used, or the prior
     mean when the scales are calibrated) and, when the file has them, their
-    sigmas as the prior sigma; axes missing from it keep ``options``' values.
+    sigmas as the prior sigma; axes missing from it keep ``options``' values. A DVL
+    boresight in it turns the boresight's estimation on, with the file's value and
+    covariance as its prior (without a covariance: ``dvl_boresight_prior_sigma`` about
+    the file's value).
     """
-    return replace(
+    scales = replace(
         options,
         surge_model=calibration.axes.get("surge", options.surge_model),
         sway_model=calibration.axes.get("sway", options.sway_model),
+    )
+    if calibration.dvl_boresight is None:
+        return scales
+    return replace(
+        scales, calibrate_dvl_boresight=True, dvl_boresight_prior=calibration.dvl_boresight
     )

@@ -6,7 +6,10 @@ The rotation the motion determines is recovered within three of its sigmas about
 body axis: the yaw (sigma about 0.2 deg: it turns the DVL's velocity off the direction of
 travel) and the pitch (hundredths of a degree: the depth sensor sees the heave a pitched
 DVL reads), while the roll about the direction of travel stays near its prior on survey
-lines without sway or heave (``sigma_body_deg``, calibration.json).
+lines without sway or heave (``sigma_body_deg``, calibration.json). A 240 s calibration
+pattern (the ``identification`` run: sway steps, depth steps, turns) determines that roll
+too, and the survey's smoother started from its boresight (``--calibration``) has the
+whole rotation within 0.1 deg.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smoother.graph.options import SmootherOptions
+from smoother.calibration import ModelCalibration
+from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
 from smoother.rotations import rpy_to_R, so3_log
 from smoother.simulate import Simulation, run_scenario
@@ -67,3 +71,19 @@ def test_roll_about_the_direction_of_travel_is_the_undetermined_axis(
     assert sigma[0] > 2.0 * sigma[2] and sigma[0] > 10.0 * sigma[1]
     assert sigma[0] < boresight["prior_sigma_deg"]
     assert abs(error[0]) <= 3.0 * sigma[0], (error, sigma)
+
+
+def test_a_calibration_pattern_gives_the_survey_the_roll(survey_rotated_dvl) -> None:
+    quirks = Quirks(dvl_rotation_rpy_deg=APPLIED_RPY_DEG)
+    pattern = run_scenario("identification", seed=2, quirks=quirks)
+    options = SmootherOptions(calibrate_dvl_boresight=True)
+    first = run_isam2(pattern.sensor_data, pattern.config, options).summary["calibration"]
+    assert np.array(first["dvl_boresight"]["sigma_body_deg"])[0] < 0.15
+    calibration = ModelCalibration.from_mapping(first, source="the calibration pattern")
+    sim = survey_rotated_dvl
+    survey = run_isam2(sim.sensor_data, sim.config, with_model_calibration(options, calibration))
+    boresight = survey.summary["calibration"]["dvl_boresight"]
+    error = _body_error_deg(sim, boresight)
+    assert float(np.linalg.norm(error)) < 0.1, error  # alone: 0.32 deg, about body x
+    assert np.array(boresight["sigma_body_deg"])[0] < 0.15
+    assert boresight["prior"]["rpy_deg"] == first["dvl_boresight"]["rpy_deg"]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from smoother.calibration import AxisScales, ModelCalibration, read_calibration
+from smoother.calibration import AxisScales, BoresightPrior, ModelCalibration, read_calibration
 from smoother.errors import ConfigError
 from smoother.graph.options import SmootherOptions, with_model_calibration
 
@@ -67,6 +67,29 @@ def test_sigmas_not_computed_leave_the_default_prior():
     assert with_model_calibration(SmootherOptions(), calibration).sway_model.scales == (1.2, 1.0)
 
 
+def test_a_boresight_in_the_calibration_is_the_prior_of_the_smoothers():
+    cov = [[4e-6, -1e-6, 0.0], [-1e-6, 3e-6, 0.0], [0.0, 0.0, 9e-6]]
+    entry = {"rpy_deg": [0.1, -0.2, 2.0], "covariance_rad2": cov, "sigma_deg": [9, 9, 9]}
+    calibration = ModelCalibration.from_mapping({"dvl_boresight": entry}, source="cal.json")
+    assert calibration.axes == {}
+    prior = calibration.dvl_boresight
+    rows = ((4e-6, -1e-6, 0.0), (-1e-6, 3e-6, 0.0), (0.0, 0.0, 9e-6))
+    assert prior == BoresightPrior(rpy_deg=(0.1, -0.2, 2.0), cov_rad2=rows)
+    options = with_model_calibration(SmootherOptions(), calibration)
+    assert options.calibrate_dvl_boresight and options.dvl_boresight_prior == prior
+    # only sigmas: their diagonal; not computed (null): no covariance, the configured sigma
+    sigmas = {"rpy_deg": [0.0, 0.0, 1.0], "sigma_deg": [0.1, 0.2, 0.3]}
+    diagonal = BoresightPrior.from_mapping(sigmas, source="cal.json").cov_rad2
+    assert diagonal is not None
+    assert [diagonal[k][k] for k in range(3)] == pytest.approx(
+        [math.radians(s) ** 2 for s in (0.1, 0.2, 0.3)]
+    )
+    unknown = {"rpy_deg": [0.0, 0.0, 1.0], "sigma_deg": [None, None, None]}
+    assert BoresightPrior.from_mapping(unknown, source="cal.json").cov_rad2 is None
+    nan = {"rpy_deg": [0.0, 0.0, 1.0], "sigma_deg": [math.nan] * 3, "covariance_rad2": None}
+    assert BoresightPrior.from_mapping(nan, source="cal.json").cov_rad2 is None
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [
@@ -74,7 +97,29 @@ def test_sigmas_not_computed_leave_the_default_prior():
         ({"surge_model": {"drag_scale": "x", "thrust_scale": 1}}, r"surge_model.drag_scale must"),
         ({"surge_model": {"drag_scale": -1.0, "thrust_scale": 1}}, r"surge_model.drag_scale"),
         ({"surge_model": [1.0, 1.0]}, r"cal.json: surge_model must be a table"),
-        ({"dvl_scale_factor": {"value": 0.0}}, r"cal.json: no surge_model or sway_model entry"),
+        (
+            {"dvl_scale_factor": {"value": 0.0}},
+            r"cal.json: no surge_model, sway_model or dvl_boresight entry",
+        ),
+        ({"dvl_boresight": {"sigma_deg": [1, 1, 1]}}, r"dvl_boresight.rpy_deg is missing"),
+        ({"dvl_boresight": {"rpy_deg": [1, 2]}}, r"dvl_boresight.rpy_deg must be three numbers"),
+        (
+            {"dvl_boresight": {"rpy_deg": [0, 0, 1], "sigma_deg": [0.1, 0.0, 0.1]}},
+            r"dvl_boresight.sigma_deg must be positive",
+        ),
+        (
+            {"dvl_boresight": {"rpy_deg": [0, 0, 1], "covariance_rad2": [[1, 0, 0]] * 2}},
+            r"covariance_rad2 must be three rows",
+        ),
+        (
+            {
+                "dvl_boresight": {
+                    "rpy_deg": [0, 0, 1],
+                    "covariance_rad2": [[1e-4, 2e-4, 0], [2e-4, 1e-4, 0], [0, 0, 1e-4]],
+                }
+            },
+            r"covariance_rad2 must be symmetric positive definite",
+        ),
     ],
 )
 def test_bad_calibrations_name_the_file_and_key(content, message):
