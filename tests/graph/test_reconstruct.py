@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -153,6 +154,28 @@ def test_a_mission_without_dvl_starts_from_an_earlier_calibration(
     assert (used["surge_model"]["drag_scale"], used["surge_model"]["thrust_scale"]) == scales
     assert any(f"surge ({scales[0]:.3f}, {scales[1]:.3f})" in n for n in summary["notes"])
     assert DVL_RESIDUALS_CSV not in {p.name for p in out.iterdir()}
+
+
+def test_an_earlier_boresight_is_the_prior_of_the_next_run(
+    default_run: Path, mission: Path, tmp_path: Path
+):
+    """A calibration.json with a ``dvl_boresight`` (as a run with
+    ``calibrate_dvl_boresight`` writes it) turns the boresight on with that prior."""
+    earlier = json.loads((default_run / CALIBRATION_JSON).read_text())
+    earlier["dvl_boresight"] = {
+        "rpy_deg": [0.2, -0.1, 1.5],
+        "covariance_rad2": [[1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0], [0.0, 0.0, 4e-6]],
+    }
+    calibration = tmp_path / "pattern.json"
+    calibration.write_text(json.dumps(earlier))
+    out = tmp_path / "with-boresight"
+    code, output = _invoke(mission, out, "--no-report", "--calibration", str(calibration))
+    assert code == 0, output
+    written = json.loads((out / CALIBRATION_JSON).read_text())["dvl_boresight"]
+    assert written["prior"]["rpy_deg"] == [0.2, -0.1, 1.5]
+    # a tight prior on a 40 s transect: the estimate stays near it, its sigma under the prior's
+    assert np.allclose(written["rpy_deg"], [0.2, -0.1, 1.5], atol=0.3)
+    assert written["sigma_deg"][2] <= math.degrees(2e-3) + 1e-9
 
 
 def test_bad_calibration_is_one_line_naming_file_and_key(mission: Path, tmp_path: Path):
