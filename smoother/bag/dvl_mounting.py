@@ -82,6 +82,15 @@ ROBUST_SIGMA_FLOOR = 1e-3
 OUTLIER_SIGMAS = 4.0
 #: Groups of consecutive windows of the block jackknife.
 JACKKNIFE_GROUPS = 10
+#: A body axis whose 1-sigma is above this (deg) is named in the finding with what
+#: determines it: half of the half degree a mounting should be known to.
+WEAK_AXIS_DEG = 0.25
+#: What each body axis's rotation is, and what shows it.
+_AXIS_MANOEUVRES = (
+    "the roll about body x (the direction of travel): sway steps and depth changes",
+    "the pitch about body y: speed changes at constant depth and depth changes",
+    "the yaw about body z: turns and speed changes",
+)
 #: A bias change between windows is allowed at least this fraction of the turn-on sigma
 #: (a configured random walk of zero would make the priors infinitely stiff).
 BIAS_STEADY = 1e-4
@@ -1171,7 +1180,8 @@ def _judged(
     apart = rotation_error_deg(configured.R_b_s, fit.R_b_dvl)
     what = (
         f"topic {topic}: the DVL's rotation fitted from IMU and DVL (rpy "
-        f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg; "
+        f"{_angles(fit.rpy_deg)} deg, 1-sigma about body x, y, z: {sigma} deg"
+        f"{_weakest_axis(fit.sigma_deg)}; "
         f"{fit.windows} windows, residual {fit.residual_m_s * 1e3:.1f} mm/s) is "
         f"{apart:.1f} deg from the configured mounting (rpy "
         f"{_angles(rpy_deg_of(configured.R_b_s))})"
@@ -1202,6 +1212,20 @@ def _judged(
         f"{what}: {mounting_fix(fit, configured)}",
         Decision.FAIL if apart > FAIL_DEG else Decision.KEEP,
         ConfigFix("sensors.dvl.mounting", "rpy_deg", rpy.tolist()),
+    )
+
+
+def _weakest_axis(sigma_deg: FloatArray) -> str:
+    """The finding's note on the least determined body axis when its 1-sigma exceeds
+    :data:`WEAK_AXIS_DEG` (or is not determined): which rotation, and what manoeuvres
+    of a few minutes would determine it; empty otherwise."""
+    sigmas = np.where(np.isfinite(sigma_deg), sigma_deg, np.inf)
+    axis = int(np.argmax(sigmas))
+    if sigmas[axis] <= WEAK_AXIS_DEG:
+        return ""
+    return (
+        f" (least determined: {_AXIS_MANOEUVRES[axis]} of a few minutes, in this recording "
+        "or a calibration dive inspected on its own, determine it)"
     )
 
 

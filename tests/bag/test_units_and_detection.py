@@ -200,3 +200,34 @@ def test_a_mounting_fit_that_does_not_explain_the_data_proposes_nothing() -> Non
     as_well = finding(0.008, excess=6.0)
     assert as_well.decision is Decision.KEEP and as_well.fix is None
     assert "explains the data as well" in as_well.message
+
+
+def test_the_mounting_finding_names_its_least_determined_axis() -> None:
+    """A fit from a survey flown along its lines: the roll about the direction of travel
+    is the axis with the largest sigma, and the finding says what manoeuvres determine it;
+    a fit determined to a tenth of a degree on every axis says nothing of the kind."""
+    from smoother.bag.dvl_mounting import MountingFit, report_mounting
+    from smoother.bag.findings import Findings
+    from smoother.config.model import Mounting
+
+    def message(sigma_deg: list[float]) -> str:
+        fit = MountingFit(
+            R_b_dvl=rpy_to_R(*np.radians([0.3, 0.1, 45.2])),
+            sigma_deg=np.array(sigma_deg),
+            residual_m_s=0.006,
+            expected_m_s=0.007,
+            windows=300,
+            samples=14000,
+            gyro_bias=np.zeros(3),
+            accel_bias=np.zeros(3),
+        )
+        findings = Findings()
+        configured = Mounting(rpy_to_R(0.0, 0.0, np.radians(45.0)), np.zeros(3))
+        report_mounting(fit, configured, findings, topic="/dvl/data")
+        return findings.items[0].message
+
+    survey = message([0.36, 0.02, 0.25])
+    assert "least determined: the roll about body x (the direction of travel)" in survey
+    assert "sway steps and depth changes" in survey and survey.endswith("agrees")
+    assert "least determined" not in message([0.07, 0.04, 0.12])
+    assert "the yaw about body z" in message([0.1, 0.02, float("inf")])
