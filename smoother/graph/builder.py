@@ -126,16 +126,13 @@ def model_spans(
 
 
 def _boresight_prior(options: SmootherOptions) -> tuple[gtsam.Rot3, gtsam.noiseModel.Base]:
-    """The DVL boresight's prior mean and noise: identity with ``dvl_boresight_prior_sigma``
-    per axis, or an earlier mission's estimate with its covariance (right tangent, as
-    :class:`gtsam.PriorFactorRot3` measures it: ``Log(B_prior^-1 B)``)."""
-    prior = options.dvl_boresight_prior
-    if prior is None:
-        return gtsam.Rot3(), gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
+    """The DVL boresight's prior mean and noise (:meth:`SmootherOptions.boresight_prior`),
+    on the right tangent as :class:`gtsam.PriorFactorRot3` measures it:
+    ``Log(B_prior^-1 B)``."""
+    prior = options.boresight_prior()
+    assert prior.cov_rad2 is not None  # boresight_prior() always gives one
     roll, pitch, yaw = np.radians(prior.rpy_deg)
     mean = gtsam.Rot3.RzRyRx(float(roll), float(pitch), float(yaw))
-    if prior.cov_rad2 is None:
-        return mean, gtsam.noiseModel.Isotropic.Sigma(3, options.dvl_boresight_prior_sigma)
     return mean, gtsam.noiseModel.Gaussian.Covariance(np.array(prior.cov_rad2, dtype=float))
 
 

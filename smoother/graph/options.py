@@ -179,6 +179,15 @@ class SmootherOptions:
                     "with 0 <= START < END"
                 )
 
+    def boresight_prior(self) -> BoresightPrior:
+        """The DVL boresight's prior: ``dvl_boresight_prior`` (an earlier mission's), its
+        covariance ``dvl_boresight_prior_sigma^2`` per axis where it has none; without one,
+        the identity with that sigma."""
+        variance = self.dvl_boresight_prior_sigma**2
+        isotropic = ((variance, 0.0, 0.0), (0.0, variance, 0.0), (0.0, 0.0, variance))
+        prior = self.dvl_boresight_prior or BoresightPrior(rpy_deg=(0.0, 0.0, 0.0), cov_rad2=None)
+        return prior if prior.cov_rad2 is not None else replace(prior, cov_rad2=isotropic)
+
 
 def with_model_calibration(
     options: SmootherOptions, calibration: ModelCalibration

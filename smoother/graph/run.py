@@ -424,11 +424,7 @@ def _calibration(
             "sigma_body_deg": [math.degrees(_sigma(cov_b, i)) for i in range(3)],
             "covariance_rad2": None if cov is None else np.asarray(cov).tolist(),
             "prior_sigma_deg": math.degrees(builder.options.dvl_boresight_prior_sigma),
-            "prior": (
-                "identity"
-                if builder.options.dvl_boresight_prior is None
-                else builder.options.dvl_boresight_prior.to_json()
-            ),
+            "prior": builder.options.boresight_prior().to_json(),
             "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
             "sigma_body_frame": "about the body's x (roll), y (pitch), z (yaw) axes",
         }
