@@ -34,12 +34,13 @@ from typing import Any
 import numpy as np
 
 from smoother.bag import read_mission
+from smoother.bag.dvl_mounting import rotation_error_deg
 from smoother.calibration import ModelCalibration
 from smoother.config.loader import load_config
 from smoother.config.model import Config
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
-from smoother.rotations import rpy_to_R, so3_log
+from smoother.rotations import R_to_rpy, rpy_to_R, so3_log
 from smoother.simulate.mission import default_config
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
@@ -110,32 +111,24 @@ def run(
         calibration = ModelCalibration.from_mapping(content, source=calibrate_on)
     summary, config, info = smooth(scenario, seed, rotation, accel_bias_scale, calibration)
     assert config.sensors.dvl is not None
-    B_true = config.sensors.dvl.mounting.R_b_s.T @ _R(info["true_mounting_rpy_deg"])
+    R_configured = config.sensors.dvl.mounting.R_b_s
+    R_true = _R(info["true_mounting_rpy_deg"])
     boresight = summary["dvl_boresight"]
-    B_est = _R(boresight["rpy_deg"])
-    error_dvl = so3_log(B_est.T @ B_true)  # about the estimated DVL axes
-    error_b = config.sensors.dvl.mounting.R_b_s @ B_est @ error_dvl
-    true_rpy = np.degrees(np.array([*_rpy(B_true)]))
+    R_est = R_configured @ _R(boresight["rpy_deg"])
+    error_b = so3_log(R_true @ R_est.T)  # R_true = Exp(e_b) R_est, about the body axes
+    true_rpy = np.degrees(R_to_rpy(R_configured.T @ R_true))
     cells = [
         scenario,
         str(seed),
         _fmt(rotation),
         _fmt(true_rpy),
         _fmt(boresight["rpy_deg"]),
-        f"{np.degrees(np.linalg.norm(error_dvl)):.3f}",
+        f"{rotation_error_deg(R_est, R_true):.3f}",
         _fmt(boresight["sigma_deg"]),
         _fmt(np.degrees(error_b)),
         _fmt(boresight["sigma_body_deg"]),
     ]
     return "| " + " | ".join(cells) + " |"
-
-
-def _rpy(R: np.ndarray) -> tuple[float, float, float]:
-    return (
-        float(np.arctan2(R[2, 1], R[2, 2])),
-        float(-np.arcsin(np.clip(R[2, 0], -1.0, 1.0))),
-        float(np.arctan2(R[1, 0], R[0, 0])),
-    )
 
 
 def _fmt(values: Sequence[float] | np.ndarray) -> str:

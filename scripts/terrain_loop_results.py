@@ -27,7 +27,6 @@ from dataclasses import replace
 import numpy as np
 
 from smoother.estimate import Estimate, EstimatorOptions
-from smoother.mapping.seabed_map import MapOptions
 from smoother.pipeline.terrain_loops import (
     TerrainLoopOptions,
     TerrainLoopRun,
@@ -92,10 +91,10 @@ def main() -> None:
     parser.add_argument("--inject-wrong", action="store_true")
     parser.add_argument("--grid-phases", type=int, choices=(1, 2, 4), default=4)
     args = parser.parse_args()
-    crossovers = loop_map_options().crossovers
-    registration = replace(crossovers.registration, grid_phases=args.grid_phases)
+    base = loop_map_options()
+    registration = replace(base.crossovers.registration, grid_phases=args.grid_phases)
     loops = TerrainLoopOptions(
-        map=MapOptions(crossovers=replace(crossovers, registration=registration))
+        map=replace(base, crossovers=replace(base.crossovers, registration=registration))
     )
     table = []
     for seed in args.seeds:

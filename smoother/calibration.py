@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.errors import ConfigError
+from smoother.rotations import rpy_to_R
 
 #: The model axes a calibration may hold, as named in ``calibration.json``.
 AXES: tuple[str, ...] = ("surge", "sway")
@@ -73,6 +74,10 @@ class BoresightPrior:
         cov = _covariance(entry, source, key)
         rows = None if cov is None else tuple((r[0], r[1], r[2]) for r in cov.tolist())
         return cls(rpy_deg=(rpy[0], rpy[1], rpy[2]), cov_rad2=rows)
+
+    def rotation(self) -> NDArray[np.float64]:
+        """``B`` (3, 3): ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+        return rpy_to_R(*np.radians(self.rpy_deg))
 
     def to_json(self) -> dict[str, Any]:
         """The entry as written into ``summary.json``."""

@@ -131,9 +131,8 @@ def _boresight_prior(options: SmootherOptions) -> tuple[gtsam.Rot3, gtsam.noiseM
     ``Log(B_prior^-1 B)``."""
     prior = options.boresight_prior()
     assert prior.cov_rad2 is not None  # boresight_prior() always gives one
-    roll, pitch, yaw = np.radians(prior.rpy_deg)
-    mean = gtsam.Rot3.RzRyRx(float(roll), float(pitch), float(yaw))
-    return mean, gtsam.noiseModel.Gaussian.Covariance(np.array(prior.cov_rad2, dtype=float))
+    noise = gtsam.noiseModel.Gaussian.Covariance(np.array(prior.cov_rad2, dtype=float))
+    return gtsam.Rot3(prior.rotation()), noise
 
 
 class GraphBuilder:

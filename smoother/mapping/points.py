@@ -31,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.calibration import BoresightPrior
 from smoother.config.model import DvlSpec
 from smoother.errors import MapError
 from smoother.estimate import Estimate
 from smoother.mapping.pose import poses_at
-from smoother.rotations import rpy_to_R
 from smoother.streams import DvlSamples
 
 FloatArray = NDArray[np.float64]
@@ -70,9 +70,9 @@ def beam_mounting(estimate: Estimate, spec: DvlSpec) -> BeamMounting:
     t_b_dvl = np.asarray(spec.mounting.t_b_s, dtype=float)
     calibration = estimate.summary.get("calibration")
     boresight = calibration.get("dvl_boresight") if isinstance(calibration, Mapping) else None
-    if not isinstance(boresight, Mapping) or "rpy_deg" not in boresight:
+    if boresight is None:
         return BeamMounting(R_b_dvl, t_b_dvl, "configuration")
-    B = rpy_to_R(*np.radians(np.asarray(boresight["rpy_deg"], dtype=float)))
+    B = BoresightPrior.from_mapping(boresight, source="the estimate's calibration").rotation()
     return BeamMounting(R_b_dvl @ B, t_b_dvl, "configuration and the estimated boresight")
 
 

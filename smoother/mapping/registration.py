@@ -22,7 +22,8 @@ The cell means quantise each pass's points, and what that leaves in the offset d
 where the cell edges fall: with ``grid_phases`` 2 or 4 the registration is made again
 with the points shifted by half a cell (north; east; both) and the offset is the mean of
 the phases that agree with the first (the same status, within ``2 max_sigma_m``); the
-uncertainty and status are the first phase's.
+uncertainty and status are the first phase's. A first phase that leaves the offset not
+determined is the result (its offset is not used).
 
 Uncertainty: with ``h`` profiled out, the information on ``o`` is
 ``I = sum_k (g_k - g_mean)(g_k - g_mean)^T / sigma^2`` (``sigma`` the residuals' RMS), so
@@ -346,9 +347,11 @@ def register_patches(
     offset is not determined.
     """
     options = options or RegistrationOptions()
+    first = _register(a, b, search_m, options)
+    if options.grid_phases == 1 or first.status == NOT_DETERMINED:
+        return first  # an undetermined offset is not used: no phase to average
     half = 0.5 * options.cell_m
     shifts = [np.array([n, e, 0.0]) for n, e in ((half, 0), (0, half), (half, half))]
-    first = _register(a, b, search_m, options)
     others = [
         _register(a + shift, b + shift, search_m, options)
         for shift in shifts[: options.grid_phases - 1]
