@@ -144,6 +144,12 @@ _Choice = TypeVar("_Choice", BagFormat, DvlMessage, HeadingTopics, CommandMessag
     help="config.toml states the DVL's true (rotated) mounting.",
 )
 @click.option(
+    "--dvl-head-rotated",
+    is_flag=True,
+    help="The --dvl-rotation is the transducer head's own: the beams turn with the "
+    "velocity frame (default: a driver's frame convention, the beams unturned).",
+)
+@click.option(
     "--imu-orientation",
     is_flag=True,
     help="The IMU message carries the true orientation (instead of covariance[0] = -1).",
@@ -216,6 +222,7 @@ def simulate(
     clock_offsets: tuple[str, ...],
     dvl_rotation: str,
     state_true_mounting: bool,
+    dvl_head_rotated: bool,
     imu_orientation: bool,
     truth_offsets: str | None,
     truth_seed: int | None,
@@ -265,6 +272,7 @@ def simulate(
             clock_offsets_s=tuple(_clock_offset(v) for v in clock_offsets),
             dvl_rotation_rpy_deg=_angles(dvl_rotation),
             state_true_mounting=state_true_mounting,
+            dvl_head_rotated=dvl_head_rotated,
             imu_orientation=imu_orientation,
         )
     )

@@ -197,6 +197,7 @@ class SensorSynthesizer:
         hard_iron: FloatArray,
         soft_iron: FloatArray,
         R_dvl_rotation: FloatArray | None = None,
+        head_rotated: bool = False,
         recording: Recording = STANDARD_RECORDING,
         seed: int = 0,
         heading_drift: HeadingDrift | None = None,
@@ -228,9 +229,13 @@ class SensorSynthesizer:
             t_b_s=dvl_spec.mounting.t_b_s,
         )
         # the transducers point where the configured mounting (misaligned) puts them: a
-        # rotated DVL frame (a recording quirk) rotates the reported velocity, not the beams
+        # rotated DVL frame (a recording quirk) rotates the reported velocity, not the beams,
+        # unless the head itself is rotated
+        beam_rotation = rotation if head_rotated else np.eye(3)
         self._beam_mounting = Mounting(
-            R_b_s=dvl_spec.mounting.R_b_s @ misalignment_matrix(self.dvl_misalignment_rpy),
+            R_b_s=dvl_spec.mounting.R_b_s
+            @ beam_rotation
+            @ misalignment_matrix(self.dvl_misalignment_rpy),
             t_b_s=dvl_spec.mounting.t_b_s,
         )
         self._depth_spec = depth_spec

@@ -239,6 +239,7 @@ class MissionRun:
             hard_iron=self.scenario.hard_iron,
             soft_iron=self.scenario.soft_iron,
             R_dvl_rotation=R_dvl_rotation,
+            head_rotated=self.quirks.dvl_head_rotated,
             recording=self.recording,
             seed=self.seed,
             heading_drift=self.scenario.mag_heading_drift if levels.mag_iron else None,

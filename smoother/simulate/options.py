@@ -67,6 +67,10 @@ class Quirks:
       yaw angles (deg) relative to the configured mounting:
       ``R_b_dvl,true = R_b_dvl,configured R(rpy)``;
       ``state_true_mounting`` writes the true one into ``config.toml``;
+    - ``dvl_head_rotated``: that rotation is the transducer head's own (a DVL mounted
+      turned on its bracket: its beams turn with its velocity frame) instead of a
+      driver's frame convention (the reported velocity turned, the beams where the
+      configured mounting points them);
     - ``imu_orientation``: the IMU message carries the true orientation of the
       IMU frame (ENU world, FLU axes, ``orientation_covariance`` 1e-6 rad^2)
       instead of ``orientation_covariance[0] = -1``.
@@ -79,6 +83,7 @@ class Quirks:
     clock_offsets_s: tuple[tuple[str, float], ...] = ()
     dvl_rotation_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     state_true_mounting: bool = False
+    dvl_head_rotated: bool = False
     imu_orientation: bool = False
 
     def clock_offset_ns(self, role: str) -> int:
@@ -100,6 +105,7 @@ class Quirks:
             "clock_offsets_s": {r: s for r, s in self.clock_offsets_s},
             "dvl_rotation_rpy_deg": list(self.dvl_rotation_rpy_deg),
             "state_true_mounting": self.state_true_mounting,
+            "dvl_head_rotated": self.dvl_head_rotated,
             "imu_orientation": self.imu_orientation,
         }
 
