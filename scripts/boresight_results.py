@@ -18,7 +18,10 @@ gravity differs from one of the accelerometer in its bias (``delta theta = b / g
 this tells whether that is what limits the boresight's roll and pitch (it is not:
 docs/results.md, "Online DVL boresight"). ``--calibrate-on SCENARIO`` first runs
 SCENARIO (same seed and rotation; e.g. ``identification``, a 240 s calibration pattern)
-and starts each run's smoother from its calibration (``reconstruct --calibration``).
+and starts each run's smoother from its calibration (``reconstruct --calibration``);
+with ``--map-calibration`` that run has the A50's beam ranges, its DVL head is turned (the
+beams with it) and its boresight is updated with the tilt its crossings show
+(``reconstruct --map``; e.g. ``--calibrate-on seabed-survey``, lines and cross lines).
 """
 
 from __future__ import annotations
@@ -38,9 +41,14 @@ from smoother.bag.dvl_mounting import rotation_error_deg
 from smoother.calibration import ModelCalibration
 from smoother.config.loader import load_config
 from smoother.config.model import Config
+from smoother.estimate import EstimatorOptions
+from smoother.graph.estimator import smoothed_estimate
 from smoother.graph.options import SmootherOptions, with_model_calibration
 from smoother.graph.run import run_isam2
+from smoother.mapping.seabed_map import build_map
+from smoother.pipeline.seabed import with_beam_tilt
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_log
+from smoother.simulate import DvlMessage
 from smoother.simulate.mission import default_config
 from smoother.simulate.options import Quirks
 from smoother.simulate.recording import write_mission
@@ -74,17 +82,27 @@ def smooth(
     rotation: tuple[float, float, float],
     accel_bias_scale: float = 1.0,
     calibration: ModelCalibration | None = None,
+    *,
+    mapped: bool = False,
 ) -> tuple[dict[str, Any], Config, dict[str, Any]]:
     """The smoother's calibration (boresight on), the configuration and scenario.json's
     ``dvl`` entry of the scenario simulated with the DVL turned by ``rotation``; the
-    smoother starts from ``calibration`` where given (``--calibration``)."""
+    smoother starts from ``calibration`` where given (``--calibration``). ``mapped``: the
+    DVL's head is turned (its beams with it), the recording has the A50's beam ranges and
+    the boresight is updated with the tilt its crossings show (``reconstruct --map``)."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "sim"
-        quirks = Quirks(dvl_rotation_rpy_deg=rotation)
+        quirks = Quirks(dvl_rotation_rpy_deg=rotation, dvl_head_rotated=mapped)
         base = None if accel_bias_scale == 1.0 else scaled_accel_bias(scenario, accel_bias_scale)
         duration_s = DURATIONS_S.get(scenario)
         write_mission(
-            folder, scenario, seed=seed, duration_s=duration_s, quirks=quirks, config=base
+            folder,
+            scenario,
+            seed=seed,
+            duration_s=duration_s,
+            quirks=quirks,
+            config=base,
+            dvl_message=DvlMessage.A50 if mapped else None,
         )
         config = load_config(folder / "config.toml")
         data = read_mission([folder / "mission"], config).data
@@ -93,7 +111,12 @@ def smooth(
             options = with_model_calibration(options, calibration)
         result = run_isam2(data, config, options)
         info = json.loads((folder / "scenario.json").read_text())["dvl"]
-    return result.summary["calibration"], config, info
+    if not mapped:
+        return result.summary["calibration"], config, info
+    estimate = smoothed_estimate(result, EstimatorOptions())
+    seabed = build_map(estimate, data, config)
+    updated = with_beam_tilt(estimate, seabed, config, options.dvl_boresight_prior_sigma)
+    return dict(updated.summary["calibration"]), config, info
 
 
 def run(
@@ -102,12 +125,14 @@ def run(
     rotation: tuple[float, float, float],
     accel_bias_scale: float = 1.0,
     calibrate_on: str | None = None,
+    *,
+    mapped: bool = False,
 ) -> str:
     """The table's row of one scenario, seed and rotation; ``calibrate_on``: the scenario
     whose run (same seed and rotation) the smoother starts from."""
     calibration = None
     if calibrate_on is not None:
-        content, _, _ = smooth(calibrate_on, seed, rotation, accel_bias_scale)
+        content, _, _ = smooth(calibrate_on, seed, rotation, accel_bias_scale, mapped=mapped)
         calibration = ModelCalibration.from_mapping(content, source=calibrate_on)
     summary, config, info = smooth(scenario, seed, rotation, accel_bias_scale, calibration)
     assert config.sensors.dvl is not None
@@ -140,6 +165,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--accel-bias-scale", type=float, default=1.0)
     parser.add_argument("--calibrate-on", choices=sorted(SIMULATED), default=None)
+    parser.add_argument("--map-calibration", action="store_true")
     parser.add_argument("--scenarios", nargs="+", choices=sorted(SIMULATED), default=SCENARIOS)
     args = parser.parse_args()
     print(
@@ -151,7 +177,14 @@ def main() -> None:
     for scenario in args.scenarios:
         for seed in args.seeds:
             for rotation in ROTATIONS_DEG:
-                row = run(scenario, seed, rotation, args.accel_bias_scale, args.calibrate_on)
+                row = run(
+                    scenario,
+                    seed,
+                    rotation,
+                    args.accel_bias_scale,
+                    args.calibrate_on,
+                    mapped=args.map_calibration,
+                )
                 print(row, flush=True)
 
 

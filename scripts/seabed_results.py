@@ -7,7 +7,8 @@ over a flat seabed, runs the smoother (isam2) and the paper's kinematic EKF, map
 prints Markdown tables: the map's height error per cell against the simulated seabed next
 to the per-point sigmas, and per crossing the registered offset against the difference of
 the two passes' true navigation errors (estimate minus truth at each pass's report nearest
-the crossing).
+the crossing). Each map places the beams with the DVL tilt its crossings show (the
+default); the comment lines give it.
 """
 
 from __future__ import annotations
@@ -96,7 +97,8 @@ def main() -> None:
             tag = f"{name}, {label}"
             heights.append(_height_row(tag, sim, seabed, scenario.seabed))
             crossings.extend(_crossing_rows(tag, estimate, sim, seabed))
-            print(f"# {tag}: estimate {run_s:.1f} s, map {map_s:.1f} s", flush=True)
+            tilt = None if seabed.tilt is None else seabed.tilt.to_json()
+            print(f"# {tag}: estimate {run_s:.1f} s, map {map_s:.1f} s, tilt {tilt}", flush=True)
     print(
         "\n| estimator, seabed | points | cells | height error RMS per cell (m) | "
         "median sigma_v (m) | median sigma with slope (m) | median sigma_h (m) | "

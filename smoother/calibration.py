@@ -31,7 +31,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smoother.errors import ConfigError
-from smoother.rotations import rpy_to_R
+from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp
+
+#: How ``dvl_boresight`` is defined, as written beside it.
+BORESIGHT_FRAME = "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)"
+#: The axes of ``dvl_boresight.sigma_body_deg``.
+BORESIGHT_BODY_AXES = "about the body's x (roll), y (pitch), z (yaw) axes"
 
 #: The model axes a calibration may hold, as named in ``calibration.json``.
 AXES: tuple[str, ...] = ("surge", "sway")
@@ -83,6 +88,40 @@ class BoresightPrior:
         """The entry as written into ``summary.json``."""
         cov = None if self.cov_rad2 is None else [list(r) for r in self.cov_rad2]
         return {"rpy_deg": list(self.rpy_deg), "covariance_rad2": cov}
+
+    def with_beam_tilt(
+        self,
+        R_b_dvl_configured: NDArray[np.float64],
+        theta_b: NDArray[np.float64],
+        cov_theta_b: NDArray[np.float64],
+    ) -> BoresightPrior:
+        """This boresight updated with the DVL's tilt its beams showed on a map placed with
+        it (:mod:`smoother.mapping.beam_tilt`: ``R_b_dvl,true = Exp(theta_x, theta_y, 0)
+        R_b_dvl``, ``theta_b`` (2,) rad about body x and y, covariance ``cov_theta_b``).
+
+        With ``R = R_b_dvl,configured B`` and the boresight's right tangent ``d``
+        (``R Exp(d) = Exp(R d) R``) the tilt measures ``z = H R d``, ``H`` the first two
+        rows of the identity; the Kalman update ``d = K z``,
+        ``K = P (HR)^T (HR P (HR)^T + C)^-1``, ``P' = (I - K HR) P`` gives ``B Exp(d)``.
+        The beams' tilt and the velocities' boresight are independent measurements: one
+        of the seabed's shape under the beams, one of the vehicle's motion. ``P'`` stays on
+        the tangent at ``B`` (the reset Jacobian ``I - S(d)/2`` differs from the identity by
+        the update's angle, a hundredth for half a degree). Needs a covariance
+        (``cov_rad2``)."""
+        assert self.cov_rad2 is not None, "a boresight without covariance cannot be updated"
+        B = self.rotation()
+        P = np.asarray(self.cov_rad2, dtype=float)
+        HR = (np.asarray(R_b_dvl_configured, dtype=float) @ B)[:2, :]
+        innovation = HR @ P @ HR.T + np.asarray(cov_theta_b, dtype=float)
+        K = P @ HR.T @ np.linalg.inv(innovation)
+        d = K @ np.asarray(theta_b, dtype=float)
+        P_new = (np.eye(3) - K @ HR) @ P
+        P_new = 0.5 * (P_new + P_new.T)
+        rpy = np.degrees(R_to_rpy(B @ so3_exp(d)))
+        return BoresightPrior(
+            rpy_deg=(float(rpy[0]), float(rpy[1]), float(rpy[2])),
+            cov_rad2=tuple((r[0], r[1], r[2]) for r in P_new.tolist()),
+        )
 
 
 @dataclass(frozen=True)

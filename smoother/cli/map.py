@@ -24,18 +24,25 @@ from smoother.cli.options import command_line, verbose_option
     help="Bathymetry grid cell, m.",
 )
 @click.option("--no-mesh", is_flag=True, help="Do not write seabed_mesh.ply.")
+@click.option(
+    "--no-tilt",
+    is_flag=True,
+    help="Place the beams with the mounting as estimated, without the DVL tilt the "
+    "crossings show (docs/mapping.md).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the seabed summary as JSON.")
 @verbose_option
 def map_command(
-    *, run_dir: Path, cell_m: float, no_mesh: bool, as_json: bool, verbose: int
+    *, run_dir: Path, cell_m: float, no_mesh: bool, no_tilt: bool, as_json: bool, verbose: int
 ) -> None:
     """Map the seabed from the DVL's beam ranges and the trajectory in RUN_DIR.
 
     RUN_DIR is a folder written by hydronav reconstruct (or batch): its summary.json
     names the bags and the configuration. Adds seabed.ply, seabed_enu.ply,
     seabed_mesh.ply, bathymetry.tif (with an [origin]) or bathymetry.npz and
-    seabed_report.html, and the seabed entry (crossover check) of summary.json. Needs
-    the optional extra hydronav[3d].
+    seabed_report.html, and the seabed entry (crossover check, the DVL's tilt from the
+    crossings) of summary.json; a smoother's DVL boresight in calibration.json is
+    updated with that tilt. Needs the optional extra hydronav[3d].
     """
     from smoother.cli.options import stderr_console
     from smoother.mapping.seabed_map import MapOptions
@@ -44,7 +51,7 @@ def map_command(
     from smoother.report.html import write_report
 
     stderr_console(verbose)
-    run = map_run_folder(run_dir, MapOptions(cell_m=cell_m, mesh=not no_mesh))
+    run = map_run_folder(run_dir, MapOptions(cell_m=cell_m, mesh=not no_mesh, tilt=not no_tilt))
     name = run.seabed.estimator
     write_report(
         run_dir,

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from factors.axis_parameters import Axis
 from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys
+from smoother.calibration import BORESIGHT_BODY_AXES, BORESIGHT_FRAME
 from smoother.config.model import Config
 from smoother.estimate import Estimate, InnovationLog
 from smoother.graph.batch import BatchResult, gauss_newton, keyframe_ordering
@@ -425,8 +426,8 @@ def _calibration(
             "covariance_rad2": None if cov is None else np.asarray(cov).tolist(),
             "prior_sigma_deg": math.degrees(builder.options.dvl_boresight_prior_sigma),
             "prior": builder.options.boresight_prior().to_json(),
-            "frame": "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)",
-            "sigma_body_frame": "about the body's x (roll), y (pitch), z (yaw) axes",
+            "frame": BORESIGHT_FRAME,
+            "sigma_body_frame": BORESIGHT_BODY_AXES,
         }
     for key in builder.ahrs.global_keys():
         cov = None if marginals is None else marginals.globals[key]

@@ -97,7 +97,8 @@ def reconstruct_mission(
     """
     from smoother.bag import read_mission
     from smoother.bag.findings import repair_records
-    from smoother.pipeline.seabed import check_extra, map_into
+    from smoother.graph.estimator import smoother_options
+    from smoother.pipeline.seabed import check_extra, map_into, with_beam_tilt
 
     options = EstimatorOptions() if options is None else options
     estimate_fn = get_estimator(estimator)
@@ -150,6 +151,8 @@ def reconstruct_mission(
             else:
                 seabed_map = loops.seabed
                 seabed_fields["seabed"] = write_map(out_dir, seabed_map, used_config, seabed)
+            sigma = smoother_options(options, used_config).dvl_boresight_prior_sigma
+            estimate = with_beam_tilt(estimate, seabed_map, used_config, sigma)
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)

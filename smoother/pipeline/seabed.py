@@ -9,6 +9,16 @@ the pose marginals' diagonals) and adds the ``seabed`` entry to ``summary.json``
 :func:`unmappable` says why a mission cannot be mapped (no beam ranges, no extra) and
 :func:`map_estimates` maps several estimates of one mission (a comparison's runs), each
 failure recorded, not raised.
+
+:func:`with_beam_tilt` updates a smoother's DVL boresight with the tilt the map's beams
+showed at the crossings (:mod:`smoother.mapping.beam_tilt`), where that is determined to
+``MAX_APPLIED_SIGMA_DEG``: ``calibration.dvl_boresight`` of the summary and of
+``calibration.json`` becomes the update (:meth:`BoresightPrior.with_beam_tilt`; without a
+boresight of the smoother, the configured mounting with ``dvl_boresight_prior_sigma`` per
+axis is the prior), with the smoother's own estimate in ``from_velocities`` and the tilt
+in ``beam_tilt``. The velocities see the pitch and yaw of the DVL, its beams its roll and
+pitch: a later mission's ``--calibration`` starts from all three. A boresight updated
+so once (mapped again with ``hydronav map``) is not updated again with the same beams.
 """
 
 from __future__ import annotations
@@ -21,17 +31,27 @@ from typing import Any
 
 import numpy as np
 
+from smoother.calibration import BORESIGHT_BODY_AXES, BORESIGHT_FRAME, BoresightPrior
 from smoother.config.model import Config
 from smoother.errors import MapError
 from smoother.estimate import (
     SUMMARY_JSON,
     TRAJECTORY_CSV,
     Estimate,
+    EstimatorOptions,
     read_trajectory_csv,
     write_summary,
 )
+from smoother.mapping.beam_tilt import DETERMINED_TILT
 from smoother.mapping.files import require
-from smoother.mapping.seabed_map import MapOptions, SeabedMap, build_map, write_map
+from smoother.mapping.seabed_map import (
+    MAX_APPLIED_SIGMA_DEG,
+    MapOptions,
+    SeabedMap,
+    build_map,
+    write_map,
+)
+from smoother.output import write_text_atomic
 from smoother.streams import SensorData
 
 
@@ -94,6 +114,61 @@ def map_into(
     return seabed, write_map(folder, seabed, config, options)
 
 
+CALIBRATION_JSON = "calibration.json"
+
+
+def with_beam_tilt(
+    estimate: Estimate, seabed: SeabedMap, config: Config, prior_sigma_rad: float
+) -> Estimate:
+    """``estimate`` with its DVL boresight updated by the map's beam tilt (module
+    docstring); unchanged without a ``calibration.json`` (not the smoother), a DVL, or a
+    tilt determined well enough."""
+    text = estimate.files.get(CALIBRATION_JSON)
+    tilt = seabed.tilt
+    dvl = config.sensors.dvl
+    if text is None or tilt is None or dvl is None or tilt.residual.status != DETERMINED_TILT:
+        return estimate
+    if float(np.max(np.degrees(tilt.residual.sigma_b))) > MAX_APPLIED_SIGMA_DEG:
+        return estimate
+    calibration = json.loads(text)
+    velocities = calibration.get("dvl_boresight")
+    if isinstance(velocities, Mapping) and "beam_tilt" in velocities:
+        return estimate  # updated by an earlier map: its beams are in it already
+    if velocities is None:
+        variance = prior_sigma_rad**2
+        prior = BoresightPrior((0.0, 0.0, 0.0), tuple(tuple(r) for r in np.eye(3) * variance))
+    else:
+        prior = BoresightPrior.from_mapping(velocities, source=CALIBRATION_JSON)
+    R_configured = np.asarray(dvl.mounting.R_b_s, dtype=float)
+    updated = prior.with_beam_tilt(R_configured, tilt.theta_b, tilt.residual.cov)
+    cov = np.asarray(updated.cov_rad2, dtype=float)
+    R_b_dvl = R_configured @ updated.rotation()
+    entry = {
+        **(velocities or {}),
+        "rpy_deg": list(updated.rpy_deg),
+        "covariance_rad2": cov.tolist(),
+        "sigma_deg": np.degrees(np.sqrt(np.diag(cov))).tolist(),
+        "sigma_body_deg": np.degrees(np.sqrt(np.diag(R_b_dvl @ cov @ R_b_dvl.T))).tolist(),
+        "frame": BORESIGHT_FRAME,
+        "sigma_body_frame": BORESIGHT_BODY_AXES,
+        "from_velocities": velocities,
+        "beam_tilt": tilt.to_json(),
+    }
+    calibration["dvl_boresight"] = entry
+    summary_calibration = {
+        **dict(estimate.summary.get("calibration") or {}),
+        "dvl_boresight": entry,
+    }
+    return replace(
+        estimate,
+        summary={**estimate.summary, "calibration": summary_calibration},
+        files={
+            **estimate.files,
+            CALIBRATION_JSON: json.dumps(calibration, indent=2, sort_keys=True),
+        },
+    )
+
+
 @dataclass(frozen=True)
 class MappedRun:
     """A run folder mapped afterwards: the map, the updated summary, the data and config."""
@@ -111,6 +186,7 @@ def map_run_folder(run_dir: Path, options: MapOptions | None = None) -> MappedRu
     and the fix when the folder is not one."""
     from smoother.bag import read_mission
     from smoother.config.loader import load_config
+    from smoother.graph.estimator import smoother_options
 
     run_dir = Path(run_dir)
     summary_path = run_dir / SUMMARY_JSON
@@ -133,8 +209,17 @@ def map_run_folder(run_dir: Path, options: MapOptions | None = None) -> MappedRu
     trajectory = read_trajectory_csv(
         run_dir / TRAJECTORY_CSV, estimator=str(summary.get("estimator", "unknown"))
     )
-    estimate = replace(trajectory, summary=summary)  # its calibration: the DVL boresight
+    calibration_path = run_dir / CALIBRATION_JSON
+    files = {}
+    if calibration_path.is_file():
+        files[CALIBRATION_JSON] = calibration_path.read_text(encoding="utf-8")
+    # its calibration: the DVL boresight
+    estimate = replace(trajectory, summary=summary, files=files)
     seabed, entry = map_into(run_dir, estimate, mission.data, config, options)
-    summary["seabed"] = entry
+    sigma = smoother_options(EstimatorOptions(), config).dvl_boresight_prior_sigma
+    estimate = with_beam_tilt(estimate, seabed, config, sigma)
+    summary = {**estimate.summary, "seabed": entry}
+    if CALIBRATION_JSON in estimate.files and estimate.files != files:
+        write_text_atomic(calibration_path, estimate.files[CALIBRATION_JSON])
     write_summary(run_dir, summary)
     return MappedRun(seabed, summary, estimate, mission.data, config, bags)
