@@ -32,7 +32,7 @@ undetermined (two passes the same way: the smallest eigenvalue of its informatio
 fit), or that disagrees with the others (:data:`CONSISTENT_CHI2`, :func:`_consistent`)
 gives none. The tilt is the others' weighted mean with covariance ``(sum P_k^-1)^-1``,
 scaled by the Birge ratio ``chi^2 / (2 (K - 1))`` of the crossings about it where that
-exceeds one; the beams are placed with it and the fit repeated (:data:`ITERATIONS`).
+exceeds one. At most :data:`MAX_CROSSINGS` crossings are fitted, spread over the mission.
 
 The tilt is relative to gravity as the trajectory's attitude has it: a roll error of the
 estimate turns every pass's points alike and is indistinguishable from a roll of the DVL.
@@ -56,7 +56,6 @@ from smoother.mapping.registration import (
     Registration,
     RegistrationOptions,
 )
-from smoother.rotations import so3_exp
 from smoother.streams import DvlSamples
 
 FloatArray = NDArray[np.float64]
@@ -75,8 +74,9 @@ MAX_TILT_RAD = math.radians(5.0)
 #: A crossing whose tilt is further than this from the others' (chi-square, two angles;
 #: 3 sigma) is left out, the worst first, while three or more remain.
 CONSISTENT_CHI2 = 11.83
-#: Fits, each placing the beams with the tilt of the one before.
-ITERATIONS = 2
+#: Crossings fitted at most (spread over the mission): two dozen determine the tilt to a
+#: hundredth of a degree, and the fit's cost grows with them.
+MAX_CROSSINGS = 24
 #: The common cells' size, m.
 CELL_M = 0.5
 #: Ridge on a cell plane's slopes (m^2 of spread): where a cell's points lie on one line
@@ -111,10 +111,6 @@ class BeamTilt:
     def sigma_b(self) -> FloatArray:
         """1-sigma about body x and y, rad."""
         return np.sqrt(np.diag(self.cov))
-
-    def rotation(self) -> FloatArray:
-        """``Exp(theta_x, theta_y, 0)``: the correction ``R_b_dvl,true = Exp R_b_dvl``."""
-        return so3_exp(np.array([self.theta_b[0], self.theta_b[1], 0.0]))
 
     def to_json(self) -> dict[str, object]:
         """Plain values for summary.json (degrees)."""
@@ -334,18 +330,15 @@ def beam_tilt(
     max_sigma_m: float = RegistrationOptions().max_sigma_m,
 ) -> BeamTilt:
     """The DVL's tilt about body x and y from the crossings' beams (module docstring)."""
-    theta = np.zeros(2)
-    tilts: list[_CrossingTilt] = []
-    cov, ratio = np.full((2, 2), math.inf), math.nan
-    for _ in range(ITERATIONS):
-        R_tilt = so3_exp(np.array([theta[0], theta[1], 0.0]))
-        points = tilt_points(estimate, dvl, geometry, mounting, R_tilt)
-        found = [t for c in crossings if (t := _crossing_tilt(points, c, max_sigma_m)) is not None]
-        tilts = _consistent(found)
-        if not tilts:
-            return BeamTilt(np.zeros(2), np.full((2, 2), math.inf), 0, 0, math.nan, NO_CROSSING)
-        step, cov, ratio = _combined(tilts)
-        theta = theta + step
+    if len(crossings) > MAX_CROSSINGS:  # spread over the mission, in time order
+        picked = np.linspace(0, len(crossings) - 1, MAX_CROSSINGS).round().astype(int)
+        crossings = tuple(crossings[k] for k in picked)
+    points = tilt_points(estimate, dvl, geometry, mounting, np.eye(3))
+    found = [t for c in crossings if (t := _crossing_tilt(points, c, max_sigma_m)) is not None]
+    tilts = _consistent(found)
+    if not tilts:
+        return BeamTilt(np.zeros(2), np.full((2, 2), math.inf), 0, 0, math.nan, NO_CROSSING)
+    theta, cov, ratio = _combined(tilts)
     return BeamTilt(
         theta_b=theta,
         cov=cov,

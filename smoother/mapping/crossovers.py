@@ -13,6 +13,9 @@ and within ``link_s`` of its reports in the group. On the common ``cell_m`` cell
 both patches the depth difference B - A gives the height check (count, median, RMS,
 robust spread 1.4826 MAD); :func:`~smoother.mapping.registration.register_patches`
 gives the horizontal offset of B against A and how well the terrain fixes it.
+:func:`recheck_crossings` checks the same crossings again on the same beams placed
+otherwise (the DVL's tilt applied, :mod:`smoother.mapping.beam_tilt`), each registration
+from its earlier offset.
 
 For a loop closure between the passes (the smoother's keyframes nearest
 ``t_closest_ns`` of each pass), ``registration.offset_n`` estimates
@@ -23,7 +26,8 @@ For a loop closure between the passes (the smoother's keyframes nearest
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,10 +36,21 @@ from scipy.spatial import cKDTree
 
 from smoother.mapping.grid import GridSpec, grid_points
 from smoother.mapping.points import SeabedPoints
-from smoother.mapping.registration import Registration, RegistrationOptions, register_patches
+from smoother.mapping.registration import (
+    DETERMINED,
+    PARTLY_DETERMINED,
+    Registration,
+    RegistrationOptions,
+    register_patches,
+)
 
 FloatArray = NDArray[np.float64]
 Int64Array = NDArray[np.int64]
+
+#: A crossing checked again from an earlier registration's offset is registered this far
+#: around it, m: beams placed otherwise by a fraction of a degree move the seabed by
+#: centimetres.
+SEEDED_SEARCH_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -246,13 +261,75 @@ def _crossing(
     )
     if len(a) < 10 or len(b) < 10:
         return None
+    return _checked(a, b, centre_n, options, seed_n=None)
+
+
+def _checked(
+    a: SeabedPoints,
+    b: SeabedPoints,
+    centre_n: FloatArray,
+    options: CrossoverOptions,
+    seed_n: FloatArray | None,
+) -> Crossing:
+    """The crossing of patches ``a`` and ``b``: height check and registration, the latter
+    within :data:`SEEDED_SEARCH_M` of ``seed_n`` from its best coarse shift where given."""
     pass_a, pass_b = _window(a, centre_n), _window(b, centre_n)
-    spread = math.hypot(pass_a.sigma_h_m, pass_b.sigma_h_m)
-    search = min(max(options.search_min_m, 4.0 * spread), options.search_max_m)
+    if seed_n is None:
+        spread = math.hypot(pass_a.sigma_h_m, pass_b.sigma_h_m)
+        search = min(max(options.search_min_m, 4.0 * spread), options.search_max_m)
+        registration = register_patches(a.p_n, b.p_n, search_m=search, options=options.registration)
+    else:
+        one = replace(options.registration, candidates=1)
+        near = register_patches(
+            a.p_n, b.p_n - np.r_[seed_n, 0.0], search_m=SEEDED_SEARCH_M, options=one
+        )
+        registration = replace(near, offset_n=near.offset_n + seed_n)
     return Crossing(
         centre_n=centre_n,
         pass_a=pass_a,
         pass_b=pass_b,
         height=height_check(a, b, options.cell_m),
-        registration=register_patches(a.p_n, b.p_n, search_m=search, options=options.registration),
+        registration=registration,
     )
+
+
+def recheck_crossings(
+    points: SeabedPoints, crossings: Sequence[Crossing], options: CrossoverOptions | None = None
+) -> list[Crossing]:
+    """``crossings`` (of an earlier map of the same trajectory) checked again on ``points``,
+    the same beams placed otherwise by a fraction of a degree: each pass's patch is its
+    points in the pass's window within ``patch_radius_m`` of the centre, the height check
+    is made again, and the registration too, within :data:`SEEDED_SEARCH_M` of the earlier
+    offset where that was (partly) determined (it looked for distant alternatives already),
+    over the whole search where the terrain's relief fixed it but the fit's residuals or
+    an ambiguity failed it, and kept as it was where the relief did not fix it."""
+    options = options or CrossoverOptions()
+    checked = []
+    for crossing in crossings:
+        a = _patch(
+            points,
+            crossing.centre_n,
+            crossing.pass_a.t_start_ns,
+            crossing.pass_a.t_end_ns,
+            options.patch_radius_m,
+        )
+        b = _patch(
+            points,
+            crossing.centre_n,
+            crossing.pass_b.t_start_ns,
+            crossing.pass_b.t_end_ns,
+            options.patch_radius_m,
+        )
+        if len(a) < 10 or len(b) < 10:
+            continue
+        earlier = crossing.registration
+        if earlier.status in (DETERMINED, PARTLY_DETERMINED):
+            seed = np.asarray(earlier.offset_n, dtype=float)
+            checked.append(_checked(a, b, crossing.centre_n, options, seed))
+        elif earlier.sigma_major_m <= options.registration.max_sigma_m:
+            # relief enough, but the fit's residuals or a second solution failed it: the
+            # beams placed otherwise may fit, so the whole search again
+            checked.append(_checked(a, b, crossing.centre_n, options, None))
+        else:  # no relief to fix the offset: nor a few centimetres on
+            checked.append(replace(crossing, height=height_check(a, b, options.cell_m)))
+    return checked

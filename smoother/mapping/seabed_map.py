@@ -39,7 +39,12 @@ from smoother.errors import MapError
 from smoother.estimate import Estimate
 from smoother.mapping import files
 from smoother.mapping.beam_tilt import DETERMINED_TILT, BeamTilt, beam_tilt
-from smoother.mapping.crossovers import Crossing, CrossoverOptions, find_crossings
+from smoother.mapping.crossovers import (
+    Crossing,
+    CrossoverOptions,
+    find_crossings,
+    recheck_crossings,
+)
 from smoother.mapping.grid import BathymetryGrid, GridSpec, grid_points
 from smoother.mapping.points import (
     BeamMounting,
@@ -162,6 +167,7 @@ def build_map(
     applied_b = np.zeros(2) if known_tilt_b is None else np.asarray(known_tilt_b, dtype=float)
     mounting = _tilted(configured, applied_b) if applied_b.any() else configured
     residual: BeamTilt | None = None
+    crossings: tuple[Crossing, ...] = ()
     rounds = 0
     while True:
         rounds += 1
@@ -169,7 +175,11 @@ def build_map(
         points = seabed_points(estimate, data.dvl, spec, geometry, mounting)
         clock["points"] += time.perf_counter() - started
         started = time.perf_counter()
-        crossings = tuple(find_crossings(points, options.crossovers))
+        crossings = tuple(
+            recheck_crossings(points, crossings, options.crossovers)
+            if crossings
+            else find_crossings(points, options.crossovers)
+        )
         clock["crossovers"] += time.perf_counter() - started
         if not options.tilt:
             break
