@@ -4,8 +4,9 @@
 
 Simulates the seabed-survey scenario stretched to ``--duration`` seconds (the block
 surveyed again and again) with the A50 message, runs the smoother (isam2, default
-options), then maps its estimate: points, grid, crossovers (:func:`build_map`) and the
-files (:func:`write_map`: PLY point clouds, the Poisson mesh, the grid). Prints the
+options), then maps its estimate: points, grid, crossovers and the DVL's tilt from them
+(:func:`build_map`, its default: a significant tilt applied and the crossings checked again)
+and the files (:func:`write_map`: PLY point clouds, the Poisson mesh, the grid). Prints the
 CPU and wall times of each and the map's share of the smoother's time.
 """
 

@@ -1223,9 +1223,15 @@ def _weakest_axis(sigma_deg: FloatArray) -> str:
     axis = int(np.argmax(sigmas))
     if sigmas[axis] <= WEAK_AXIS_DEG:
         return ""
+    beams = (
+        "; or, with beam ranges, passes that cross (reconstruct --map finds the DVL's tilt "
+        "from them)"
+        if axis == 0
+        else ""
+    )
     return (
         f" (least determined: {_AXIS_MANOEUVRES[axis]} of a few minutes, in this recording "
-        "or a calibration dive inspected on its own, determine it)"
+        f"or a calibration dive inspected on its own, determine it{beams})"
     )
 
 

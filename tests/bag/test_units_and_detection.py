@@ -229,5 +229,7 @@ def test_the_mounting_finding_names_its_least_determined_axis() -> None:
     survey = message([0.36, 0.02, 0.25])
     assert "least determined: the roll about body x (the direction of travel)" in survey
     assert "sway steps and depth changes" in survey and survey.endswith("agrees")
+    assert "passes that cross (reconstruct --map finds the DVL's tilt" in survey
     assert "least determined" not in message([0.07, 0.04, 0.12])
-    assert "the yaw about body z" in message([0.1, 0.02, float("inf")])
+    yaw = message([0.1, 0.02, float("inf")])
+    assert "the yaw about body z" in yaw and "passes that cross" not in yaw
