@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 from smoother.errors import ConfigError
 from smoother.rotations import R_to_rpy, rpy_to_R, so3_exp
 
+#: The file the smoother writes its calibration into, in the run's folder.
+CALIBRATION_JSON = "calibration.json"
 #: How ``dvl_boresight`` is defined, as written beside it.
 BORESIGHT_FRAME = "configured DVL frame: R_b_dvl_estimated = R_b_dvl B, B = Rz Ry Rx (rpy)"
 #: The axes of ``dvl_boresight.sigma_body_deg``.

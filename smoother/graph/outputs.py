@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.calibration import CALIBRATION_JSON
 from smoother.errors import OutputError
 from smoother.estimate import (
     Estimate,
@@ -49,7 +50,6 @@ CURRENT_CSV = "current.csv"
 DVL_RESIDUALS_CSV = "dvl_residuals.csv"
 MAG_RESIDUALS_CSV = "mag_residuals.csv"
 AHRS_RESIDUALS_CSV = "ahrs_residuals.csv"
-CALIBRATION_JSON = "calibration.json"
 
 
 def _table(header: Sequence[str], t_ns: NDArray[np.int64], columns: list[FloatArray]) -> str:

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smoother.calibration import CALIBRATION_JSON
 from smoother.config.model import Config
 from smoother.errors import EstimationError
 from smoother.estimate import Estimate
@@ -69,7 +70,6 @@ DVL_MATCH_NS = 20_000_000
 DVL_SCALE_PRIOR_SIGMA = 0.003
 DVL_BORESIGHT_PRIOR_SIGMA_DEG = 2.0
 #: The smoother's file with the final IMU biases and the DVL calibration.
-CALIBRATION_FILE = "calibration.json"
 
 
 @dataclass(frozen=True)
@@ -205,7 +205,7 @@ def _body_sigma(estimate: Estimate) -> FloatArray:
 
 def _calibration(estimate: Estimate) -> dict[str, Any]:
     """The smoother's ``calibration.json`` (empty when it wrote none)."""
-    text = estimate.files.get(CALIBRATION_FILE)
+    text = estimate.files.get(CALIBRATION_JSON)
     content = {} if text is None else json.loads(text)
     return content if isinstance(content, dict) else {}
 

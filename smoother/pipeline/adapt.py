@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, replace
 
+from smoother.calibration import CALIBRATION_JSON
 from smoother.config.model import Config
 from smoother.estimate import Estimate, EstimatorOptions
 from smoother.evaluation.noise import NoiseScales, noise_scales, scaled_inputs
@@ -26,7 +27,6 @@ from smoother.streams import SensorData
 MAX_ROUNDS = 3
 #: A round whose scales all change by less than this factor ends the iteration.
 CONVERGED = 1.1
-_CALIBRATION_JSON = "calibration.json"
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,9 @@ def estimate_with_adapted_noise(
 
 def _with_scales(estimate: Estimate, scales: NoiseScales) -> Estimate:
     """``estimate`` with ``noise_scales`` added to its ``calibration.json`` (if it has one)."""
-    text = estimate.files.get(_CALIBRATION_JSON)
+    text = estimate.files.get(CALIBRATION_JSON)
     if text is None:
         return estimate
     calibration = {**json.loads(text), "noise_scales": scales.to_json()}
     dumped = json.dumps(calibration, indent=2, sort_keys=True)
-    return replace(estimate, files={**estimate.files, _CALIBRATION_JSON: dumped})
+    return replace(estimate, files={**estimate.files, CALIBRATION_JSON: dumped})

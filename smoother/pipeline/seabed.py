@@ -31,7 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from smoother.calibration import BORESIGHT_BODY_AXES, BORESIGHT_FRAME, BoresightPrior
+from smoother.calibration import (
+    BORESIGHT_BODY_AXES,
+    BORESIGHT_FRAME,
+    CALIBRATION_JSON,
+    BoresightPrior,
+)
 from smoother.config.model import Config
 from smoother.errors import MapError
 from smoother.estimate import (
@@ -112,9 +117,6 @@ def map_into(
     """Map ``estimate``, write the files into ``folder``; the map and its summary entry."""
     seabed = build_map(estimate, data, config, options)
     return seabed, write_map(folder, seabed, config, options)
-
-
-CALIBRATION_JSON = "calibration.json"
 
 
 def with_beam_tilt(

@@ -17,11 +17,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from smoother.calibration import read_calibration
+from smoother.calibration import CALIBRATION_JSON, read_calibration
 from smoother.cli import main
 from smoother.estimate import CSV_COLUMNS, read_trajectory_csv
 from smoother.graph.outputs import (
-    CALIBRATION_JSON,
     CAUSAL_CSV,
     CAUSAL_TUM,
     CURRENT_CSV,
