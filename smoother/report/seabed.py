@@ -20,6 +20,7 @@ from matplotlib.image import AxesImage
 from matplotlib.patches import Ellipse
 
 from smoother.estimate import Estimate
+from smoother.mapping.beam_tilt import DETERMINED_TILT
 from smoother.mapping.registration import DETERMINED, PARTLY_DETERMINED, Registration
 from smoother.mapping.seabed_map import SeabedMap, crossover_summary
 from smoother.report.figures import Figure, _finish, _new_figure
@@ -217,6 +218,20 @@ def crossings_table(seabed: SeabedMap, t0_ns: int) -> str:
     )
 
 
+def _tilt_cell(seabed: SeabedMap) -> str:
+    """The DVL's tilt from the crossings with its 1-sigma, whether the beams were placed
+    with it (docs/mapping.md), or why there is none."""
+    tilt = seabed.tilt
+    if tilt is None:
+        return "not looked for"
+    if tilt.residual.status != DETERMINED_TILT:
+        return escape(tilt.residual.status)
+    x, y = np.degrees(tilt.theta_b)
+    sx, sy = np.degrees(tilt.residual.sigma_b)
+    applied = "applied" if tilt.applied_b.any() else "not applied"
+    return f"{x:.3f} &plusmn; {sx:.3f}, {y:.3f} &plusmn; {sy:.3f} ({applied})"
+
+
 def crossover_rows(maps: Mapping[str, SeabedMap]) -> str:
     """Per estimator: crossings, determined, pooled height RMS, offset RMS (a comparison's
     consistency without truth)."""
@@ -230,11 +245,12 @@ def crossover_rows(maps: Mapping[str, SeabedMap]) -> str:
         rows.append(
             f"<tr><th>{escape(name)}</th><td>{s['count']}</td><td>{s['determined']}</td>"
             f"<td>{cell(s['height_rms_m'])}</td><td>{cell(s['height_robust_spread_m'])}</td>"
-            f"<td>{cell(s['offset_rms_m'])}</td></tr>"
+            f"<td>{cell(s['offset_rms_m'])}</td><td>{_tilt_cell(seabed)}</td></tr>"
         )
     head = (
         "<tr><th>estimator</th><th>crossings</th><th>offset determined</th>"
-        "<th>height RMS [m]</th><th>robust spread [m]</th><th>offset RMS [m]</th></tr>"
+        "<th>height RMS [m]</th><th>robust spread [m]</th><th>offset RMS [m]</th>"
+        "<th>DVL tilt about body x, y [deg]</th></tr>"
     )
     return (
         '<div class="scroll"><table class="metrics">'

@@ -175,6 +175,7 @@ def test_reconstruct_and_map_find_the_tilt_once(rotated_on_disk: Path, tmp_path:
     boresight = calibration["dvl_boresight"]
     assert boresight["from_velocities"] is None and boresight["beam_tilt"]["applied"]
     assert summary["calibration"]["dvl_boresight"] == boresight
+    assert "DVL tilt about body x, y" in (out / "report.html").read_text()
     sigma_x, sigma_y, sigma_z = boresight["sigma_body_deg"]
     assert sigma_x < 0.1 and sigma_y < 0.1 and sigma_z == pytest.approx(2.0, rel=0.05)
     # mapping the folder again places the beams with that boresight and does not count the
