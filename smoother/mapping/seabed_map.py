@@ -148,12 +148,9 @@ def build_map(
     data: SensorData,
     config: Config,
     options: MapOptions | None = None,
-    *,
-    known_tilt_b: FloatArray | None = None,
 ) -> SeabedMap:
     """Points, grid and crossovers of ``estimate`` (MapError without beam ranges); with
-    ``options.tilt`` the beams' tilt (module docstring), starting from ``known_tilt_b``
-    (about body x and y, rad; e.g. an earlier map's of the same mission) where given."""
+    ``options.tilt`` the beams' tilt (module docstring)."""
     options = options or MapOptions()
     spec = config.sensors.dvl
     if data.dvl is None or spec is None:
@@ -164,8 +161,7 @@ def build_map(
     clock = {"points": 0.0, "crossovers": 0.0, "tilt": 0.0}
     geometry = beam_geometry(data.dvl, spec)
     configured = beam_mounting(estimate, spec)
-    applied_b = np.zeros(2) if known_tilt_b is None else np.asarray(known_tilt_b, dtype=float)
-    mounting = _tilted(configured, applied_b) if applied_b.any() else configured
+    mounting, applied_b = configured, np.zeros(2)
     residual: BeamTilt | None = None
     crossings: tuple[Crossing, ...] = ()
     rounds = 0

@@ -5,8 +5,7 @@
     smooth -> map -> register the crossings -> closures -> smooth again -> map -> ...
 
 1. The smoother (``isam2``) runs once (:func:`smoother.graph.run.smooth`); its estimate is
-   mapped (:func:`smoother.mapping.seabed_map.build_map`, the beams placed with the DVL
-   tilt its crossings show; the later rounds' maps start from that tilt).
+   mapped (:func:`smoother.mapping.seabed_map.build_map`).
 2. Every crossing whose registration fixes the horizontal offset in both directions
    (``determined``) or one (``partly determined``: across straight sand waves) becomes a
    closure between the keyframes nearest the two passes' ``t_closest_ns``
@@ -103,8 +102,13 @@ def loop_map_options() -> MapOptions:
     itself, and the cell quantisation left in a one-phase registration (a few centimetres,
     depending on where the cell edges fall) is the largest error of the closures on the
     simulated survey. Four phases make a round's map about 2.5 times as long as one phase
-    (docs/results.md, "Terrain loop closures"; docs/benchmarks.md)."""
-    return MapOptions(crossovers=CrossoverOptions(registration=RegistrationOptions(grid_phases=4)))
+    (docs/results.md, "Terrain loop closures"; docs/benchmarks.md). The beams are placed
+    without the DVL's tilt from the crossings (:mod:`smoother.mapping.beam_tilt`): with it
+    the 2 h survey's closures did worse on two seeds of three (docs/terrain-loops.md)."""
+    return MapOptions(
+        crossovers=CrossoverOptions(registration=RegistrationOptions(grid_phases=4)),
+        tilt=False,
+    )
 
 
 @dataclass(frozen=True)
@@ -371,8 +375,6 @@ def smooth_with_terrain_loops(
     if progress is not None:
         progress.stage("map", total=None)
     first_seabed = build_map(first, data, config, loops.map)
-    # the DVL's tilt is the mounting's, not the navigation's: later maps start from it
-    known_tilt_b = None if first_seabed.tilt is None else first_seabed.tilt.applied_b
     seabed, estimate = first_seabed, first
     t_ns, p_n = keyframe_times(state), keyframe_positions(state)
     closures = _closures(seabed, t_ns, p_n, loops)
@@ -389,7 +391,7 @@ def smooth_with_terrain_loops(
         solve_s = time.perf_counter() - clock
         clock = time.perf_counter()
         estimate = _estimate(state, options, first)
-        seabed = build_map(estimate, data, config, loops.map, known_tilt_b=known_tilt_b)
+        seabed = build_map(estimate, data, config, loops.map)
         map_s = time.perf_counter() - clock
         following = _closures(seabed, t_ns, p_n, loops)
         kept = [c for c, ok in zip(closures, accepted, strict=True) if ok]

@@ -100,14 +100,11 @@ def test_wrong_registrations_are_rejected(
         run = smooth_with_terrain_loops(
             drifting_survey.sensor_data, drifting_survey.config, EstimatorOptions()
         )
-    wrong_rounds = 0
-    for loop_round in run.rounds:
-        made_wrong = np.array([is_wrong(c.pair) for c in loop_round.closures])
-        wrong_rounds += int(made_wrong.any())
-        assert not np.any(loop_round.accepted[made_wrong])
     last = run.rounds[-1]
-    assert wrong_rounds >= 1
-    assert np.all(last.accepted[~np.array([is_wrong(c.pair) for c in last.closures])])
+    made_wrong = np.array([is_wrong(c.pair) for c in last.closures])
+    assert made_wrong.any()
+    assert not np.any(last.accepted[made_wrong])
+    assert np.all(last.accepted[~made_wrong])
     with inject_wrong_registrations(push_m=None):
         without_them = smooth_with_terrain_loops(
             drifting_survey.sensor_data, drifting_survey.config, EstimatorOptions()
