@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from smoother.estimate import Estimate
 from smoother.mapping.crossovers import Crossing
-from smoother.mapping.points import BeamGeometry, BeamMounting
+from smoother.mapping.points import BeamGeometry, BeamMounting, SeabedPoints
 from smoother.mapping.pose import poses_at
 from smoother.mapping.registration import (
     DETERMINED,
@@ -140,22 +140,19 @@ def tilt_points(
     dvl: DvlSamples,
     geometry: BeamGeometry,
     mounting: BeamMounting,
-    R_tilt: FloatArray,
+    points: SeabedPoints,
 ) -> _Points:
-    """Every echo's seabed point placed with ``R_tilt R_b_dvl`` and its depth's
+    """The map's seabed ``points`` (placed with ``mounting``) with their depths'
     sensitivity to a further tilt about body x and y (module docstring)."""
-    poses = poses_at(estimate, dvl.t_ns)
-    rows = np.flatnonzero(poses.inside)
-    ping, beam = np.nonzero(np.isfinite(dvl.beam_ranges[rows]))
-    r = dvl.beam_ranges[rows[ping], beam]
-    R_nb = poses.R_nb[ping]
-    beam_b = r[:, None] * (geometry.unit_dvl[beam] @ (R_tilt @ mounting.R_b_dvl).T)
-    p_n = poses.p_n[ping] + np.einsum("nij,nj->ni", R_nb, mounting.t_b_dvl + beam_b)
+    pings, row = np.unique(points.ping, return_inverse=True)
+    R_nb = poses_at(estimate, dvl.t_ns[pings]).R_nb[row]  # the points lie inside
+    r = dvl.beam_ranges[points.ping, points.beam]
+    beam_b = r[:, None] * (geometry.unit_dvl[points.beam] @ mounting.R_b_dvl.T)
     # e_x x l = (0, -l_z, l_y), e_y x l = (l_z, 0, -l_x); the down row of R_nb times them
     down = R_nb[:, 2, :]
     s_x = -down[:, 1] * beam_b[:, 2] + down[:, 2] * beam_b[:, 1]
     s_y = down[:, 0] * beam_b[:, 2] - down[:, 2] * beam_b[:, 0]
-    return _Points(dvl.t_ns[rows[ping]], p_n, np.stack([s_x, s_y], axis=1))
+    return _Points(points.t_ns, points.p_n, np.stack([s_x, s_y], axis=1))
 
 
 @dataclass(frozen=True)
@@ -325,16 +322,18 @@ def beam_tilt(
     dvl: DvlSamples,
     geometry: BeamGeometry,
     mounting: BeamMounting,
-    crossings: tuple[Crossing, ...],
+    points: SeabedPoints,
     *,
+    crossings: tuple[Crossing, ...],
     max_sigma_m: float = RegistrationOptions().max_sigma_m,
 ) -> BeamTilt:
-    """The DVL's tilt about body x and y from the crossings' beams (module docstring)."""
+    """The DVL's tilt about body x and y from the beams of the map's ``points`` (placed
+    with ``mounting``) at its ``crossings`` (module docstring)."""
     if len(crossings) > MAX_CROSSINGS:  # spread over the mission, in time order
         picked = np.linspace(0, len(crossings) - 1, MAX_CROSSINGS).round().astype(int)
         crossings = tuple(crossings[k] for k in picked)
-    points = tilt_points(estimate, dvl, geometry, mounting, np.eye(3))
-    found = [t for c in crossings if (t := _crossing_tilt(points, c, max_sigma_m)) is not None]
+    sensitive = tilt_points(estimate, dvl, geometry, mounting, points)
+    found = [t for c in crossings if (t := _crossing_tilt(sensitive, c, max_sigma_m)) is not None]
     tilts = _consistent(found)
     if not tilts:
         return BeamTilt(np.zeros(2), np.full((2, 2), math.inf), 0, 0, math.nan, NO_CROSSING)

@@ -180,7 +180,7 @@ def build_map(
         if not options.tilt:
             break
         started = time.perf_counter()
-        residual = beam_tilt(estimate, data.dvl, geometry, mounting, crossings)
+        residual = beam_tilt(estimate, data.dvl, geometry, mounting, points, crossings=crossings)
         clock["tilt"] += time.perf_counter() - started
         if rounds == TILT_ROUNDS or not _significant(residual):
             break

@@ -15,7 +15,13 @@ from click.testing import CliRunner
 from smoother.calibration import BoresightPrior
 from smoother.cli import main
 from smoother.mapping.beam_tilt import NO_CROSSING, beam_tilt, tilt_points
-from smoother.mapping.points import beam_geometry, beam_mounting
+from smoother.mapping.points import (
+    BeamMounting,
+    SeabedPoints,
+    beam_geometry,
+    beam_mounting,
+    seabed_points,
+)
 from smoother.mapping.seabed_map import MapOptions, build_map, crossover_summary
 from smoother.rotations import rpy_to_R, so3_exp, so3_log
 from smoother.simulate import DvlMessage, run_scenario
@@ -50,19 +56,28 @@ def _true_tilt_deg(sim: Simulation, R_b_dvl: np.ndarray) -> np.ndarray:
 
 
 def test_depth_sensitivities_are_the_central_differences(survey) -> None:
+    """The sensitivity of each map point's depth to a turn of the DVL about body x and y,
+    against the points placed (:func:`seabed_points`) with the mounting turned by +-h."""
     estimate = drifting_estimate(survey, metre_drift)
     dvl, spec = survey.sensor_data.dvl, survey.config.sensors.dvl
-    geometry, mounting = beam_geometry(dvl, spec), beam_mounting(estimate, spec)
-    base = so3_exp(np.radians([0.3, -0.2, 0.0]))
-    points = tilt_points(estimate, dvl, geometry, mounting, base)
+    geometry = beam_geometry(dvl, spec)
+    configured = beam_mounting(estimate, spec)
+    base = so3_exp(np.radians([0.3, -0.2, 0.0])) @ configured.R_b_dvl
+    mounting = BeamMounting(base, configured.t_b_dvl, "turned")
+
+    def placed(R_b_dvl: np.ndarray) -> SeabedPoints:
+        turned = BeamMounting(R_b_dvl, configured.t_b_dvl, "turned")
+        return seabed_points(estimate, dvl, spec, geometry, turned)
+
+    points = placed(base)
+    sensitivity = tilt_points(estimate, dvl, geometry, mounting, points).sensitivity
     step = 1e-6
     for axis in range(2):
         delta = np.zeros(3)
         delta[axis] = step
-        plus = tilt_points(estimate, dvl, geometry, mounting, so3_exp(delta) @ base)
-        minus = tilt_points(estimate, dvl, geometry, mounting, so3_exp(-delta) @ base)
+        plus, minus = placed(so3_exp(delta) @ base), placed(so3_exp(-delta) @ base)
         numeric = (plus.p_n[:, 2] - minus.p_n[:, 2]) / (2.0 * step)
-        np.testing.assert_allclose(points.sensitivity[:, axis], numeric, atol=1e-5)
+        np.testing.assert_allclose(sensitivity[:, axis], numeric, atol=1e-5)
 
 
 def test_the_tilt_of_a_rotated_head_from_a_drifting_trajectory(rotated) -> None:
@@ -104,7 +119,9 @@ def test_a_flat_seabed_shows_the_tilt_too(flat_survey) -> None:
 def test_without_a_crossing_there_is_no_tilt(survey) -> None:
     estimate = drifting_estimate(survey, metre_drift)
     dvl, spec = survey.sensor_data.dvl, survey.config.sensors.dvl
-    tilt = beam_tilt(estimate, dvl, beam_geometry(dvl, spec), beam_mounting(estimate, spec), ())
+    geometry, mounting = beam_geometry(dvl, spec), beam_mounting(estimate, spec)
+    points = seabed_points(estimate, dvl, spec, geometry, mounting)
+    tilt = beam_tilt(estimate, dvl, geometry, mounting, points, crossings=())
     assert tilt.status == NO_CROSSING
     assert tilt.to_json()["about_body_xy_deg"] is None
 
