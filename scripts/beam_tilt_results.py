@@ -77,8 +77,8 @@ def run(scenario: str, seed: int, rotation: tuple[float, float, float], boresigh
     estimate = isam2(data, config, EstimatorOptions())
     plain = build_map(estimate, data, config, MapOptions(tilt=False))
     tilted = build_map(estimate, data, config)
-    sigma = smoother_options(EstimatorOptions(), config).dvl_boresight_prior_sigma
-    updated = with_beam_tilt(estimate, tilted, config, sigma)
+    prior = smoother_options(EstimatorOptions(), config).boresight_prior()
+    updated = with_beam_tilt(estimate, tilted, config, prior)
     assert config.sensors.dvl is not None and tilted.tilt is not None
     R_configured = config.sensors.dvl.mounting.R_b_s
     R_true = _R(info["true_mounting_rpy_deg"])

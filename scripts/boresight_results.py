@@ -115,7 +115,7 @@ def smooth(
         return result.summary["calibration"], config, info
     estimate = smoothed_estimate(result, EstimatorOptions())
     seabed = build_map(estimate, data, config)
-    updated = with_beam_tilt(estimate, seabed, config, options.dvl_boresight_prior_sigma)
+    updated = with_beam_tilt(estimate, seabed, config, options.boresight_prior())
     return dict(updated.summary["calibration"]), config, info
 
 

@@ -176,6 +176,20 @@ class ModelCalibration:
         return out
 
 
+def boresight_cov_body(
+    R_b_dvl: NDArray[np.float64], cov: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The boresight's covariance about the body axes (rad^2).
+
+    The boresight ``B`` is perturbed on the right, ``R_b_dvl,est = R_b_dvl B Exp(d)`` with
+    ``d`` in the estimated DVL frame; the same rotation about the body axes is
+    ``d_b = R_b_dvl,est d``, so ``cov_b = R_b_dvl,est cov R_b_dvl,est^T`` (``R_b_dvl`` here
+    the estimated mounting). A vehicle moving straight ahead leaves the roll about its
+    direction of travel (body x) undetermined, whichever way the DVL is mounted."""
+    body: NDArray[np.float64] = R_b_dvl @ cov @ R_b_dvl.T
+    return body
+
+
 def read_calibration(path: Path) -> ModelCalibration:
     """Read a ``calibration.json``; one-line ConfigError naming the file (and the key)."""
     path = Path(path)

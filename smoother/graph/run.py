@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from factors.axis_parameters import Axis
 from factors.keys import DVL_BORESIGHT_KEY, DVL_SCALE_KEY, KeyframeKeys
-from smoother.calibration import BORESIGHT_BODY_AXES, BORESIGHT_FRAME
+from smoother.calibration import BORESIGHT_BODY_AXES, BORESIGHT_FRAME, boresight_cov_body
 from smoother.config.model import Config
 from smoother.estimate import Estimate, InnovationLog
 from smoother.graph.batch import BatchResult, gauss_newton, keyframe_ordering
@@ -380,17 +380,6 @@ def _sigma(cov: FloatArray | None, row: int) -> float:
     return float(np.sqrt(max(cov[row, row], 0.0)))
 
 
-def _boresight_cov_body(R_b_dvl: FloatArray, cov: FloatArray | None) -> FloatArray | None:
-    """The boresight's covariance about the body axes (rad^2).
-
-    The boresight ``B`` is perturbed on the right, ``R_b_dvl,est = R_b_dvl B Exp(d)`` with
-    ``d`` in the estimated DVL frame; the same rotation about the body axes is
-    ``d_b = R_b_dvl,est d``, so ``cov_b = R_b_dvl,est cov R_b_dvl,est^T``. A vehicle moving
-    straight ahead leaves the roll about its direction of travel (body x) undetermined,
-    whichever way the DVL is mounted."""
-    return None if cov is None else R_b_dvl @ cov @ R_b_dvl.T
-
-
 def _calibration(
     builder: GraphBuilder, values: gtsam.Values, marginals: KeyframeMarginals | None
 ) -> dict[str, Any]:
@@ -418,7 +407,8 @@ def _calibration(
         boresight = values.atRot3(DVL_BORESIGHT_KEY)
         dvl = builder.config.sensors.dvl
         assert dvl is not None  # a boresight key exists only with a DVL
-        cov_b = _boresight_cov_body(np.asarray(dvl.mounting.R_b_s) @ boresight.matrix(), cov)
+        R_b_dvl = np.asarray(dvl.mounting.R_b_s) @ boresight.matrix()
+        cov_b = None if cov is None else boresight_cov_body(R_b_dvl, np.asarray(cov))
         out["dvl_boresight"] = {
             "rpy_deg": np.degrees(boresight.rpy()).tolist(),
             "sigma_deg": [math.degrees(_sigma(cov, i)) for i in range(3)],

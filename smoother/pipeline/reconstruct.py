@@ -151,8 +151,8 @@ def reconstruct_mission(
             else:
                 seabed_map = loops.seabed
                 seabed_fields["seabed"] = write_map(out_dir, seabed_map, used_config, seabed)
-            sigma = smoother_options(options, used_config).dvl_boresight_prior_sigma
-            estimate = with_beam_tilt(estimate, seabed_map, used_config, sigma)
+            prior = smoother_options(options, used_config).boresight_prior()
+            estimate = with_beam_tilt(estimate, seabed_map, used_config, prior)
     if report is not None:
         if progress is not None:
             progress.stage("report", total=None)

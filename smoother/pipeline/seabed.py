@@ -36,6 +36,7 @@ from smoother.calibration import (
     BORESIGHT_FRAME,
     CALIBRATION_JSON,
     BoresightPrior,
+    boresight_cov_body,
 )
 from smoother.config.model import Config
 from smoother.errors import MapError
@@ -120,11 +121,12 @@ def map_into(
 
 
 def with_beam_tilt(
-    estimate: Estimate, seabed: SeabedMap, config: Config, prior_sigma_rad: float
+    estimate: Estimate, seabed: SeabedMap, config: Config, prior: BoresightPrior
 ) -> Estimate:
     """``estimate`` with its DVL boresight updated by the map's beam tilt (module
-    docstring); unchanged without a ``calibration.json`` (not the smoother), a DVL, or a
-    tilt determined well enough."""
+    docstring), from ``prior`` (the smoother's options' boresight prior) where the smoother
+    estimated none; unchanged without a ``calibration.json`` (not the smoother), a DVL, or
+    a tilt determined well enough."""
     text = estimate.files.get(CALIBRATION_JSON)
     tilt = seabed.tilt
     dvl = config.sensors.dvl
@@ -136,10 +138,7 @@ def with_beam_tilt(
     velocities = calibration.get("dvl_boresight")
     if isinstance(velocities, Mapping) and "beam_tilt" in velocities:
         return estimate  # updated by an earlier map: its beams are in it already
-    if velocities is None:
-        variance = prior_sigma_rad**2
-        prior = BoresightPrior((0.0, 0.0, 0.0), tuple(tuple(r) for r in np.eye(3) * variance))
-    else:
+    if velocities is not None:
         prior = BoresightPrior.from_mapping(velocities, source=CALIBRATION_JSON)
     R_configured = np.asarray(dvl.mounting.R_b_s, dtype=float)
     updated = prior.with_beam_tilt(R_configured, tilt.theta_b, tilt.residual.cov)
@@ -150,7 +149,7 @@ def with_beam_tilt(
         "rpy_deg": list(updated.rpy_deg),
         "covariance_rad2": cov.tolist(),
         "sigma_deg": np.degrees(np.sqrt(np.diag(cov))).tolist(),
-        "sigma_body_deg": np.degrees(np.sqrt(np.diag(R_b_dvl @ cov @ R_b_dvl.T))).tolist(),
+        "sigma_body_deg": np.degrees(np.sqrt(np.diag(boresight_cov_body(R_b_dvl, cov)))).tolist(),
         "frame": BORESIGHT_FRAME,
         "sigma_body_frame": BORESIGHT_BODY_AXES,
         "from_velocities": velocities,
@@ -218,8 +217,8 @@ def map_run_folder(run_dir: Path, options: MapOptions | None = None) -> MappedRu
     # its calibration: the DVL boresight
     estimate = replace(trajectory, summary=summary, files=files)
     seabed, entry = map_into(run_dir, estimate, mission.data, config, options)
-    sigma = smoother_options(EstimatorOptions(), config).dvl_boresight_prior_sigma
-    estimate = with_beam_tilt(estimate, seabed, config, sigma)
+    prior = smoother_options(EstimatorOptions(), config).boresight_prior()
+    estimate = with_beam_tilt(estimate, seabed, config, prior)
     summary = {**estimate.summary, "seabed": entry}
     if CALIBRATION_JSON in estimate.files and estimate.files != files:
         write_text_atomic(calibration_path, estimate.files[CALIBRATION_JSON])
